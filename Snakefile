@@ -1,0 +1,39 @@
+# Speech-driven talking heads with expression and intonation: the whole paper as one DAG.
+# Stages live in workflow/rules/, one file each, in the paper's order; helpers in common.smk.
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "config/schema.yaml")
+
+
+include: "workflow/rules/common.smk"
+
+
+wildcard_constraints:
+    clip="|".join(CLIPS),
+    arch="[BFU]+",
+    inp="acoustic|phonetic",
+    seed=r"\d+",
+    stem="(sa|su|a|d|f|h|n)[0-9]{2}",
+
+
+include: "workflow/rules/corpus.smk"
+include: "workflow/rules/landmarks.smk"
+include: "workflow/rules/aam.smk"
+include: "workflow/rules/features.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/stimuli.smk"
+include: "workflow/rules/synthesize.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        all_targets(),

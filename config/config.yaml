@@ -1,0 +1,89 @@
+# The default reproduction: the embedded synthetic speaker "SYN", generated offline in SAVEE's
+# layout (120 clips, 7 emotions). Numbers computed from it describe this simulated speaker,
+# not SAVEE speaker DC; the paper's numbers come from SAVEE. Every key: config/README.md.
+corpus:
+  name: synthetic
+  kind: synthetic
+  root: results/synthetic/corpus
+  speaker: SYN
+  transcripts: ""
+  phone_labels: PhoneLabels
+
+synthetic:
+  seed: 0
+  n_per_emotion: 15
+  n_neutral: 30
+  fps: 60
+  width: 320
+  height: 256
+  sample_rate: 44100
+  annotated_frames_per_clip: 50
+  annotator_noise_px: 0.7
+  max_words: 0
+
+split:
+  seed: 0
+  n_val: 6
+  n_test: 6
+
+frames:
+  window_s: 0.0333333
+
+acoustic:
+  preemphasis: 0.97
+  n_filters: 20
+  n_ceps: 12
+  lifter: 22
+  delta_window: 2
+  f0_method: swipe
+  f0_min: 60.0
+  f0_max: 400.0
+  f0_mode: raw
+
+phonetic:
+  silence_phone: pau
+
+aam:
+  n_shape: 8
+  n_appearance: 8
+  max_iters: 20
+  fail_threshold: 0.25
+  max_training_frames: 5400
+  export_frames: 5400
+  seed: 0
+
+train:
+  inputs: [acoustic, phonetic]
+  archs: [FBF, BFF, BBF]
+  widths:
+    acoustic: {FBF: 312, BFF: 418, BBF: 262}
+    phonetic: {FBF: 624, BFF: 806, BBF: 516}
+  dropout: 0.5
+  learning_rate:
+    acoustic: 0.1
+    phonetic: 0.001
+  lr_candidates: [0.1, 0.01, 0.001]
+  select_lr: true
+  batch_size: 12
+  max_epochs: 60
+  patience: 10
+  seeds: [0]
+  device: cpu
+  causal:
+    enabled: true
+    arch: UUF
+    width: 262
+
+evaluate:
+  bootstrap: 1000
+  n_strip_clips: 1
+
+stimuli:
+  methods: [original, proposed, phonetic]
+  seed: 0
+
+questionnaire:
+  answers: answers
+
+synthesize:
+  inputs: inputs

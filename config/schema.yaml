@@ -1,0 +1,177 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >-
+  Configuration of the talking-head reproduction. Each key is explained in config/README.md.
+type: object
+additionalProperties: false
+properties:
+  corpus:
+    type: object
+    additionalProperties: false
+    properties:
+      name:
+        type: string
+        pattern: "^[A-Za-z0-9_.-]+$"
+        description: Outputs go to results/<name>/; keeps corpora apart.
+      kind:
+        type: string
+        enum: [synthetic, savee]
+        description: synthetic = generate the embedded default speaker; savee = a SAVEE download.
+      root:
+        type: string
+        description: SAVEE-layout root (for synthetic, where it is generated).
+      speaker:
+        type: string
+        pattern: "^[A-Za-z0-9]+$"
+        description: Speaker id (SAVEE DC, JE, JK, KL; synthetic SYN).
+      transcripts:
+        type: string
+        default: ""
+        description: TSV (clip<TAB>text) for forced alignment when the corpus has no phone labels.
+      phone_labels:
+        type: string
+        default: PhoneLabels
+        description: Folder under root holding <spk>/<emo><nn>.lab (or .TextGrid) phone labels.
+    required: [name, kind, root, speaker]
+  synthetic:
+    type: object
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0, default: 0}
+      n_per_emotion: {type: integer, minimum: 1, maximum: 99, default: 15}
+      n_neutral: {type: integer, minimum: 1, maximum: 99, default: 30}
+      fps: {type: number, exclusiveMinimum: 0, default: 60}
+      width: {type: integer, minimum: 64, default: 320}
+      height: {type: integer, minimum: 64, default: 256}
+      sample_rate: {type: integer, minimum: 8000, default: 44100}
+      annotated_frames_per_clip: {type: integer, minimum: 0, default: 50}
+      annotator_noise_px: {type: number, minimum: 0, default: 0.7}
+      max_words:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Cap on words per sentence (0 = no cap); the tiny test config uses short clips.
+  split:
+    type: object
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0, default: 0}
+      n_val: {type: integer, minimum: 1, default: 6}
+      n_test: {type: integer, minimum: 1, default: 6}
+  frames:
+    type: object
+    additionalProperties: false
+    properties:
+      window_s: {type: number, exclusiveMinimum: 0, maximum: 0.2, default: 0.0333333}
+  acoustic:
+    type: object
+    additionalProperties: false
+    properties:
+      preemphasis: {type: number, minimum: 0, maximum: 1, default: 0.97}
+      n_filters: {type: integer, minimum: 2, default: 20}
+      n_ceps: {type: integer, minimum: 1, default: 12}
+      lifter: {type: number, minimum: 0, default: 22}
+      delta_window: {type: integer, minimum: 1, default: 2}
+      f0_method: {type: string, enum: [swipe, rapt], default: swipe}
+      f0_min: {type: number, exclusiveMinimum: 0, default: 60.0}
+      f0_max: {type: number, exclusiveMinimum: 0, default: 400.0}
+      f0_mode: {type: string, enum: [raw, log_interp], default: raw}
+  phonetic:
+    type: object
+    additionalProperties: false
+    properties:
+      silence_phone: {type: string, default: pau}
+  aam:
+    type: object
+    additionalProperties: false
+    properties:
+      n_shape: {type: integer, minimum: 1, default: 8}
+      n_appearance: {type: integer, minimum: 1, default: 8}
+      max_iters: {type: integer, minimum: 1, default: 20}
+      fail_threshold: {type: number, exclusiveMinimum: 0, default: 0.25}
+      max_training_frames: {type: integer, minimum: 2, default: 5400}
+      export_frames: {type: integer, minimum: 0, default: 5400}
+      seed: {type: integer, minimum: 0, default: 0}
+  train:
+    type: object
+    additionalProperties: false
+    properties:
+      inputs:
+        type: array
+        items: {type: string, enum: [acoustic, phonetic]}
+        minItems: 1
+      archs:
+        type: array
+        items: {type: string, enum: [FBF, BFF, BBF]}
+        minItems: 1
+      widths:
+        type: object
+        additionalProperties: false
+        properties:
+          acoustic: {$ref: "#/$defs/widths"}
+          phonetic: {$ref: "#/$defs/widths"}
+      dropout: {type: number, minimum: 0, maximum: 0.95, default: 0.5}
+      learning_rate:
+        type: object
+        additionalProperties: false
+        properties:
+          acoustic: {type: number, exclusiveMinimum: 0, default: 0.1}
+          phonetic: {type: number, exclusiveMinimum: 0, default: 0.001}
+      lr_candidates:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 1
+      select_lr: {type: boolean, default: true}
+      batch_size: {type: integer, minimum: 1, default: 12}
+      max_epochs: {type: integer, minimum: 1, default: 60}
+      patience: {type: integer, minimum: 1, default: 10}
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+      device: {type: string, enum: [cpu, cuda, auto], default: cpu}
+      causal:
+        type: object
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          arch: {type: string, pattern: "^[UF]*F$", default: UUF}
+          width: {type: integer, minimum: 2, default: 262}
+  evaluate:
+    type: object
+    additionalProperties: false
+    properties:
+      bootstrap: {type: integer, minimum: 10, default: 1000}
+      n_strip_clips: {type: integer, minimum: 1, default: 1}
+  stimuli:
+    type: object
+    additionalProperties: false
+    properties:
+      methods:
+        type: array
+        items: {type: string, enum: [original, proposed, phonetic]}
+      seed: {type: integer, minimum: 0, default: 0}
+  questionnaire:
+    type: object
+    additionalProperties: false
+    properties:
+      answers:
+        type: string
+        default: answers
+        description: Folder of answer files (JSON) saved by respondents; may be empty.
+  synthesize:
+    type: object
+    additionalProperties: false
+    properties:
+      inputs:
+        type: string
+        default: inputs
+        description: Folder where NAME.wav placed by a user becomes results/<name>/synthesized/NAME.mp4.
+required: [corpus, synthetic, split, frames, acoustic, phonetic, aam, train, evaluate, stimuli]
+$defs:
+  widths:
+    type: object
+    additionalProperties: false
+    properties:
+      FBF: {type: integer, minimum: 2}
+      BFF: {type: integer, minimum: 2}
+      BBF: {type: integer, minimum: 2}

@@ -1,0 +1,7 @@
+# Local runs: `snakemake --workflow-profile profiles/default` (the Makefile uses it).
+cores: 2
+rerun-incomplete: true
+show-failed-logs: true
+printshellcmds: true
+keep-going: false
+latency-wait: 5

@@ -1,0 +1,457 @@
+"""Acoustic input features of the proposed method (paper section 3.1): 40 dims per video frame.
+
+One feature row per video frame. Row ``i`` is computed from the 33.3 ms window centred on the
+frame's time stamp ``t_i = (i + 0.5) / fps`` (zero-padded at the signal edges), so at 60 fps the
+windows overlap by half (stride 16.7 ms), as in the paper. The row is
+
+    (c; e; Δc; Δe; Δ²c; Δ²e; z)   = 12 + 1 + 12 + 1 + 12 + 1 + 1 = 40 dims
+
+with ``c`` the mel-frequency cepstral coefficients c1..c12, ``e`` the log energy, ``Δ``/``Δ²``
+their first and second regression coefficients over neighbouring frames and ``z`` the F0 (see
+:data:`FEATURE_NAMES` for the exact column order).
+
+MFCC and energy follow HTK's definition (the paper used HTK's HCopy; HTK itself is not
+redistributable, so the computation is written here with numpy, reusing the cepstral lifter of
+``python_speech_features``). Settings given by the paper: pre-emphasis 0.97, 20 mel channels,
+12 cepstra with energy separate (HTK's ``MFCC_E_D_A``). HTK defaults the paper leaves implicit and
+that are used here: Hamming window, cepstral liftering 22 (``CEPLIFTER``), delta and acceleration
+windows 2 (``DELTAWINDOW``/``ACCWINDOW``), raw log energy (``RAWENERGY = T``), magnitude rather
+than power spectrum in the filterbank (``USEPOWER = F``), no DC removal (``ZMEANSOURCE = F``),
+mel filterbank over 0 Hz..Nyquist.
+
+Per frame, exactly as HTK does it:
+
+1. samples scaled to the 16-bit integer range (x 32768), since HTK reads integer samples and its
+   floors below assume that scale;
+2. energy ``e = log(sum s_n^2)`` of the raw frame, before pre-emphasis and windowing;
+3. pre-emphasis within the frame: ``s_n -= k s_{n-1}`` and ``s_0 *= 1 - k`` (HTK's per-frame form;
+   it also makes each frame independent of samples outside its window);
+4. Hamming window ``0.54 - 0.46 cos(2 pi n / (N - 1))``;
+5. FFT of length ``nfft`` (HTK: the next power of two >= N; 2048 at 44.1 kHz) and magnitude;
+6. HTK's mel filterbank: ``mel(f) = 1127 ln(1 + f / 700)``, channel centres equally spaced in mel,
+   triangles that are linear *in mel* (not in FFT bins), the DC and Nyquist bins left out;
+   outputs floored at 1.0 (HTK's ``melfloor``) then logged;
+7. DCT ``c_j = sqrt(2/M) sum_m f_m cos(pi j (m - 0.5) / M)``, j = 1..12;
+8. lifter ``c_j *= 1 + L/2 sin(pi j / L)``, L = 22.
+
+Differences from HTK's own output, all deliberate:
+
+- Framing: HTK's frame k covers samples ``[k*step, k*step + N)`` starting at the first sample and
+  drops a trailing partial frame; here frames are centred on the video frame times (shared time
+  convention) and zero-padded at both ends, so there is exactly one row per video frame.
+  N = round(window_s * sr) samples (HTK truncates the window to whole samples too).
+- Energy: HTK's default ``ENORMALISE = T`` rescales log energy per utterance relative to its
+  maximum (``1 - (Emax - e) * ESCALE``, silence floor 50 dB). That needs the whole utterance and
+  so breaks streaming; energy is left un-normalised here (the caller standardises every dimension
+  with training-set statistics anyway). HTK returns ``LZERO = -1e10`` for a frame of digital
+  silence; here the energy sum is floored at 1.0 (one LSB squared), so ``e >= 0`` and finite.
+- Deltas at the utterance edges replicate the first/last frame, as HTK does offline; frame rate is
+  the video frame rate (HTK's ``TARGETRATE`` would be set to 166000 for the same result).
+- ``python_speech_features.mfcc`` itself is not used: it pre-emphasises the whole signal, uses
+  the power spectrum scaled by 1/nfft, computes energy after pre-emphasis, builds triangles in FFT
+  bin units, floors at machine epsilon and replaces c0 by energy -- each of those differs from
+  HTK, hence the explicit steps above.
+
+F0 comes from SPTK (paper's choice) via ``pysptk`` (SWIPE' by default, or RAPT), computed at a
+5 ms hop on the signal resampled to 16 kHz (kept at its own rate when lower) and sampled at the
+frame times: linear interpolation between the two neighbouring F0 frames when both are voiced,
+otherwise the nearer frame's value (so unvoiced stays exactly 0). ``f0_mode="raw"``: F0 in Hz,
+0 where unvoiced; ``f0_mode="log_interp"``: natural-log F0 interpolated linearly across unvoiced
+stretches (held constant before the first and after the last voiced frame; ``log(f0_min)`` when
+the clip has no voiced frame at all).
+
+Streaming. MFCC and energy of a frame depend only on the samples inside its window, so a chunk
+reproduces the offline values exactly when its signal contains every window it needs.
+Δ at frame t needs frames t-2..t+2 and Δ² needs Δ at t-2..t+2, so a frame's 40-dim row is final
+once :func:`lookahead_frames` (``2 * delta_window`` = 4) later frames exist, plus half a window
+(16.7 ms) of samples beyond the last of them; the same amount of left context is needed.
+At 60 fps that is 4 * 16.7 + 16.7 = 83 ms of look-ahead. F0 is not strictly local: SWIPE' uses
+windows up to several periods of ``f0_min`` and RAPT a dynamic programme over the whole signal,
+so streamed F0 only approximates the offline values.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+from python_speech_features.base import lifter as _pspf_lifter
+
+from talkinghead.audio import load_audio, resample, to_mono
+from talkinghead.errors import InputError
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")  # pysptk imports pkg_resources, which warns
+    import pysptk
+
+N_CEPS = 12
+FEATURE_DIM = 40
+INT16_SCALE = 32768.0
+F0_HOP_S = 0.005
+F0_MAX_SR = 16000
+F0_METHODS = ("swipe", "rapt")
+F0_MODES = ("raw", "log_interp")
+
+
+def _names() -> list[str]:
+    c = [f"c{j}" for j in range(1, N_CEPS + 1)]
+    return (
+        c
+        + ["e"]
+        + [f"d_{n}" for n in c]
+        + ["d_e"]
+        + [f"dd_{n}" for n in c]
+        + ["dd_e"]
+        + ["f0"]
+    )
+
+
+#: Column names of :func:`acoustic_features` rows: c1..c12 (0-11), e (12), d_c1..d_c12 (13-24),
+#: d_e (25), dd_c1..dd_c12 (26-37), dd_e (38), f0 (39).
+FEATURE_NAMES: tuple[str, ...] = tuple(_names())
+
+
+def frame_times_for(n_frames: int, fps: float = 60.0) -> np.ndarray:
+    """Time stamps ``(i + 0.5) / fps`` in seconds of video frames ``0..n_frames-1``: ``(F,)``."""
+    if n_frames < 0 or fps <= 0:
+        raise InputError(f"frame_times_for: need n_frames >= 0 and fps > 0, got {n_frames}, {fps}")
+    return (np.arange(int(n_frames), dtype=np.float64) + 0.5) / float(fps)
+
+
+def n_frames_for(n_samples: int, sr: int, fps: float = 60.0) -> int:
+    """Number of video frames covering ``n_samples`` of audio: frames whose start lies inside it."""
+    return int(np.ceil(n_samples * float(fps) / sr - 1e-9))
+
+
+def lookahead_frames(delta_window: int = 2) -> int:
+    """Frames after frame t that its Δ and Δ² need (``2 * delta_window``); add half a window."""
+    return 2 * int(delta_window)
+
+
+def window_length(sr: int, window_s: float = 1 / 30) -> int:
+    """Analysis window length in samples: ``round(window_s * sr)``."""
+    return int(round(window_s * sr))
+
+
+def _check_signal(signal: np.ndarray, sr: int, window_s: float) -> np.ndarray:
+    if not isinstance(sr, int | np.integer) or sr <= 0:
+        raise InputError(f"sample rate must be a positive integer, got {sr!r}")
+    signal = np.asarray(signal)
+    if signal.ndim == 2:
+        signal = to_mono(signal)
+    if signal.ndim != 1:
+        raise InputError(f"signal must be (samples,) or (samples, channels), got {signal.shape}")
+    signal = signal.astype(np.float64)
+    if not np.all(np.isfinite(signal)):
+        raise InputError("signal contains NaN or infinite samples")
+    n_win = window_length(sr, window_s)
+    if n_win < 2:
+        raise InputError(f"window of {window_s * 1000:.1f} ms is under 2 samples at {sr} Hz")
+    if signal.size < n_win:
+        raise InputError(
+            f"audio is {signal.size / sr * 1000:.1f} ms long, shorter than one "
+            f"{window_s * 1000:.1f} ms analysis window"
+        )
+    return signal
+
+
+def _check_times(frame_times: np.ndarray) -> np.ndarray:
+    t = np.asarray(frame_times, dtype=np.float64)
+    if t.ndim != 1 or not np.all(np.isfinite(t)):
+        raise InputError(f"frame_times must be a finite 1-D array, got shape {t.shape}")
+    return t
+
+
+def frame_signal(
+    signal: np.ndarray, sr: int, frame_times: np.ndarray, n_win: int
+) -> np.ndarray:
+    """Windows of ``n_win`` samples centred on ``frame_times``, zero-padded: ``(F, n_win)``.
+
+    Frame i starts at sample ``floor(t_i * sr - n_win / 2 + 0.5)``.
+    """
+    t = _check_times(frame_times)
+    starts = np.floor(t * sr - n_win / 2 + 0.5 + 1e-6).astype(np.int64)
+    if t.size == 0:
+        return np.zeros((0, n_win))
+    lo = min(0, int(starts.min()))
+    hi = max(signal.size, int(starts.max()) + n_win)
+    padded = np.zeros(hi - lo)
+    padded[-lo : -lo + signal.size] = signal
+    idx = (starts - lo)[:, None] + np.arange(n_win)[None, :]
+    return padded[idx]
+
+
+def htk_mel_filterbank(
+    n_filters: int, nfft: int, sr: int, low_freq: float = 0.0, high_freq: float | None = None
+) -> np.ndarray:
+    """HTK's mel filterbank as a matrix ``(n_filters, nfft // 2 + 1)`` over rFFT bins.
+
+    Channel centres equally spaced on ``1127 ln(1 + f/700)`` between ``low_freq`` and
+    ``high_freq`` (default Nyquist); each bin's weight is linear in mel between the two centres
+    around it; bins outside ``[low, high]``, DC and the Nyquist bin get weight 0 (HTK's
+    ``klo = 2``, ``khi = N/2`` in 1-based bins).
+    """
+    high_freq = sr / 2 if high_freq is None else float(high_freq)
+    if not 0 <= low_freq < high_freq <= sr / 2:
+        raise InputError(f"mel filterbank range {low_freq}..{high_freq} Hz invalid at {sr} Hz")
+    half = nfft // 2
+    bins = np.arange(half + 1)
+    mel = 1127.0 * np.log1p(bins * sr / nfft / 700.0)
+    mlo = 1127.0 * np.log1p(low_freq / 700.0)
+    mhi = 1127.0 * np.log1p(high_freq / 700.0)
+    edges = mlo + (mhi - mlo) * np.arange(n_filters + 2) / (n_filters + 1)
+    lo, ce, hi = edges[:-2, None], edges[1:-1, None], edges[2:, None]
+    up = (mel[None, :] - lo) / (ce - lo)
+    down = (hi - mel[None, :]) / (hi - ce)
+    fb = np.clip(np.minimum(up, down), 0.0, None)
+    k_lo = 1 if low_freq == 0 else int(low_freq * nfft / sr + 1.5)
+    k_hi = half - 1 if high_freq >= sr / 2 else min(int(high_freq * nfft / sr - 0.5), half - 1)
+    keep = (bins >= k_lo) & (bins <= k_hi)
+    fb[:, ~keep] = 0.0
+    return fb
+
+
+def _dct_matrix(n_ceps: int, n_filters: int) -> np.ndarray:
+    j = np.arange(1, n_ceps + 1)[:, None]
+    m = np.arange(1, n_filters + 1)[None, :]
+    return np.sqrt(2.0 / n_filters) * np.cos(np.pi * j * (m - 0.5) / n_filters)
+
+
+def mfcc_energy(
+    signal: np.ndarray,
+    sr: int,
+    frame_times: np.ndarray,
+    *,
+    window_s: float = 1 / 30,
+    preemphasis: float = 0.97,
+    n_filters: int = 20,
+    n_ceps: int = N_CEPS,
+    lifter: int = 22,
+    nfft: int | None = None,
+    low_freq: float = 0.0,
+    high_freq: float | None = None,
+    block: int = 2048,
+) -> np.ndarray:
+    """HTK-style MFCC c1..c{n_ceps} and raw log energy: ``(F, n_ceps + 1)`` float64.
+
+    Column ``n_ceps`` is the log energy (natural log of the sum of squared 16-bit-scaled samples
+    of the raw frame). See the module docstring for the steps and the differences from HTK.
+    """
+    signal = _check_signal(signal, sr, window_s)
+    t = _check_times(frame_times)
+    n_win = window_length(sr, window_s)
+    if nfft is None:
+        nfft = 1 << int(np.ceil(np.log2(n_win)))
+    if nfft < n_win:
+        raise InputError(f"nfft={nfft} is shorter than the window ({n_win} samples at {sr} Hz)")
+    if n_ceps >= n_filters:
+        raise InputError(f"n_ceps={n_ceps} must be below n_filters={n_filters}")
+    fb = htk_mel_filterbank(n_filters, nfft, sr, low_freq, high_freq)
+    dct = _dct_matrix(n_ceps, n_filters)
+    window = np.hamming(n_win)
+    x = signal * INT16_SCALE
+    out = np.empty((t.size, n_ceps + 1))
+    for b0 in range(0, t.size, block):
+        frames = frame_signal(x, sr, t[b0 : b0 + block], n_win)
+        energy = np.log(np.maximum(np.sum(frames**2, axis=1), 1.0))
+        emph = frames.copy()
+        emph[:, 1:] -= preemphasis * frames[:, :-1]
+        emph[:, 0] *= 1.0 - preemphasis
+        mag = np.abs(np.fft.rfft(emph * window, n=nfft, axis=1))
+        logfb = np.log(np.maximum(mag @ fb.T, 1.0))
+        ceps = logfb @ dct.T
+        # python_speech_features' lifter indexes from c0; prepend a dummy c0 column.
+        ceps = _pspf_lifter(np.hstack([np.zeros((len(ceps), 1)), ceps]), lifter)[:, 1:]
+        out[b0 : b0 + block, :n_ceps] = ceps
+        out[b0 : b0 + block, n_ceps] = energy
+    return out
+
+
+def deltas(x: np.ndarray, window: int = 2) -> np.ndarray:
+    """HTK regression coefficients along axis 0, same shape as ``x``.
+
+    ``d_t = sum_{k=1..W} k (x_{t+k} - x_{t-k}) / (2 sum_{k=1..W} k^2)``, with the first and last
+    rows replicated beyond the edges.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if window < 1:
+        raise InputError(f"delta window must be >= 1, got {window}")
+    if x.shape[0] == 0:
+        return x.copy()
+    n = x.shape[0]
+    pad = np.concatenate([np.repeat(x[:1], window, axis=0), x, np.repeat(x[-1:], window, axis=0)])
+    num = np.zeros_like(x)
+    for k in range(1, window + 1):
+        num += k * (pad[window + k : window + k + n] - pad[window - k : window - k + n])
+    return num / (2.0 * sum(k * k for k in range(1, window + 1)))
+
+
+def _f0_track(
+    signal: np.ndarray, sr: int, method: str, f0_min: float, f0_max: float, hop_s: float
+) -> tuple[np.ndarray, float]:
+    """Raw SPTK F0 track (Hz, 0 unvoiced) and its frame period in seconds (frame k at k*period)."""
+    f0_sr = min(sr, F0_MAX_SR)
+    x = resample(signal, sr, f0_sr).astype(np.float64) if f0_sr != sr else signal
+    hop = max(1, int(round(hop_s * f0_sr)))
+    if method == "swipe":
+        track = pysptk.swipe(x, f0_sr, hop, min=f0_min, max=f0_max, otype="f0")
+    else:
+        xi = np.clip(x * INT16_SCALE, -INT16_SCALE, INT16_SCALE - 1).astype(np.float32)
+        try:
+            track = pysptk.rapt(xi, f0_sr, hop, min=f0_min, max=f0_max, otype="f0")
+        except ValueError as err:  # SPTK refuses very short input
+            raise InputError(f"RAPT cannot analyse this signal: {err}") from err
+    track = np.nan_to_num(np.asarray(track, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+    track[track < 0] = 0.0
+    return track, hop / f0_sr
+
+
+def f0(
+    signal: np.ndarray,
+    sr: int,
+    frame_times: np.ndarray,
+    *,
+    method: str = "swipe",
+    f0_min: float = 60.0,
+    f0_max: float = 400.0,
+    mode: str = "raw",
+    hop_s: float = F0_HOP_S,
+    window_s: float = 1 / 30,
+) -> np.ndarray:
+    """F0 at ``frame_times``: ``(F,)`` float64, Hz with 0 unvoiced (``mode="raw"``) or
+    interpolated natural-log F0 (``mode="log_interp"``). ``method``: "swipe" or "rapt"."""
+    if method not in F0_METHODS:
+        raise InputError(f"f0 method must be one of {F0_METHODS}, got {method!r}")
+    if mode not in F0_MODES:
+        raise InputError(f"f0 mode must be one of {F0_MODES}, got {mode!r}")
+    if not 0 < f0_min < f0_max:
+        raise InputError(f"need 0 < f0_min < f0_max, got {f0_min}, {f0_max}")
+    if f0_max >= min(sr, F0_MAX_SR) / 2:
+        raise InputError(f"f0_max={f0_max} Hz is not below the Nyquist rate of {sr} Hz audio")
+    signal = _check_signal(signal, sr, window_s)
+    t = _check_times(frame_times)
+    track, period = _f0_track(signal, sr, method, f0_min, f0_max, hop_s)
+    pos = t / period
+    k0 = np.floor(pos).astype(np.int64)
+    w = pos - k0
+    n = track.size
+
+    def at(k: np.ndarray) -> np.ndarray:
+        ok = (k >= 0) & (k < n)
+        return np.where(ok, track[np.clip(k, 0, n - 1)], 0.0)
+
+    a, b = at(k0), at(k0 + 1)
+    both = (a > 0) & (b > 0)
+    out = np.where(both, (1 - w) * a + w * b, np.where(w < 0.5, a, b))
+    if mode == "log_interp":
+        out = log_interp(out, f0_min)
+    return out
+
+
+def log_interp(f0_hz: np.ndarray, fill_hz: float = 60.0) -> np.ndarray:
+    """Natural-log F0 with unvoiced (0) frames linearly interpolated between voiced neighbours,
+    held at the ends; ``log(fill_hz)`` everywhere if nothing is voiced. ``(F,)``."""
+    f0_hz = np.asarray(f0_hz, dtype=np.float64)
+    voiced = np.nonzero(f0_hz > 0)[0]
+    if voiced.size == 0:
+        return np.full(f0_hz.shape, np.log(fill_hz))
+    idx = np.arange(f0_hz.size)
+    return np.interp(idx, voiced, np.log(f0_hz[voiced]))
+
+
+def acoustic_features(
+    signal: np.ndarray,
+    sr: int,
+    frame_times: np.ndarray,
+    *,
+    window_s: float = 1 / 30,
+    preemphasis: float = 0.97,
+    n_filters: int = 20,
+    n_ceps: int = N_CEPS,
+    lifter: int = 22,
+    delta_window: int = 2,
+    f0_method: str = "swipe",
+    f0_min: float = 60.0,
+    f0_max: float = 400.0,
+    f0_mode: str = "raw",
+    nfft: int | None = None,
+) -> np.ndarray:
+    """The paper's 40-dim input: ``(len(frame_times), 40)`` float32, columns :data:`FEATURE_NAMES`.
+
+    ``signal``: ``(samples,)`` (or ``(samples, channels)``, averaged), any rate ``sr`` in Hz.
+    ``frame_times``: window centres in seconds (normally :func:`frame_times_for`); deltas treat
+    consecutive entries as consecutive frames. Raises :class:`InputError` for audio shorter than
+    one window or non-finite samples.
+    """
+    if n_ceps != N_CEPS:
+        raise InputError(f"the 40-dim layout needs n_ceps={N_CEPS}, got {n_ceps}")
+    base = mfcc_energy(
+        signal,
+        sr,
+        frame_times,
+        window_s=window_s,
+        preemphasis=preemphasis,
+        n_filters=n_filters,
+        n_ceps=n_ceps,
+        lifter=lifter,
+        nfft=nfft,
+    )
+    d1 = deltas(base, delta_window)
+    d2 = deltas(d1, delta_window)
+    z = f0(
+        signal,
+        sr,
+        frame_times,
+        method=f0_method,
+        f0_min=f0_min,
+        f0_max=f0_max,
+        mode=f0_mode,
+        window_s=window_s,
+    )
+    return np.hstack([base, d1, d2, z[:, None]]).astype(np.float32)
+
+
+def acoustic_features_from_file(
+    path: str | os.PathLike, fps: float = 60.0, n_frames: int | None = None, **kw
+) -> np.ndarray:
+    """Load audio (any format/channels/rate) and compute :func:`acoustic_features` for frames
+    ``(i + 0.5) / fps``, ``i < n_frames`` (default: :func:`n_frames_for` the audio duration).
+    ``(F, 40)`` float32; errors name the file."""
+    signal, sr = load_audio(path)
+    if n_frames is None:
+        n_frames = n_frames_for(signal.size, sr, fps)
+    try:
+        return acoustic_features(signal, sr, frame_times_for(n_frames, fps), **kw)
+    except InputError as err:
+        raise InputError(f"{path}: {err}") from err
+
+
+def feature_stats(
+    arrays: Sequence[np.ndarray], min_std: float = 1e-4
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-dimension mean and std ``(D,)`` over all rows of ``arrays`` (each ``(F_k, D)``).
+
+    Call it on the training split only. std is the population std, floored at ``min_std``.
+    """
+    arrays = [np.asarray(a, dtype=np.float64) for a in arrays]
+    if not arrays or sum(len(a) for a in arrays) == 0:
+        raise InputError("feature_stats: no frames given")
+    dims = {a.shape[1] for a in arrays if a.ndim == 2}
+    if len(dims) != 1 or any(a.ndim != 2 for a in arrays):
+        raise InputError(f"feature_stats: arrays must be 2-D with one width, got {sorted(dims)}")
+    n = sum(len(a) for a in arrays)
+    mean = sum(a.sum(axis=0) for a in arrays) / n
+    var = sum(((a - mean) ** 2).sum(axis=0) for a in arrays) / n
+    return mean, np.maximum(np.sqrt(var), min_std)
+
+
+def standardise(x: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """``(x - mean) / std`` as float32, same shape as ``x``."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.shape[-1] != np.shape(mean)[-1] or np.shape(mean) != np.shape(std):
+        raise InputError(
+            f"standardise: x has {x.shape[-1]} dims, mean {np.shape(mean)}, std {np.shape(std)}"
+        )
+    return ((x - mean) / std).astype(np.float32)

@@ -1,0 +1,110 @@
+"""iBUG ``.pts`` landmark files with the 68 Multi-PIE points (paper 3.2).
+
+In memory a shape is a ``(68, 2)`` float array of ``(x, y)`` pixel coordinates,
+0-based (pixel centres at integers). On disk ``.pts`` files are 1-based, as the
+iBUG annotations and menpo's importer assume.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from talkinghead.errors import InputError
+
+N_POINTS = 68
+
+# Index ranges of the 68-point iBUG markup.
+JAW = np.arange(0, 17)
+BROWS = np.arange(17, 27)
+NOSE = np.arange(27, 36)
+LEFT_EYE = np.arange(36, 42)  # the subject's right eye, image left
+RIGHT_EYE = np.arange(42, 48)
+OUTER_LIP = np.arange(48, 60)
+INNER_LIP = np.arange(60, 68)
+
+
+def write_pts(path: str | os.PathLike, points: np.ndarray) -> None:
+    """Write a ``(n, 2)`` array of 0-based ``(x, y)`` pixels as a 1-based ``.pts`` file.
+
+    The file is written to a temporary name and renamed, so a crash never
+    leaves a half-written annotation behind.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise InputError(f"{path}: landmarks must be (n, 2), got {points.shape}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = ["version: 1", f"n_points: {len(points)}", "{"]
+    lines += [f"{x + 1:.3f} {y + 1:.3f}" for x, y in points]
+    lines.append("}")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+
+
+def read_pts(path: str | os.PathLike) -> np.ndarray:
+    """Read a 1-based ``.pts`` file into a ``(n, 2)`` array of 0-based ``(x, y)`` pixels."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read landmark file ({exc.strerror})") from exc
+    try:
+        body = text[text.index("{") + 1 : text.rindex("}")]
+        values = [float(v) for v in body.split()]
+    except ValueError as exc:
+        raise InputError(f"{path}: not a .pts file (expected 'x y' pairs in braces)") from exc
+    if len(values) % 2:
+        raise InputError(f"{path}: odd number of coordinates ({len(values)})")
+    points = np.array(values, dtype=float).reshape(-1, 2) - 1.0
+    declared = [ln for ln in text.splitlines() if ln.strip().startswith("n_points")]
+    if declared:
+        n = int(declared[0].split(":")[1])
+        if n != len(points):
+            raise InputError(f"{path}: header says {n} points, file holds {len(points)}")
+    return points
+
+
+def validate_shape(
+    points: np.ndarray, frame_size: tuple[int, int], where: str = "landmarks"
+) -> np.ndarray:
+    """Check a shape has 68 finite points inside a ``(height, width)`` frame; return it.
+
+    Raises :class:`InputError` naming ``where`` and the first problem found.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.shape != (N_POINTS, 2):
+        raise InputError(f"{where}: expected {N_POINTS} points, got {len(points)}")
+    if not np.all(np.isfinite(points)):
+        raise InputError(f"{where}: landmarks contain NaN or infinite values")
+    height, width = frame_size
+    outside = (
+        (points[:, 0] < -0.5)
+        | (points[:, 0] > width - 0.5)
+        | (points[:, 1] < -0.5)
+        | (points[:, 1] > height - 0.5)
+    )
+    if outside.any():
+        i = int(np.flatnonzero(outside)[0])
+        raise InputError(
+            f"{where}: point {i + 1} at ({points[i, 0]:.1f}, {points[i, 1]:.1f}) lies outside "
+            f"the {width}x{height} frame"
+        )
+    return points
+
+
+def interocular_distance(points: np.ndarray) -> np.ndarray:
+    """Distance between the outer eye corners (points 37 and 46), for ``(..., 68, 2)`` shapes."""
+    points = np.asarray(points, dtype=float)
+    return np.linalg.norm(points[..., 36, :] - points[..., 45, :], axis=-1)
+
+
+def mouth_opening(points: np.ndarray) -> np.ndarray:
+    """Inner-lip opening in pixels (mean gap of the three inner-lip point pairs), ``(...,)``."""
+    points = np.asarray(points, dtype=float)
+    upper = points[..., [61, 62, 63], 1]
+    lower = points[..., [67, 66, 65], 1]
+    return np.mean(lower - upper, axis=-1)

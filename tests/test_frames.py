@@ -1,0 +1,75 @@
+"""Paired audio and image frames (paper 2.1)."""
+
+import numpy as np
+import pytest
+
+from talkinghead import frames
+from talkinghead.errors import InputError
+
+from .conftest import write_tiny_clip
+
+
+def test_frame_times_are_frame_centres():
+    t = frames.frame_times(3, 60)
+    np.testing.assert_allclose(t, [0.5 / 60, 1.5 / 60, 2.5 / 60])
+
+
+def test_audio_frames_are_centred_windows():
+    sr = 1000
+    signal = np.arange(100, dtype=np.float32)
+    out = frames.audio_frames(signal, sr, np.array([0.05, 0.0]), window_s=0.010)
+    assert out.shape == (2, 10)
+    np.testing.assert_array_equal(out[0], np.arange(45, 55))
+    np.testing.assert_array_equal(out[1], np.r_[np.zeros(5), np.arange(5)])  # zero-padded edge
+
+
+def test_paper_window_and_stride_at_60fps():
+    sr = 44100
+    t = frames.frame_times(4, 60)
+    w = frames.audio_frames(np.zeros(sr, np.float32), sr, t)
+    assert w.shape[1] == 1470  # 33.3 ms at 44.1 kHz
+    assert np.allclose(np.diff(t), 1 / 60)  # 16.7 ms stride
+
+
+def test_pair_clip_trims_to_shorter_and_round_trips(tmp_path):
+    root = tmp_path / "savee"
+    write_tiny_clip(root, "DC", "n1", n_frames=14, audio_frames=12)
+    video = root / "AudioVisualClip" / "DC" / "n1.avi"
+    wav = root / "AudioData" / "DC" / "n01.wav"
+    clip = frames.pair_clip(video, wav)
+    assert (clip.n_video, clip.n_audio, clip.n_frames) == (14, 12, 12)
+    assert clip.audio_frames.shape == (12, 1470) and clip.fps == 60 and clip.sr == 44100
+    assert len(clip.audio) == round(12 / 60 * 44100)
+    # frames stay in order: the test clip's red channel ramps by 8 per frame
+    red = clip.images[:, 30, 40, 0].astype(int)
+    assert np.all(np.diff(red) > 4)
+    # the audio frame of video frame i is the audio around t_i
+    i = 5
+    start = round(clip.frame_times[i] * clip.sr) - 735
+    np.testing.assert_allclose(clip.audio_frames[i], clip.audio[start : start + 1470])
+    path = tmp_path / "frames" / "n1.npz"
+    clip.save(path)
+    back = frames.load_paired(path)
+    np.testing.assert_array_equal(back.images, clip.images)
+    np.testing.assert_array_equal(frames.load_frame(path, 3), clip.images[3])
+    with pytest.raises(InputError, match="out of range"):
+        frames.load_frame(path, 12)
+    assert not list((tmp_path / "frames").glob("*.part*"))
+
+
+def test_pair_clip_uses_video_audio_without_wav(tmp_path):
+    root = tmp_path / "savee"
+    write_tiny_clip(root, "DC", "a1", n_frames=10, separate_wav=False)
+    clip = frames.pair_clip(root / "AudioVisualClip" / "DC" / "a1.avi")
+    assert clip.n_frames == 10 and clip.sr == 44100
+
+
+def test_bad_inputs(tmp_path):
+    with pytest.raises(InputError, match="video file not found"):
+        frames.pair_clip(tmp_path / "missing.avi")
+    bad = tmp_path / "bad.avi"
+    bad.write_bytes(b"not a video at all")
+    with pytest.raises(InputError, match="bad.avi: cannot read video"):
+        frames.pair_clip(bad)
+    with pytest.raises(InputError, match="frames file not found"):
+        frames.load_paired(tmp_path / "none.npz")

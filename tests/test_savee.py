@@ -1,0 +1,88 @@
+"""SAVEE layout discovery, naming, the manifest and the split."""
+
+from collections import Counter
+
+import pytest
+
+from talkinghead import savee
+from talkinghead.errors import InputError
+
+from .conftest import write_tiny_clip
+
+
+def test_parse_clip_names():
+    assert savee.parse_clip_id("a1.avi").clip_id == "a1"
+    assert savee.parse_clip_id("sa15").emotion == "sa"
+    assert savee.parse_clip_id("su03.wav").audio_stem == "su03"
+    assert savee.parse_clip_id("n30").number == 30
+    assert savee.clip_emotion_index("su2") == savee.EMOTION_CODES.index("su")
+    for bad in ("x1", "a", "anger1", "a123", "s1"):
+        with pytest.raises(InputError, match="not a SAVEE clip name"):
+            savee.parse_clip_id(bad)
+
+
+def paper_clip_ids():
+    return [f"{e}{i}" for e, n in savee.CLIPS_PER_EMOTION.items() for i in range(1, n + 1)]
+
+
+def test_split_is_paper_sized_seeded_and_spans_emotions():
+    ids = paper_clip_ids()
+    assert len(ids) == 120
+    split = savee.split_clips(ids, seed=0, n_val=6, n_test=6)
+    assert Counter(split.values()) == {"train": 108, "val": 6, "test": 6}
+    assert split == savee.split_clips(list(reversed(ids)), seed=0, n_val=6, n_test=6)
+    assert split != savee.split_clips(ids, seed=1, n_val=6, n_test=6)
+    test_emotions = {savee.parse_clip_id(c).emotion for c, s in split.items() if s == "test"}
+    assert len(test_emotions) == 6  # six test clips of six different emotions
+    with pytest.raises(InputError, match="leave no training clip"):
+        savee.split_clips(ids[:5], seed=0, n_val=3, n_test=2)
+
+
+def test_discover_and_manifest(tiny_savee):
+    clips = savee.discover_clips(tiny_savee, "DC")
+    assert [c.clip_id for c in clips][:3] == ["a1", "a2", "d1"]
+    assert all(c.audio is not None and c.audio.name.endswith(".wav") for c in clips)
+    table = savee.build_manifest(tiny_savee, "DC", split_seed=0, n_val=2, n_test=2)
+    assert list(table.columns) == savee.MANIFEST_COLUMNS
+    assert len(table) == 16 and Counter(table["split"]) == {"train": 12, "val": 2, "test": 2}
+    row = table.set_index("clip").loc["n1"]
+    assert row.fps == 60 and (row.width, row.height) == (64, 48) and row.sample_rate == 44100
+    assert row.n_video_frames == 14 and row.n_audio_frames == 12 and row.n_frames == 12
+    assert table.set_index("clip").loc["a2"].n_frames == 14
+
+
+def test_nested_download_and_video_audio_fallback(tmp_path):
+    root = tmp_path / "savee"
+    write_tiny_clip(root, "DC", "a1", nested=True, separate_wav=False)
+    write_tiny_clip(root, "DC", "h2", nested=True, separate_wav=False)
+    clips = savee.discover_clips(root, "DC")
+    assert [c.clip_id for c in clips] == ["a1", "h2"]
+    assert clips[0].audio is None and "AudioVisualClip/AudioVisualClip/DC" in str(clips[0].video)
+    table = savee.build_manifest(root, "DC", split_seed=0, n_val=0, n_test=1)
+    assert (table["audio"] == "").all() and (table["n_frames"] == 20).all()
+
+
+def test_bad_layouts_are_named(tmp_path):
+    with pytest.raises(InputError, match="corpus root not found"):
+        savee.discover_clips(tmp_path / "nowhere", "DC")
+    (tmp_path / "AudioVisualClip" / "DC").mkdir(parents=True)
+    with pytest.raises(InputError, match="no clips found"):
+        savee.discover_clips(tmp_path, "DC")
+    with pytest.raises(InputError, match="no AudioVisualClip/JE"):
+        savee.discover_clips(tmp_path, "JE")
+    (tmp_path / "AudioVisualClip" / "DC" / "notes.txt").write_text("x")
+    with pytest.raises(InputError, match="unsupported format"):
+        savee.discover_clips(tmp_path, "DC")
+    (tmp_path / "AudioVisualClip" / "DC" / "notes.txt").unlink()
+    (tmp_path / "AudioVisualClip" / "DC" / "x7.avi").write_bytes(b"")
+    with pytest.raises(InputError, match="x7.avi: not a SAVEE clip name"):
+        savee.discover_clips(tmp_path, "DC")
+
+
+def test_corrupt_clip_is_named(tmp_path):
+    root = tmp_path / "savee"
+    write_tiny_clip(root, "DC", "a1")
+    bad = root / "AudioVisualClip" / "DC" / "a2.avi"
+    bad.write_bytes(b"RIFF this is not a video")
+    with pytest.raises(InputError, match="a2.avi: cannot read video"):
+        savee.build_manifest(root, "DC", split_seed=0, n_val=0, n_test=1)

@@ -1,0 +1,1 @@
+# stage: aam (being built)

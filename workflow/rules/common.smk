@@ -1,0 +1,106 @@
+# Helpers shared by the rule files (paths, the clip list, targets).
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(workflow.basedir) / "src"))
+
+from talkinghead import savee  # noqa: E402
+
+CORPUS = config["corpus"]
+RESULTS = f"results/{CORPUS['name']}"
+ROOT = CORPUS["root"]
+SPK = CORPUS["speaker"]
+SYNTHETIC = CORPUS["kind"] == "synthetic"
+LOGS = f"{RESULTS}/logs"
+ENV = "../../envs/talkinghead.yaml"
+BENCH = f"{RESULTS}/benchmarks"
+
+
+def corpus_clip_ids():
+    """Clip ids of the corpus: planned from the config (synthetic) or found on disk (SAVEE)."""
+    if SYNTHETIC:
+        syn = config["synthetic"]
+        counts = {
+            e: (syn["n_neutral"] if e == "n" else syn["n_per_emotion"])
+            for e in savee.EMOTION_CODES
+        }
+        return [f"{e}{i}" for e in savee.EMOTION_CODES for i in range(1, counts[e] + 1)]
+    try:
+        return [c.clip_id for c in savee.discover_clips(ROOT, SPK)]
+    except savee.InputError as exc:
+        raise WorkflowError(f"corpus: {exc}") from None
+
+
+CLIPS = corpus_clip_ids()
+SPLIT = savee.split_clips(
+    CLIPS, config["split"]["seed"], config["split"]["n_val"], config["split"]["n_test"]
+)
+TRAIN_CLIPS = [c for c in CLIPS if SPLIT[c] == "train"]
+VAL_CLIPS = [c for c in CLIPS if SPLIT[c] == "val"]
+TEST_CLIPS = [c for c in CLIPS if SPLIT[c] == "test"]
+INPUTS = config["train"]["inputs"]
+ARCHS = config["train"]["archs"]
+SEEDS = config["train"]["seeds"]
+
+
+def audio_stem(clip):
+    return savee.parse_clip_id(clip).audio_stem
+
+
+def clip_of_stem(stem):
+    """The clip id (``a1``) of an audio stem (``a01``)."""
+    return savee.parse_clip_id(stem).clip_id
+
+
+def _savee_files(clip):
+    found = {c.clip_id: c for c in savee.discover_clips(ROOT, SPK)}
+    return found[clip]
+
+
+def video_path(clip):
+    """The clip's audio-visual file."""
+    if SYNTHETIC:
+        return f"{ROOT}/AudioVisualClip/{SPK}/{clip}.avi"
+    return str(_savee_files(clip).video)
+
+
+def audio_path(clip):
+    """The clip's separate wav where the corpus has one (SAVEE AudioData), else None."""
+    if SYNTHETIC:
+        return f"{ROOT}/AudioData/{SPK}/{audio_stem(clip)}.wav"
+    audio = _savee_files(clip).audio
+    return None if audio is None else str(audio)
+
+
+def clip_media(wildcards):
+    """Inputs of a per-clip rule that reads the raw clip."""
+    audio = audio_path(wildcards.clip)
+    return {"video": video_path(wildcards.clip), **({"audio": audio} if audio else {})}
+
+
+def corpus_media(wildcards=None):
+    """Every clip's media files, as inputs of the ingest rule."""
+    files = [video_path(c) for c in CLIPS]
+    return files + [a for a in map(audio_path, CLIPS) if a]
+
+
+def frames_of(clips):
+    return expand(f"{RESULTS}/frames/{{clip}}.npz", clip=clips)
+
+
+def all_targets():
+    """What `snakemake` builds by default: everything up to the report's inputs."""
+    targets = [f"{RESULTS}/manifest.tsv"]
+    targets += frames_of(CLIPS)
+    for extra in (
+        "LANDMARK_TARGETS",
+        "AAM_TARGETS",
+        "FEATURE_TARGETS",
+        "TRAIN_TARGETS",
+        "EVAL_TARGETS",
+        "STIMULI_TARGETS",
+        "SYNTH_TARGETS",
+        "REPORT_TARGETS",
+    ):
+        targets += globals().get(extra, [])
+    return targets

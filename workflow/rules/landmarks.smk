@@ -1,0 +1,1 @@
+# stage: landmarks (being built)

@@ -1,0 +1,1 @@
+# stage: stimuli (being built)

@@ -1,0 +1,1 @@
+# stage: synthesize (being built)
