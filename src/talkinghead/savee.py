@@ -188,9 +188,7 @@ MANIFEST_COLUMNS = [
 ]
 
 
-def build_manifest(
-    root: str | os.PathLike, speaker: str, split_seed: int, n_val: int, n_test: int
-):
+def build_manifest(root: str | os.PathLike, speaker: str, split_seed: int, n_val: int, n_test: int):
     """One row per clip (see :data:`MANIFEST_COLUMNS`), with the fixed-seed split.
 
     Frame rate, size and sample rate are read from each file, never assumed.

@@ -1,4 +1,4 @@
-"""One clip of the embedded default speaker, written in SAVEE's layout (see talkinghead.synthetic)."""
+"""One clip of the embedded default speaker, in SAVEE's layout (talkinghead.synthetic)."""
 
 from talkinghead import synthetic
 from talkinghead.runlog import rule_log

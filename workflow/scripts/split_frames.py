@@ -9,5 +9,10 @@ with rule_log(snakemake) as log:
     clip.save(snakemake.output[0])
     log.info(
         "%s: %d paired frames at %.2f fps (video %d, audio %d), %d Hz",
-        snakemake.wildcards.clip, clip.n_frames, clip.fps, clip.n_video, clip.n_audio, clip.sr,
+        snakemake.wildcards.clip,
+        clip.n_frames,
+        clip.fps,
+        clip.n_video,
+        clip.n_audio,
+        clip.sr,
     )

@@ -1,0 +1,63 @@
+"""End to end through the first stage on a tiny SAVEE-layout tree (the real-SAVEE code path)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from talkinghead.frames import load_paired
+
+from .conftest import REPO
+
+SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
+
+
+def run_snakemake(workdir: Path, configfile: Path, *targets: str, extra=()):
+    cmd = [SNAKEMAKE, *targets, "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir)]
+    cmd += ["--cores", "2", *extra, "--configfile", str(configfile)]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=workdir)
+
+
+def test_savee_tree_to_paired_frames(tiny_savee, tmp_path):
+    config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
+    config["corpus"].update(name="dc", root=str(tiny_savee), transcripts="")
+    config["split"] = {"seed": 0, "n_val": 2, "n_test": 2}
+    cfg = tmp_path / "dc.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    work = tmp_path / "work"
+    work.mkdir()
+    frames = [f"results/dc/frames/{c}.npz" for c in ("a1", "n4", "su2")]
+    proc = run_snakemake(work, cfg, "results/dc/manifest.tsv", *frames)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    manifest = pd.read_csv(work / "results/dc/manifest.tsv", sep="\t")
+    assert len(manifest) == 16 and manifest["split"].value_counts()["train"] == 12
+    assert (work / "results/dc/split.tsv").is_file()
+    clip = load_paired(work / "results/dc/frames/n4.npz")
+    assert clip.n_frames == 12 and clip.n_video == 14  # trimmed to the shorter audio
+    assert clip.images.shape[1:] == (48, 64, 3) and np.isfinite(clip.audio_frames).all()
+    assert (work / "results/dc/logs/split_frames/n4.log").read_text().count("12 paired frames")
+    assert (work / "results/dc/benchmarks/split_frames/n4.tsv").is_file()
+
+
+def test_bad_config_value_is_named(tiny_savee, tmp_path):
+    config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
+    config["corpus"].update(root=str(tiny_savee))
+    config["split"]["n_test"] = "six"
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, cfg, "-n")
+    assert proc.returncode != 0
+    assert "'six' is not of type 'integer'" in proc.stderr + proc.stdout
+
+
+def test_missing_corpus_root_is_named(tmp_path):
+    config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
+    config["corpus"].update(root=str(tmp_path / "no_such_savee"))
+    cfg = tmp_path / "missing.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, cfg, "-n")
+    assert proc.returncode != 0
+    assert "corpus root not found" in proc.stderr + proc.stdout
