@@ -42,12 +42,15 @@ acoustic:
 
 phonetic:
   silence_phone: pau
+  alignment_check_clips: 20
 
 aam:
   n_shape: 8
   n_appearance: 8
-  max_iters: 20
-  fail_threshold: 0.25
+  scales: [0.5, 1.0]
+  max_iters: [20, 12]
+  fail_threshold: null
+  true_code_clips: test
   max_training_frames: 5400
   export_frames: 5400
   seed: 0
@@ -64,6 +67,7 @@ train:
     phonetic: 0.001
   lr_candidates: [0.1, 0.01, 0.001]
   select_lr: true
+  lr_probe_epochs: 8
   batch_size: 12
   max_epochs: 60
   patience: 10
@@ -79,7 +83,7 @@ evaluate:
   n_strip_clips: 1
 
 stimuli:
-  methods: [original, proposed, phonetic]
+  network: BBF
   seed: 0
 
 questionnaire:

@@ -36,11 +36,14 @@ acoustic:
   f0_mode: raw
 phonetic:
   silence_phone: pau
+  alignment_check_clips: 20
 aam:
   n_shape: 8
   n_appearance: 8
-  max_iters: 20
-  fail_threshold: 0.25
+  scales: [0.5, 1.0]
+  max_iters: [20, 12]
+  fail_threshold: null
+  true_code_clips: test
   max_training_frames: 5400
   export_frames: 5400
   seed: 0
@@ -70,6 +73,7 @@ train:
   - 0.01
   - 0.001
   select_lr: true
+  lr_probe_epochs: 8
   batch_size: 12
   max_epochs: 60
   patience: 10

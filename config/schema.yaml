@@ -80,14 +80,38 @@ properties:
     additionalProperties: false
     properties:
       silence_phone: {type: string, default: pau}
+      alignment_check_clips:
+        type: integer
+        minimum: 1
+        default: 20
+        description: "Default corpus only: clips on which the forced aligner is checked."
   aam:
     type: object
     additionalProperties: false
     properties:
       n_shape: {type: integer, minimum: 1, default: 8}
       n_appearance: {type: integer, minimum: 1, default: 8}
-      max_iters: {type: integer, minimum: 1, default: 20}
-      fail_threshold: {type: number, exclusiveMinimum: 0, default: 0.25}
+      scales:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 1}
+        minItems: 1
+        default: [0.5, 1.0]
+        description: Pyramid scales of the AAM, ascending, ending with 1.0.
+      max_iters:
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 1
+        default: [20, 12]
+        description: Lucas-Kanade iterations per scale.
+      fail_threshold:
+        type: [number, "null"]
+        default: null
+        description: Fit error above which a frame is lost; null = the threshold learned at build.
+      true_code_clips:
+        type: string
+        enum: [test, all]
+        default: test
+        description: Default corpus only, clips whose codes are also computed from true landmarks.
       max_training_frames: {type: integer, minimum: 2, default: 5400}
       export_frames: {type: integer, minimum: 0, default: 5400}
       seed: {type: integer, minimum: 0, default: 0}
@@ -121,6 +145,7 @@ properties:
         items: {type: number, exclusiveMinimum: 0}
         minItems: 1
       select_lr: {type: boolean, default: true}
+      lr_probe_epochs: {type: integer, minimum: 1, default: 8}
       batch_size: {type: integer, minimum: 1, default: 12}
       max_epochs: {type: integer, minimum: 1, default: 60}
       patience: {type: integer, minimum: 1, default: 10}
@@ -146,9 +171,11 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      methods:
-        type: array
-        items: {type: string, enum: [original, proposed, phonetic]}
+      network:
+        type: string
+        enum: [FBF, BFF, BBF]
+        default: BBF
+        description: "Layout whose predictions are rendered (the paper: the best, BBF)."
       seed: {type: integer, minimum: 0, default: 0}
   questionnaire:
     type: object

@@ -108,3 +108,70 @@ def mouth_opening(points: np.ndarray) -> np.ndarray:
     upper = points[..., [61, 62, 63], 1]
     lower = points[..., [67, 66, 65], 1]
     return np.mean(lower - upper, axis=-1)
+
+
+def annotation_path(folder: str | os.PathLike, speaker: str, clip: str, frame: int) -> Path:
+    """Path of the annotation of 0-based ``frame`` of ``clip``: ``<spk>/<clip>/<frame:05d>.pts``."""
+    return Path(folder) / speaker / clip / f"{frame:05d}.pts"
+
+
+def ingest_annotations(
+    folder: str | os.PathLike,
+    speaker: str,
+    clips: dict[str, tuple[int, int, int]],
+) -> tuple[list[tuple[str, int]], np.ndarray]:
+    """Read and validate every annotation under ``<folder>/<speaker>/<clip>/<frame>.pts``.
+
+    Parameters
+    ----------
+    folder : the annotations root (SAVEE-layout corpora: ``<root>/Landmarks``).
+    speaker : speaker id.
+    clips : clip id -> ``(n_frames, height, width)`` of the clips that may be annotated.
+
+    Returns
+    -------
+    keys : ``(clip, frame)`` of each annotation, sorted.
+    shapes : ``(n, 68, 2)`` float32, 0-based ``(x, y)`` pixels.
+
+    Each file is checked (68 finite points inside the frame, a known clip, a frame
+    that exists); the first bad file raises :class:`InputError` naming it.
+    """
+    base = Path(folder) / speaker
+    if not base.is_dir():
+        raise InputError(f"{base}: annotation folder not found")
+    keys, shapes = [], []
+    for clip_dir in sorted(p for p in base.iterdir() if p.is_dir()):
+        for path in sorted(clip_dir.glob("*.pts")):
+            if clip_dir.name not in clips:
+                raise InputError(f"{path}: unknown clip {clip_dir.name!r}")
+            try:
+                frame = int(path.stem)
+            except ValueError:
+                raise InputError(
+                    f"{path}: file name must be the frame index, e.g. 00042.pts"
+                ) from None
+            n_frames, height, width = clips[clip_dir.name]
+            if not 0 <= frame < n_frames:
+                raise InputError(
+                    f"{path}: frame {frame} does not exist (clip has {n_frames} frames)"
+                )
+            shapes.append(validate_shape(read_pts(path), (height, width), where=str(path)))
+            keys.append((clip_dir.name, frame))
+    if not keys:
+        raise InputError(f"{base}: no .pts annotations found")
+    return keys, np.asarray(shapes, dtype=np.float32)
+
+
+def select_frames_to_annotate(
+    clip_frames: dict[str, int], n: int, seed: int
+) -> list[tuple[str, int]]:
+    """A seeded random choice of ``n`` distinct ``(clip, frame)`` pairs (paper: 5,400 frames).
+
+    ``clip_frames`` maps each training clip to its frame count. Sorted by clip and frame.
+    """
+    pool = [(c, f) for c in sorted(clip_frames) for f in range(clip_frames[c])]
+    if n > len(pool):
+        raise InputError(f"cannot choose {n} frames to annotate from {len(pool)} training frames")
+    rng = np.random.default_rng(seed)
+    chosen = rng.choice(len(pool), size=n, replace=False)
+    return sorted(pool[i] for i in chosen)

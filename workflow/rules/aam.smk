@@ -1,1 +1,107 @@
-# stage: aam (being built)
+# Paper 3.2: the active appearance model (menpofit HolisticAAM, 8 shape + 8 appearance
+# components) built on the annotated training frames; every frame encoded to a 16-dim code.
+AAM = config["aam"]
+
+
+rule build_aam:
+    input:
+        annotations=f"{RESULTS}/landmarks/annotations.npz",
+        frames=frames_of(TRAIN_CLIPS),
+    output:
+        model=f"{RESULTS}/aam/model.pkl",
+        variance=report(
+            f"{RESULTS}/aam/variance.tsv",
+            caption="../report/aam_variance.rst",
+            category="2. Facial codes (AAM)",
+        ),
+        modes=report(
+            f"{RESULTS}/aam/modes.png",
+            caption="../report/aam_modes.rst",
+            category="2. Facial codes (AAM)",
+        ),
+    log:
+        f"{LOGS}/build_aam.log",
+    benchmark:
+        f"{BENCH}/build_aam.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=8000,
+        runtime=60,
+    params:
+        aam=AAM,
+    script:
+        "../scripts/build_aam.py"
+
+
+rule encode_clip:
+    input:
+        model=f"{RESULTS}/aam/model.pkl",
+        frames=f"{RESULTS}/frames/{{clip}}.npz",
+    output:
+        f"{RESULTS}/codes/{{clip}}.npz",
+    log:
+        f"{LOGS}/encode_clip/{{clip}}.log",
+    benchmark:
+        f"{BENCH}/encode_clip/{{clip}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=20,
+    params:
+        aam=AAM,
+    script:
+        "../scripts/encode_clip.py"
+
+
+def truth_inputs(wildcards):
+    if not SYNTHETIC:
+        return {}
+    clips = TEST_CLIPS if AAM["true_code_clips"] == "test" else CLIPS
+    return {
+        "truth": expand(f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz", clip=CLIPS),
+        "truth_frames": frames_of(clips),
+    }
+
+
+rule aam_summary:
+    input:
+        unpack(truth_inputs),
+        model=f"{RESULTS}/aam/model.pkl",
+        codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS),
+        example=frames_of(TEST_CLIPS[:1]),
+    output:
+        failures=report(
+            f"{RESULTS}/aam/failures.tsv",
+            caption="../report/aam_failures.rst",
+            category="2. Facial codes (AAM)",
+        ),
+        accuracy=report(
+            f"{RESULTS}/aam/accuracy.tsv",
+            caption="../report/aam_accuracy.rst",
+            category="2. Facial codes (AAM)",
+        ),
+        reconstruction=report(
+            f"{RESULTS}/aam/reconstruction.png",
+            caption="../report/aam_reconstruction.rst",
+            category="2. Facial codes (AAM)",
+        ),
+        true_codes=f"{RESULTS}/aam/true_codes.npz" if SYNTHETIC else [],
+    log:
+        f"{LOGS}/aam_summary.log",
+    benchmark:
+        f"{BENCH}/aam_summary.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    script:
+        "../scripts/aam_summary.py"
+
+
+AAM_TARGETS = [f"{RESULTS}/aam/failures.tsv"]

@@ -2,20 +2,18 @@
 # manifest with the 108/6/6 split, and each clip split into paired audio and image frames.
 
 if SYNTHETIC:
+    STAGE = f"{RESULTS}/generated"
 
+    # The generator writes each clip as a SAVEE tree of its own under STAGE/<clip>; the two
+    # rules below hard-link its files into the corpus root under SAVEE's names. (A rule's
+    # outputs share one wildcard, and SAVEE names the video a1.avi but the audio a01.wav.)
     rule generate_clip:
         output:
-            video=f"{ROOT}/AudioVisualClip/{SPK}/{{clip}}.avi",
-            audio=f"{RESULTS}/generated/{{clip}}/audio.wav",
-            labels=f"{RESULTS}/generated/{{clip}}/labels.lab",
-            truth=f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz",
-            annotations=directory(f"{ROOT}/Landmarks/{SPK}/{{clip}}"),
+            directory(f"{STAGE}/{{clip}}"),
         log:
             f"{LOGS}/generate_clip/{{clip}}.log",
         benchmark:
             f"{BENCH}/generate_clip/{{clip}}.tsv"
-        group:
-            "corpus"
         conda:
             ENV
         threads: 1
@@ -24,34 +22,58 @@ if SYNTHETIC:
             runtime=10,
         params:
             synthetic=config["synthetic"],
+            split=config["split"],
             speaker=SPK,
-            split=lambda wc: SPLIT[wc.clip],
-            all_clips=CLIPS,
         script:
             "../scripts/generate_clip.py"
 
-    # SAVEE names the audio with two-digit numbers (a01.wav) and the video with one (a1.avi);
-    # a rule's outputs share one wildcard, so the generator writes the audio and labels beside
-    # the clip and this rule hard-links them under their SAVEE names.
-    rule savee_audio_names:
+    rule place_clip:
         input:
-            audio=lambda wc: f"{RESULTS}/generated/{clip_of_stem(wc.stem)}/audio.wav",
-            labels=lambda wc: f"{RESULTS}/generated/{clip_of_stem(wc.stem)}/labels.lab",
+            f"{STAGE}/{{clip}}",
         output:
-            audio=f"{ROOT}/AudioData/{SPK}/{{stem}}.wav",
-            labels=f"{ROOT}/{CORPUS['phone_labels']}/{SPK}/{{stem}}.lab",
+            video=f"{ROOT}/AudioVisualClip/{SPK}/{{clip}}.avi",
+            truth=f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz",
+            annotations=directory(f"{ROOT}/Landmarks/{SPK}/{{clip}}"),
         log:
-            f"{LOGS}/savee_audio_names/{{stem}}.log",
+            f"{LOGS}/place_clip/{{clip}}.log",
         benchmark:
-            f"{BENCH}/savee_audio_names/{{stem}}.tsv"
-        group:
-            "corpus"
+            f"{BENCH}/place_clip/{{clip}}.tsv"
         conda:
             ENV
         threads: 1
         resources:
             mem_mb=100,
             runtime=1,
+        params:
+            sources=lambda wc: [
+                f"AudioVisualClip/{SPK}/{wc.clip}.avi",
+                f"GroundTruth/{SPK}/{wc.clip}.npz",
+                f"Landmarks/{SPK}/{wc.clip}",
+            ],
+        script:
+            "../scripts/link_files.py"
+
+    rule place_audio:
+        input:
+            lambda wc: f"{STAGE}/{clip_of_stem(wc.stem)}",
+        output:
+            audio=f"{ROOT}/AudioData/{SPK}/{{stem}}.wav",
+            labels=f"{ROOT}/{CORPUS['phone_labels']}/{SPK}/{{stem}}.lab",
+        log:
+            f"{LOGS}/place_audio/{{stem}}.log",
+        benchmark:
+            f"{BENCH}/place_audio/{{stem}}.tsv"
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=100,
+            runtime=1,
+        params:
+            sources=lambda wc: [
+                f"AudioData/{SPK}/{wc.stem}.wav",
+                f"PhoneLabels/{SPK}/{wc.stem}.lab",
+            ],
         script:
             "../scripts/link_files.py"
 
@@ -70,7 +92,9 @@ if SYNTHETIC:
             runtime=5,
         params:
             synthetic=config["synthetic"],
+            split=config["split"],
             speaker=SPK,
+            root=ROOT,
         script:
             "../scripts/write_transcripts.py"
 
@@ -108,8 +132,6 @@ rule split_frames:
         f"{LOGS}/split_frames/{{clip}}.log",
     benchmark:
         f"{BENCH}/split_frames/{{clip}}.tsv"
-    group:
-        "per_clip"
     conda:
         ENV
     threads: 1

@@ -1,1 +1,158 @@
-# stage: features (being built)
+# Paper 3.1 and 4.1.2: the two inputs of the networks, one row per video frame. Acoustic:
+# (c; e; dc; de; d2c; d2e; z), 40 dims. Phonetic: triphone + position + emotion, 3I+3+J dims.
+
+
+def label_path(clip):
+    """The clip's phone labels: the corpus's own (HTK .lab or TextGrid), else forced alignment."""
+    stem = audio_stem(clip)
+    base = Path(ROOT) / CORPUS["phone_labels"] / SPK
+    if SYNTHETIC:
+        return str(base / f"{stem}.lab")
+    for ext in (".lab", ".TextGrid"):
+        if (base / f"{stem}{ext}").is_file():
+            return str(base / f"{stem}{ext}")
+    return f"{RESULTS}/labels/{clip}.lab"
+
+
+rule acoustic_features:
+    input:
+        f"{RESULTS}/frames/{{clip}}.npz",
+    output:
+        f"{RESULTS}/features/acoustic/{{clip}}.npy",
+    log:
+        f"{LOGS}/acoustic_features/{{clip}}.log",
+    benchmark:
+        f"{BENCH}/acoustic_features/{{clip}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        acoustic=config["acoustic"],
+        window_s=config["frames"]["window_s"],
+    script:
+        "../scripts/acoustic_features.py"
+
+
+rule align_phones:
+    input:
+        unpack(clip_media),
+        transcripts=CORPUS["transcripts"] or [],
+    output:
+        f"{RESULTS}/labels/{{clip}}.lab",
+    log:
+        f"{LOGS}/align_phones/{{clip}}.log",
+    benchmark:
+        f"{BENCH}/align_phones/{{clip}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/align_phones.py"
+
+
+rule phone_set:
+    input:
+        labels=[label_path(c) for c in CLIPS],
+    output:
+        report(
+            f"{RESULTS}/features/phones.txt",
+            caption="../report/phones.rst",
+            category="3. Input features",
+        ),
+    log:
+        f"{LOGS}/phone_set.log",
+    benchmark:
+        f"{BENCH}/phone_set.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/phone_set.py"
+
+
+rule phonetic_features:
+    input:
+        frames=f"{RESULTS}/frames/{{clip}}.npz",
+        labels=lambda wc: label_path(wc.clip),
+        phones=f"{RESULTS}/features/phones.txt",
+    output:
+        f"{RESULTS}/features/phonetic/{{clip}}.npy",
+    log:
+        f"{LOGS}/phonetic_features/{{clip}}.log",
+    benchmark:
+        f"{BENCH}/phonetic_features/{{clip}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    params:
+        edge_phone=config["phonetic"]["silence_phone"],
+    script:
+        "../scripts/phonetic_features.py"
+
+
+rule feature_stats:
+    input:
+        expand(f"{RESULTS}/features/{{{{inp}}}}/{{clip}}.npy", clip=TRAIN_CLIPS),
+    output:
+        f"{RESULTS}/features/{{inp}}_stats.npz",
+    log:
+        f"{LOGS}/feature_stats/{{inp}}.log",
+    benchmark:
+        f"{BENCH}/feature_stats/{{inp}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/feature_stats.py"
+
+
+rule alignment_check:
+    input:
+        audio=[
+            audio_path(c)
+            for c in sorted(CLIPS)[: config["phonetic"]["alignment_check_clips"]]
+        ],
+        transcripts=f"{ROOT}/transcripts.tsv",
+    output:
+        report(
+            f"{RESULTS}/features/alignment_check.tsv",
+            caption="../report/alignment_check.rst",
+            category="3. Input features",
+        ),
+    log:
+        f"{LOGS}/alignment_check.log",
+    benchmark:
+        f"{BENCH}/alignment_check.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    params:
+        labels=f"{ROOT}/{CORPUS['phone_labels']}/{SPK}",
+    script:
+        "../scripts/alignment_check.py"
+
+
+FEATURE_TARGETS = expand(
+    f"{RESULTS}/features/{{inp}}/{{clip}}.npy", inp=INPUTS, clip=CLIPS
+)
+FEATURE_TARGETS += expand(f"{RESULTS}/features/{{inp}}_stats.npz", inp=INPUTS)
+if SYNTHETIC:
+    FEATURE_TARGETS.append(f"{RESULTS}/features/alignment_check.tsv")

@@ -1,1 +1,2 @@
-# stage: report (being built)
+# Report assembly: `snakemake --report report.html` gathers every output marked report().
+REPORT_TARGETS = []

@@ -1,1 +1,94 @@
-# stage: train (being built)
+# Paper 2.2 and 4.2: FBF, BFF and BBF on each input, whole clips as sequences, masked MSE,
+# RMSprop, early stopping on the validation clips; plus the causal network for streaming.
+TRAIN = config["train"]
+GPU = 1 if TRAIN["device"] == "cuda" else 0
+
+
+def network_width(wildcards):
+    if wildcards.arch in TRAIN["widths"][wildcards.inp]:
+        return TRAIN["widths"][wildcards.inp][wildcards.arch]
+    return TRAIN["causal"]["width"]
+
+
+def training_data(wildcards):
+    clips = TRAIN_CLIPS + VAL_CLIPS + TEST_CLIPS
+    return {
+        "features": expand(
+            f"{RESULTS}/features/{wildcards.inp}/{{clip}}.npy", clip=clips
+        ),
+        "codes": expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
+        "stats": f"{RESULTS}/features/{wildcards.inp}_stats.npz",
+    }
+
+
+rule select_lr:
+    input:
+        unpack(training_data),
+    output:
+        table=f"{RESULTS}/train/lr_{{inp}}.tsv",
+        curves=report(
+            f"{RESULTS}/train/lr_{{inp}}.png",
+            caption="../report/select_lr.rst",
+            category="4. Training",
+            subcategory="Learning rate",
+        ),
+    log:
+        f"{LOGS}/select_lr/{{inp}}.log",
+    benchmark:
+        f"{BENCH}/select_lr/{{inp}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=60,
+        gpu=GPU,
+    params:
+        train=TRAIN,
+        split=SPLIT,
+        arch=lambda wc: ARCHS[-1],
+        width=lambda wc: TRAIN["widths"][wc.inp][ARCHS[-1]],
+    script:
+        "../scripts/select_lr.py"
+
+
+rule train_network:
+    input:
+        unpack(training_data),
+        lr=lambda wc: f"{RESULTS}/train/lr_{wc.inp}.tsv" if TRAIN["select_lr"] else [],
+    output:
+        model=f"{RESULTS}/train/{{inp}}_{{arch}}_s{{seed}}.pt",
+        history=f"{RESULTS}/train/{{inp}}_{{arch}}_s{{seed}}_history.tsv",
+        predictions=f"{RESULTS}/predictions/{{inp}}_{{arch}}_s{{seed}}.npz",
+        curve=report(
+            f"{RESULTS}/train/{{inp}}_{{arch}}_s{{seed}}_loss.png",
+            caption="../report/loss.rst",
+            category="4. Training",
+            subcategory="{inp}",
+            labels={"input": "{inp}", "network": "{arch}", "seed": "{seed}"},
+        ),
+    log:
+        f"{LOGS}/train_network/{{inp}}_{{arch}}_s{{seed}}.log",
+    benchmark:
+        f"{BENCH}/train_network/{{inp}}_{{arch}}_s{{seed}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=120,
+        gpu=GPU,
+    params:
+        train=TRAIN,
+        split=SPLIT,
+        width=network_width,
+    script:
+        "../scripts/train_network.py"
+
+
+NETWORKS = expand("{inp}_{arch}_s{seed}", inp=INPUTS, arch=ARCHS, seed=SEEDS)
+if TRAIN["causal"]["enabled"]:
+    NETWORKS += expand(
+        "acoustic_{arch}_s{seed}", arch=TRAIN["causal"]["arch"], seed=SEEDS[0]
+    )
+TRAIN_TARGETS = expand(f"{RESULTS}/train/{{net}}.pt", net=NETWORKS)

@@ -1,15 +1,19 @@
-"""One clip of the embedded default speaker, in SAVEE's layout (talkinghead.synthetic)."""
+"""One clip of the embedded default speaker, as a SAVEE tree of its own (talkinghead.synthetic)."""
 
 from talkinghead import synthetic
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
-    syn = snakemake.params.synthetic
-    summary = synthetic.generate_clip_files(
-        clip_id=snakemake.wildcards.clip,
-        outputs=dict(snakemake.output),
-        config=syn,
-        speaker=snakemake.params.speaker,
-        is_training=snakemake.params.split == "train",
+    syn, split = snakemake.params.synthetic, snakemake.params.split
+    plan = synthetic.plan_from_config(syn, split, snakemake.params.speaker)
+    entry = next(p for p in plan if p.clip_id == snakemake.wildcards.clip)
+    summary = synthetic.generate_clip(
+        snakemake.output[0],
+        entry,
+        fps=syn["fps"],
+        size=(syn["width"], syn["height"]),
+        sr=syn["sample_rate"],
+        annotate_frames=syn["annotated_frames_per_clip"],
+        annotator_noise_px=syn["annotator_noise_px"],
     )
-    log.info("%s: %s", snakemake.wildcards.clip, summary)
+    log.info("%s", summary)

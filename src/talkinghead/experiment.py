@@ -1,0 +1,163 @@
+"""The paper's experiment over stored features and codes (4.1-4.3): data, training, predictions.
+
+The workflow stores one ``.npy`` of input features (frames x dims) and one ``.npz`` of facial
+codes (key ``codes``, frames x 16) per clip. This module pairs them by clip and split,
+standardises with training statistics, trains one network, and predicts the held-out clips.
+A clip excluded from an input (an empty feature file: no phone labels) is left out by name.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from talkinghead.errors import InputError
+from talkinghead.training import NormStats, TrainConfig, fit_stats
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SplitData:
+    """Inputs and codes of the clips of one split, in clip order."""
+
+    clips: list[str]
+    inputs: list[np.ndarray]  # (frames, n_in) each
+    codes: list[np.ndarray]  # (frames, 16) each
+
+
+def clip_of(path: str | os.PathLike) -> str:
+    return Path(path).name.split(".")[0]
+
+
+def load_codes(path: str | os.PathLike) -> np.ndarray:
+    """The ``(frames, 16)`` facial codes stored for a clip."""
+    with np.load(path) as data:
+        return np.asarray(data["codes"], dtype=np.float64)
+
+
+def load_split_data(
+    feature_paths: Sequence[str], code_paths: Sequence[str], split: dict[str, str]
+) -> dict[str, SplitData]:
+    """Pair features and codes by clip and group them by split (``train``/``val``/``test``)."""
+    codes = {clip_of(p): p for p in code_paths}
+    out = {name: SplitData([], [], []) for name in ("train", "val", "test")}
+    for path in feature_paths:
+        clip = clip_of(path)
+        x = np.load(path)
+        if len(x) == 0:
+            log.warning("%s: no input features (excluded from this input)", clip)
+            continue
+        y = load_codes(codes[clip])
+        if len(x) != len(y):
+            raise InputError(f"{path}: {len(x)} feature frames but {len(y)} code frames")
+        part = out[split[clip]]
+        part.clips.append(clip)
+        part.inputs.append(np.asarray(x, dtype=np.float64))
+        part.codes.append(y)
+    for name, part in out.items():
+        if not part.clips and name != "test":
+            raise InputError(f"no {name} clips with features and codes")
+    return out
+
+
+def load_stats(path: str | os.PathLike) -> NormStats:
+    """Normalisation statistics stored by the feature_stats rule."""
+    with np.load(path) as data:
+        return NormStats(np.asarray(data["mean"]), np.asarray(data["std"]))
+
+
+def train_config(settings: dict, inp: str, lr: float, seed: int, threads: int) -> TrainConfig:
+    """A :class:`TrainConfig` from the workflow's ``train`` section."""
+    return TrainConfig(
+        lr=float(lr),
+        max_epochs=int(settings["max_epochs"]),
+        patience=int(settings["patience"]),
+        batch_size=int(settings["batch_size"]),
+        seed=int(seed),
+        threads=int(threads),
+        device=settings["device"],
+    )
+
+
+def standardised(data: SplitData, x_stats: NormStats, y_stats: NormStats):
+    return [x_stats.apply(x) for x in data.inputs], [y_stats.apply(y) for y in data.codes]
+
+
+def code_stats(train: SplitData) -> NormStats:
+    """Facial-code statistics of the training clips (paper: predictions mapped back with them)."""
+    return fit_stats(train.codes)
+
+
+def chosen_learning_rate(settings: dict, inp: str, lr_table: str | None) -> float:
+    """The rate chosen on the validation split (``lr_<inp>.tsv``), else the paper's."""
+    if lr_table:
+        import pandas as pd
+
+        table = pd.read_csv(lr_table, sep="\t")
+        return float(table.loc[table["chosen"].astype(bool), "lr"].iloc[0])
+    return float(settings["learning_rate"][inp])
+
+
+def predict_clips(model, parts: Sequence[SplitData], x_stats: NormStats, y_stats: NormStats):
+    """Predicted codes in original units for every clip of ``parts``: clip -> (frames, 16)."""
+    from talkinghead.training import predict
+
+    clips = [c for part in parts for c in part.clips]
+    inputs = [x_stats.apply(x) for part in parts for x in part.inputs]
+    outputs = predict(model, inputs)
+    return {c: y_stats.invert(y) for c, y in zip(clips, outputs, strict=True)}
+
+
+def annotated_training_frames(
+    annotations: str | os.PathLike, frame_paths: Sequence[str], max_frames: int, seed: int
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """The annotated frames of the training clips (``frame_paths``) with their shapes.
+
+    At most ``max_frames`` (a seeded random choice) are returned; annotations of other clips
+    (validation, test) are never used. Returns RGB frames and ``(n, 68, 2)`` shapes.
+    """
+    with np.load(annotations) as data:
+        clips, frames, shapes = data["clips"], data["frames"], data["shapes"]
+    paths = {clip_of(p): p for p in frame_paths}
+    keep = np.flatnonzero(np.isin(clips, list(paths)))
+    if len(keep) == 0:
+        raise InputError(f"{annotations}: no annotated frame belongs to a training clip")
+    if len(keep) > max_frames:
+        keep = np.sort(np.random.default_rng(seed).choice(keep, size=max_frames, replace=False))
+    images = []
+    for clip in sorted(set(clips[keep])):
+        rows = keep[clips[keep] == clip]
+        with np.load(paths[clip]) as data:
+            video = data["images"]
+            images += [(int(i), video[frames[i]]) for i in rows]
+    images.sort(key=lambda item: item[0])
+    return [im for _, im in images], shapes[[i for i, _ in images]]
+
+
+def failure_table(status_by_clip: dict[str, Sequence[str]]):
+    """Every frame the encoder did not fit, with its reason: columns ``clip, frame, status``."""
+    import pandas as pd
+
+    rows = [
+        {"clip": clip, "frame": i, "status": s}
+        for clip, status in status_by_clip.items()
+        for i, s in enumerate(status)
+        if s.startswith("failed")
+    ]
+    return pd.DataFrame(rows, columns=["clip", "frame", "status"])
+
+
+def landmark_errors(fitted: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Mean point-to-point error per frame over the true inter-ocular distance, ``(F,)``."""
+    from talkinghead.landmarks import interocular_distance
+
+    fitted, truth = np.asarray(fitted, float), np.asarray(truth, float)
+    if fitted.shape != truth.shape:
+        raise InputError(f"landmark_errors: shapes {fitted.shape} and {truth.shape} differ")
+    return np.linalg.norm(fitted - truth, axis=-1).mean(axis=-1) / interocular_distance(truth)

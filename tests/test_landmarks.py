@@ -1,0 +1,89 @@
+"""Landmark ingest: .pts round trip and validation of every way a file can be wrong."""
+
+import numpy as np
+import pytest
+
+from talkinghead import landmarks as lm
+from talkinghead.errors import InputError
+
+
+def face(offset=0.0):
+    rng = np.random.default_rng(0)
+    return rng.uniform(20, 40, size=(68, 2)) + offset
+
+
+def test_pts_round_trip_is_one_based_on_disk(tmp_path):
+    pts = face()
+    path = tmp_path / "a.pts"
+    lm.write_pts(path, pts)
+    body = path.read_text().splitlines()
+    assert body[:3] == ["version: 1", "n_points: 68", "{"]
+    assert float(body[3].split()[0]) == pytest.approx(pts[0, 0] + 1, abs=1e-3)
+    np.testing.assert_allclose(lm.read_pts(path), pts, atol=1e-3)
+
+
+def test_pts_matches_menpo_importer(tmp_path):
+    import menpo.io as mio
+
+    pts = face()
+    path = tmp_path / "b.pts"
+    lm.write_pts(path, pts)
+    menpo_points = mio.import_landmark_file(path)["PTS"].points  # (y, x), 0-based
+    np.testing.assert_allclose(menpo_points[:, ::-1], pts, atol=1e-3)
+
+
+def make_tree(tmp_path, files):
+    for (clip, frame), pts in files.items():
+        lm.write_pts(lm.annotation_path(tmp_path / "Landmarks", "DC", clip, frame), pts)
+    return tmp_path / "Landmarks"
+
+
+def test_ingest_reads_and_validates(tmp_path):
+    folder = make_tree(tmp_path, {("a1", 3): face(), ("a1", 0): face(1), ("n2", 5): face(2)})
+    keys, shapes = lm.ingest_annotations(folder, "DC", {"a1": (10, 60, 80), "n2": (6, 60, 80)})
+    assert keys == [("a1", 0), ("a1", 3), ("n2", 5)]
+    assert shapes.shape == (3, 68, 2)
+    np.testing.assert_allclose(shapes[2], face(2), atol=1e-3)
+
+
+@pytest.mark.parametrize(
+    "pts, clips, message",
+    [
+        (face()[:60], {"a1": (10, 60, 80)}, "expected 68 points, got 60"),
+        (np.where(np.arange(68)[:, None] == 7, np.nan, face()), {"a1": (10, 60, 80)}, "NaN"),
+        (face(50), {"a1": (10, 60, 80)}, "outside the 80x60 frame"),
+        (face(), {"h1": (10, 60, 80)}, "unknown clip 'a1'"),
+        (face(), {"a1": (3, 60, 80)}, "frame 3 does not exist"),
+    ],
+)
+def test_ingest_rejects_bad_files_by_name(tmp_path, pts, clips, message):
+    folder = make_tree(tmp_path, {("a1", 3): pts})
+    with pytest.raises(InputError, match=message) as err:
+        lm.ingest_annotations(folder, "DC", clips)
+    assert "00003.pts" in str(err.value)
+
+
+def test_corrupt_pts_file(tmp_path):
+    path = tmp_path / "Landmarks" / "DC" / "a1" / "00000.pts"
+    path.parent.mkdir(parents=True)
+    path.write_text("version: 1\nn_points: 68\n{\n1 2\nthree 4\n}\n")
+    with pytest.raises(InputError, match="00000.pts: not a .pts file"):
+        lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
+
+
+def test_selection_is_seeded_and_distinct():
+    clips = {"a1": 100, "b2": 50}
+    chosen = lm.select_frames_to_annotate(clips, 40, seed=3)
+    assert len(set(chosen)) == 40 and chosen == lm.select_frames_to_annotate(clips, 40, seed=3)
+    assert all(0 <= f < clips[c] for c, f in chosen)
+    with pytest.raises(InputError, match="cannot choose 200"):
+        lm.select_frames_to_annotate(clips, 200, seed=0)
+
+
+def test_mouth_opening_and_interocular():
+    pts = face()
+    pts[36], pts[45] = (10, 20), (40, 20)
+    assert lm.interocular_distance(pts) == pytest.approx(30)
+    pts[[61, 62, 63], 1] = 50
+    pts[[67, 66, 65], 1] = 56
+    assert lm.mouth_opening(pts) == pytest.approx(6)

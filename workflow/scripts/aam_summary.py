@@ -1,0 +1,69 @@
+"""Lost frames, fit accuracy against the true landmarks (default corpus) and reconstruction."""
+
+import numpy as np
+import pandas as pd
+
+from talkinghead import aam
+from talkinghead import evaluation as ev
+from talkinghead import experiment as ex
+from talkinghead.runlog import rule_log
+
+with rule_log(snakemake) as log:
+    model = aam.load_model(snakemake.input.model)
+    fits = {ex.clip_of(p): dict(np.load(p)) for p in snakemake.input.codes}
+    failures = ex.failure_table({c: list(f["status"]) for c, f in fits.items()})
+    failures.to_csv(snakemake.output.failures, sep="\t", index=False)
+    n_frames = sum(len(f["codes"]) for f in fits.values())
+    rows = [
+        {"metric": "frames encoded", "value": n_frames},
+        {"metric": "frames failed", "value": len(failures)},
+        {
+            "metric": "frames re-initialised",
+            "value": sum(int(np.sum(f["status"] == "reinitialised")) for f in fits.values()),
+        },
+    ]
+    example = ex.clip_of(snakemake.input.example[0])
+    with np.load(snakemake.input.example[0]) as data:
+        original = data["images"]
+    decoded = aam.decode(model, fits[example]["codes"], placement=fits[example]["poses"])
+    recon = float(np.sqrt(np.mean((decoded.astype(float) - original.astype(float)) ** 2)))
+    rows.append({"metric": f"reconstruction RMSE, clip {example} (grey levels)", "value": recon})
+    if snakemake.output.true_codes:
+        truth = {ex.clip_of(p): np.load(p)["landmarks"] for p in snakemake.input.truth}
+        errors = np.concatenate([ex.landmark_errors(fits[c]["landmarks"], truth[c]) for c in fits])
+        rows += [
+            {
+                "metric": "landmark error median (fraction of inter-ocular distance)",
+                "value": float(np.median(errors)),
+            },
+            {
+                "metric": "landmark error p95 (fraction of inter-ocular distance)",
+                "value": float(np.percentile(errors, 95)),
+            },
+        ]
+        true_codes = {}
+        for path in snakemake.input.truth_frames:
+            clip = ex.clip_of(path)
+            with np.load(path) as data:
+                true_codes[clip] = aam.codes_from_landmarks(model, truth[clip], data["images"])
+        np.savez(snakemake.output.true_codes, **true_codes)
+        corr = [
+            np.corrcoef(true_codes[c][:, d], fits[c]["codes"][:, d])[0, 1]
+            for c in true_codes
+            for d in range(true_codes[c].shape[1])
+        ]
+        rows.append(
+            {
+                "metric": "correlation over time, fitted vs true-landmark codes (mean)",
+                "value": float(np.nanmean(corr)),
+            }
+        )
+    table = pd.DataFrame(rows)
+    table.to_csv(snakemake.output.accuracy, sep="\t", index=False)
+    fig = ev.plot_frame_strip(
+        {"original": original, "AAM encode+decode": decoded},
+        step=20,
+        title=f"clip {example}: frames and their facial codes decoded",
+    )
+    fig.savefig(snakemake.output.reconstruction, dpi=110)
+    log.info("\n%s", table.to_string(index=False))

@@ -1,0 +1,28 @@
+"""Encode every frame of a clip to its 16-dim facial code (paper 3.2), flagging lost frames."""
+
+import os
+
+import numpy as np
+
+from talkinghead import aam
+from talkinghead.runlog import rule_log
+
+with rule_log(snakemake) as log:
+    settings = snakemake.params.aam
+    model = aam.load_model(snakemake.input.model)
+    with np.load(snakemake.input.frames) as clip:
+        images = clip["images"]
+    result = aam.encode_clip(
+        model, images, max_iters=settings["max_iters"], fail_threshold=settings["fail_threshold"]
+    )
+    tmp = snakemake.output[0] + ".part.npz"
+    np.savez(tmp, **{k: np.asarray(v) for k, v in result.items()})
+    os.replace(tmp, snakemake.output[0])
+    failed = [i for i, s in enumerate(result["status"]) if s.startswith("failed")]
+    log.info(
+        "%s: %d frames, %d failed, %d re-initialised",
+        snakemake.wildcards.clip,
+        len(images),
+        len(failed),
+        sum(s == "reinitialised" for s in result["status"]),
+    )

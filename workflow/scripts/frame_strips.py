@@ -1,0 +1,23 @@
+"""The paper's Figs. 4 and 5: every 20th and every 5th frame; original, proposed, phoneme-based."""
+
+import numpy as np
+
+from talkinghead import aam
+from talkinghead import evaluation as ev
+from talkinghead import experiment as ex
+from talkinghead.runlog import rule_log
+
+with rule_log(snakemake) as log:
+    model = aam.load_model(snakemake.input.model)
+    path = snakemake.input.frames[0]
+    clip = ex.clip_of(path)
+    with np.load(path) as data:
+        original = data["images"]
+    rows = {"original": original}
+    for label, name in (("proposed (BBF)", "proposed"), ("phoneme-based (BBF)", "phoneme")):
+        with np.load(snakemake.input[name]) as data:
+            rows[label] = aam.decode(model, data[clip])
+    for out, step in ((snakemake.output.fig4, 20), (snakemake.output.fig5, 5)):
+        title = f"test clip {clip}: every {step}th frame"
+        ev.plot_frame_strip(rows, step=step, title=title).savefig(out, dpi=110)
+    log.info("strips of clip %s", clip)

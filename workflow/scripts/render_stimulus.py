@@ -1,0 +1,19 @@
+"""One talking head decoded through the AAM, with the clip's speech and silent (paper 4.4)."""
+
+import numpy as np
+
+from talkinghead import aam
+from talkinghead.runlog import rule_log
+from talkinghead.video import write_video
+
+with rule_log(snakemake) as log:
+    clip, method = snakemake.wildcards.clip, snakemake.wildcards.method
+    model = aam.load_model(snakemake.input.model)
+    with np.load(snakemake.input.codes) as data:
+        codes = data["codes"] if method == "original" else data[clip]
+    with np.load(snakemake.input.frames) as data:
+        audio, sr, fps = data["audio"], int(data["sr"]), float(data["fps"])
+    frames = aam.decode(model, codes)
+    write_video(snakemake.output.voice, frames, fps, audio=(audio, sr))
+    write_video(snakemake.output.silent, frames, fps)
+    log.info("%s %s: %d frames at %g fps", clip, method, len(frames), fps)

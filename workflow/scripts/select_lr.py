@@ -1,0 +1,54 @@
+"""Choose the learning rate of an input on the validation split, keeping the evidence."""
+
+import dataclasses
+
+import pandas as pd
+
+from talkinghead import experiment as ex
+from talkinghead.runlog import rule_log
+from talkinghead.training import plot_history, select_learning_rate
+
+with rule_log(snakemake) as log:
+    inp, settings = snakemake.wildcards.inp, snakemake.params.train
+    data = ex.load_split_data(
+        snakemake.input.features, snakemake.input.codes, snakemake.params.split
+    )
+    x_stats, y_stats = ex.load_stats(snakemake.input.stats), ex.code_stats(data["train"])
+    train_x, train_y = ex.standardised(data["train"], x_stats, y_stats)
+    val_x, val_y = ex.standardised(data["val"], x_stats, y_stats)
+    paper_lr = settings["learning_rate"][inp]
+    candidates = sorted({*settings["lr_candidates"], paper_lr}, reverse=True)
+    config = ex.train_config(settings, inp, paper_lr, settings["seeds"][0], snakemake.threads)
+    config = dataclasses.replace(config, max_epochs=settings["lr_probe_epochs"])
+    selection = select_learning_rate(
+        snakemake.params.arch,
+        train_x[0].shape[1],
+        snakemake.params.width,
+        train_x,
+        train_y,
+        val_x,
+        val_y,
+        candidates,
+        config=config,
+        dropout=settings["dropout"],
+        log=log.info,
+    )
+    rows = [
+        {
+            "lr": lr,
+            "paper": lr == paper_lr,
+            "best_val_loss": r.best_val_loss,
+            "best_epoch": r.best_epoch,
+            "diverged": r.diverged,
+            "final_train_loss": r.history[-1]["train_loss"],
+            "chosen": lr == selection.best_lr,
+        }
+        for lr, r in selection.results.items()
+    ]
+    pd.DataFrame(rows).to_csv(snakemake.output.table, sep="\t", index=False)
+    fig = plot_history(
+        {f"lr {lr:g}": r.history for lr, r in selection.results.items()},
+        title=f"{inp} {snakemake.params.arch}: learning rates on the validation split",
+    )
+    fig.savefig(snakemake.output.curves, dpi=110)
+    log.info("%s: chosen lr %g (paper %g)", inp, selection.best_lr, paper_lr)

@@ -1,0 +1,11 @@
+"""The default corpus's transcripts (clip<TAB>text), as a SAVEE user would supply them."""
+
+from talkinghead import synthetic
+from talkinghead.runlog import rule_log
+
+with rule_log(snakemake) as log:
+    plan = synthetic.plan_from_config(
+        snakemake.params.synthetic, snakemake.params.split, snakemake.params.speaker
+    )
+    synthetic.write_transcripts(snakemake.params.root, plan)
+    log.info("%d transcripts", len(plan))
