@@ -97,15 +97,7 @@ F0_MODES = ("raw", "log_interp")
 
 def _names() -> list[str]:
     c = [f"c{j}" for j in range(1, N_CEPS + 1)]
-    return (
-        c
-        + ["e"]
-        + [f"d_{n}" for n in c]
-        + ["d_e"]
-        + [f"dd_{n}" for n in c]
-        + ["dd_e"]
-        + ["f0"]
-    )
+    return c + ["e"] + [f"d_{n}" for n in c] + ["d_e"] + [f"dd_{n}" for n in c] + ["dd_e"] + ["f0"]
 
 
 #: Column names of :func:`acoustic_features` rows: c1..c12 (0-11), e (12), d_c1..d_c12 (13-24),
@@ -164,9 +156,7 @@ def _check_times(frame_times: np.ndarray) -> np.ndarray:
     return t
 
 
-def frame_signal(
-    signal: np.ndarray, sr: int, frame_times: np.ndarray, n_win: int
-) -> np.ndarray:
+def frame_signal(signal: np.ndarray, sr: int, frame_times: np.ndarray, n_win: int) -> np.ndarray:
     """Windows of ``n_win`` samples centred on ``frame_times``, zero-padded: ``(F, n_win)``.
 
     Frame i starts at sample ``floor(t_i * sr - n_win / 2 + 0.5)``.

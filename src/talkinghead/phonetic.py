@@ -23,8 +23,9 @@ Rules (all deterministic):
   ``EMOTION_CODES``: a, d, f, h, n, sa, su).
 
 Label files: HTK ``.lab`` (:func:`read_lab`, :func:`write_lab`) and Praat TextGrid
-(:func:`read_textgrid`). The phone inventory is a sorted list (:func:`phone_set`) stored as a text
-file with one phone per line.
+(:func:`read_textgrid`); :func:`read_labels` picks by suffix and reads a label file without
+labels (the aligner's ``# excluded: <reason>`` marker) as an empty list. The phone inventory
+is a sorted list (:func:`phone_set`) stored as a text file with one phone per line.
 """
 
 from __future__ import annotations
@@ -94,6 +95,24 @@ def read_lab(path: str | os.PathLike) -> list[Label]:
     return _validate_labels(labels, str(path))
 
 
+def read_labels(path: str | os.PathLike, tier: str = "phones") -> list[Label]:
+    """Read phone labels of any supported kind; ``[]`` for a label file with no labels.
+
+    ``.TextGrid`` files go to :func:`read_textgrid` (tier ``tier``), anything else to
+    :func:`read_lab`. A ``.lab`` holding only comment or blank lines (e.g. the aligner's
+    ``# excluded: <reason>`` marker) gives an empty list instead of an error.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".textgrid":
+        return read_textgrid(path, tier=tier)
+    if not path.is_file():
+        raise InputError(f"{path}: label file not found")
+    text = path.read_text(encoding="utf-8", errors="replace")
+    if all(not ln.strip() or ln.lstrip().startswith("#") for ln in text.splitlines()):
+        return []
+    return read_lab(path)
+
+
 def write_lab(path: str | os.PathLike, labels: Sequence[Label]) -> None:
     """Write ``[(start_s, end_s, phone)]`` as an HTK label file (integer 100 ns units)."""
     path = Path(path)
@@ -128,7 +147,9 @@ def read_textgrid(
     text = re.sub(r"\[\d*\]", " ", text)  # "item [1]:", "intervals [3]:"
     tokens: list[str | float] = []
     for m in _TG_TOKEN.finditer(text):
-        tokens.append(m.group(1).replace('""', '"') if m.group(1) is not None else float(m.group(2)))
+        tokens.append(
+            m.group(1).replace('""', '"') if m.group(1) is not None else float(m.group(2))
+        )
     try:
         if tokens[:2] != ["ooTextFile", "TextGrid"]:
             raise InputError(f"{path}: not a Praat TextGrid text file")

@@ -34,7 +34,9 @@ Design (``design.json``; what respondents see, reveals no method or clip)
 "left": "pair_01_L.mp4", "right": "pair_01_R.mp4"}`` (items ii-iv are asked
 together on one screen about one pair of videos with voice). Stimulus numbers are
 assigned in a seeded random order, so neither names nor numbering carry the method
-or the clip. ``design_id`` is a hash of everything else in the design.
+or the clip. ``design_id`` is a hash of the rest of the design *and* of the key,
+so answer files are tied to one key (two studies with the same number of clips
+show respondents identical designs apart from it).
 
 Silent items: every test clip in each compared method *and* in the original
 (``control``; the original talking head, i.e. the codes fitted to the real frames)
@@ -84,9 +86,10 @@ import json
 import math
 import os
 import random
+import re
 import shutil
 from collections.abc import Mapping, Sequence
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
 
@@ -144,8 +147,9 @@ _M32 = 0xFFFFFFFF
 # --------------------------------------------------------------------------- design
 
 
-def _design_hash(design: Mapping) -> str:
-    body = {k: v for k, v in design.items() if k != "design_id"}
+def _design_hash(design: Mapping, key: Mapping) -> str:
+    """Hash of the design and its key (each without ``design_id``): ties answers to a key."""
+    body = [{k: v for k, v in d.items() if k != "design_id"} for d in (design, key)]
     text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -228,17 +232,18 @@ def make_study_design(
         "scale": {"points": SCALE_POINTS, **{k: list(v) for k, v in SCALE_ANCHORS.items()}},
         "items": items,
     }
-    design = {"format": DESIGN_FORMAT, "design_id": _design_hash(design), **design}
     key = {
         "format": KEY_FORMAT,
         "version": FORMAT_VERSION,
-        "design_id": design["design_id"],
         "seed": seed,
         "methods": methods,
         "control": control,
         "stimuli": stimuli,
         "items": key_items,
     }
+    design_id = _design_hash(design, key)
+    design = {"format": DESIGN_FORMAT, "design_id": design_id, **design}
+    key = {"format": KEY_FORMAT, "design_id": design_id, **key}
     return design, key
 
 
@@ -246,8 +251,9 @@ def check_design(design: Mapping, key: Mapping | None = None, where: str = "desi
     """Raise :class:`InputError` unless ``design`` (and ``key``) are well-formed and match."""
     if not isinstance(design, Mapping) or design.get("format") != DESIGN_FORMAT:
         raise InputError(f"{where}: not a questionnaire design (format {DESIGN_FORMAT!r})")
-    if design.get("design_id") != _design_hash(design):
-        raise InputError(f"{where}: design_id does not match its content (edited by hand?)")
+    for field in ("design_id", "items", "emotions", "questions", "scale", "video_dir"):
+        if field not in design:
+            raise InputError(f"{where}: the design has no {field!r}")
     if key is None:
         return
     if not isinstance(key, Mapping) or key.get("format") != KEY_FORMAT:
@@ -257,9 +263,8 @@ def check_design(design: Mapping, key: Mapping | None = None, where: str = "desi
             f"{where}: key is for design {key.get('design_id')!r}, "
             f"the design is {design['design_id']!r}"
         )
-    names = {n for it in design["items"] for n in _item_stimuli(it)}
-    if names != set(key["stimuli"]):
-        raise InputError(f"{where}: key and design name different stimuli")
+    if design["design_id"] != _design_hash(design, key):
+        raise InputError(f"{where}: design_id does not match the design and key (edited?)")
 
 
 def _item_stimuli(item: Mapping) -> list[str]:
@@ -326,14 +331,13 @@ def render_questionnaire(design: Mapping, title: str = "Talking-head questionnai
     design_json = design_json.replace("<", "\\u003c").replace(">", "\\u003e")
     page = _asset("page.html")
     parts = {
-        "{{STYLE}}": _asset("style.css"),
-        "{{SCRIPT}}": _asset("questionnaire.js"),
-        "{{DESIGN_JSON}}": design_json,
-        "{{TITLE}}": html.escape(title),
+        "STYLE": _asset("style.css"),
+        "SCRIPT": _asset("questionnaire.js"),
+        "DESIGN_JSON": design_json,
+        "TITLE": html.escape(title),
     }
-    for marker, text in parts.items():
-        page = page.replace(marker, text)
-    return page
+    # One pass, so that nothing inserted is itself searched for markers.
+    return re.sub(r"\{\{(STYLE|SCRIPT|DESIGN_JSON|TITLE)\}\}", lambda m: parts[m[1]], page)
 
 
 def _write_text_atomic(path: Path, text: str) -> None:
@@ -348,16 +352,17 @@ def write_study(
     design: Mapping,
     key: Mapping,
     key_path: str | os.PathLike,
-    video_files: Mapping[tuple[str, str, bool], str | os.PathLike],
+    video_files: Mapping[tuple[str, str, bool] | str, str | os.PathLike],
     title: str = "Talking-head questionnaire",
 ) -> dict[str, Path]:
     """Write the study folder and the key; return their paths.
 
     ``out_dir`` gets ``index.html``, ``design.json`` and ``videos/<stimulus name>``
-    (copies); ``key_path`` gets ``key.json`` content and must lie outside
-    ``out_dir`` (the folder is what respondents receive). ``video_files`` maps
-    ``(clip, method, voice)`` to a rendered MP4 (``voice=False``: the silent one);
-    see :func:`required_videos`.
+    (copies; other files in ``videos/`` are removed, so the folder holds exactly
+    this study). ``key_path`` gets the key and must lie outside ``out_dir`` (the
+    folder is what respondents receive). ``video_files`` maps ``(clip, method,
+    voice)`` -- ``voice=False``: the silent rendering -- or a stimulus name to an
+    MP4 file; see :func:`required_videos`.
     """
     check_design(design, key)
     out_dir = Path(out_dir)
@@ -368,20 +373,30 @@ def write_study(
             "(respondents would see which method is which)"
         )
     needed = required_videos(key)
-    missing = sorted({v for v in needed.values() if v not in video_files}, key=str)
+    sources: dict[str, Path] = {}
+    missing = []
+    for name, spec in sorted(needed.items()):
+        src = video_files.get(name, video_files.get(spec))
+        if src is None:
+            missing.append(spec)
+        else:
+            sources[name] = Path(src)
     if missing:
         shown = ", ".join(f"{c}/{m}/{'voice' if v else 'silent'}" for c, m, v in missing[:5])
         raise InputError(f"write_study: no video given for {len(missing)} stimuli ({shown})")
-    for spec in sorted(set(needed.values()), key=str):
-        src = Path(video_files[spec])
+    for name, src in sources.items():
         if not src.is_file():
-            raise InputError(f"{src}: video file not found (for {spec[0]}/{spec[1]})")
+            clip, method, _ = needed[name]
+            raise InputError(f"{src}: video file not found (for {clip}/{method})")
     video_dir = out_dir / design["video_dir"]
     video_dir.mkdir(parents=True, exist_ok=True)
-    for name, spec in sorted(needed.items()):
+    for old in video_dir.iterdir():
+        if old.name not in needed and old.is_file():
+            old.unlink()
+    for name, src in sources.items():
         dst = video_dir / name
         tmp = dst.with_name(dst.name + ".tmp")
-        shutil.copyfile(video_files[spec], tmp)
+        shutil.copyfile(src, tmp)
         os.replace(tmp, dst)
     index = out_dir / "index.html"
     _write_text_atomic(index, render_questionnaire(design, title=title))
@@ -399,6 +414,7 @@ def screenshot_page(
     width: int = 1000,
     height: int = 900,
     chromium: str = "/usr/bin/chromium",
+    settle_ms: int = 2500,
 ) -> Path:
     """Save a PNG of the questionnaire page in headless Chromium (needs ``playwright``).
 
@@ -427,11 +443,15 @@ def screenshot_page(
                 page.click("#start-btn")
                 if item_index and not page.evaluate(f"window.thQuestionnaire.goto({item_index})"):
                     raise InputError(f"screenshot_page: no item {item_index} in the questionnaire")
+                # Wait until every video can play through (its first frame shows); a
+                # broken video is shown as it is. Chromium's controls keep a loading
+                # spinner for about two seconds more: ``settle_ms`` waits that out.
                 page.wait_for_function(
                     "Array.from(document.querySelectorAll('video'))"
-                    ".every(v => v.readyState >= 2 || v.error)",
-                    timeout=10_000,
+                    ".every(v => v.readyState >= 4 || v.error)",
+                    timeout=15_000,
                 )
+                page.wait_for_timeout(settle_ms)
             tmp = png_path.with_name(png_path.name + ".tmp.png")
             page.screenshot(path=str(tmp), full_page=True)
             os.replace(tmp, png_path)
@@ -474,7 +494,7 @@ def _parse_time(value) -> datetime:
         raise ValueError("timestamp missing")
     t = datetime.fromisoformat(value)
     if t.tzinfo is None:
-        t = t.replace(tzinfo=timezone.utc)
+        t = t.replace(tzinfo=UTC)
     return t
 
 
@@ -692,7 +712,7 @@ def analyse(answers: pd.DataFrame, key: Mapping, ci_level: float = 0.95) -> dict
 
     - ``emotion`` (item i, Fig. 6): per method (control first) the confusion
       matrix ``confusion[method][true][answered]`` over :data:`EMOTION_CODES`,
-      accuracy, n, and an exact binomial test of accuracy against chance (1/7).
+      accuracy, n, and an exact one-sided binomial test of accuracy against chance (1/7).
     - ``preference`` (item ii): ``per_respondent`` -- respondents who chose the
       proposed method in most of their pairs (ties left out) with an exact
       two-sided binomial test against 1/2 and a Clopper-Pearson interval (the
