@@ -19,7 +19,7 @@ synthetic:
   sample_rate: 44100
   annotated_frames_per_clip: 50
   annotator_noise_px: 0.7
-  max_words: 0
+  sentences: full
 
 split:
   seed: 0

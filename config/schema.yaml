@@ -45,11 +45,11 @@ properties:
       sample_rate: {type: integer, minimum: 8000, default: 44100}
       annotated_frames_per_clip: {type: integer, minimum: 0, default: 50}
       annotator_noise_px: {type: number, minimum: 0, default: 0.7}
-      max_words:
-        type: integer
-        minimum: 0
-        default: 0
-        description: Cap on words per sentence (0 = no cap); the tiny test config uses short clips.
+      sentences:
+        type: string
+        enum: [full, short]
+        default: full
+        description: "full: SAVEE-like sentences of 2-4 s; short: clips of about a second (tests)."
   split:
     type: object
     additionalProperties: false

@@ -18,7 +18,7 @@ synthetic:
   sample_rate: 44100
   annotated_frames_per_clip: 12
   annotator_noise_px: 0.7
-  max_words: 3
+  sentences: short
 split:
   seed: 0
   n_val: 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +59,26 @@ def tiny_savee(tmp_path: Path) -> Path:
     for n in (1, 2, 3, 4):
         write_tiny_clip(root, "DC", f"n{n}", n_frames=14, audio_frames=12)
     return root
+
+
+SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
+
+
+def run_snakemake(workdir: Path, *args: str, configfile: Path | None = None, timeout=1500):
+    """Run the repository's workflow in ``workdir`` (a subprocess, output captured)."""
+    import subprocess
+
+    cmd = [SNAKEMAKE, *args, "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir)]
+    if configfile is not None:
+        cmd += ["--configfile", str(configfile)]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> Path:
+    """The whole DAG on config/tiny.yaml, once per test session; returns the work directory."""
+    work = tmp_path_factory.mktemp("tiny_run")
+    proc = run_snakemake(work, "--cores", "2", configfile=REPO / "config" / "tiny.yaml")
+    (work / "snakemake.out").write_text(proc.stdout + proc.stderr)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-6000:]
+    return work

@@ -1,24 +1,12 @@
 """End to end through the first stage on a tiny SAVEE-layout tree (the real-SAVEE code path)."""
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import yaml
 
 from talkinghead.frames import load_paired
 
-from .conftest import REPO
-
-SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
-
-
-def run_snakemake(workdir: Path, configfile: Path, *targets: str, extra=()):
-    cmd = [SNAKEMAKE, *targets, "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir)]
-    cmd += ["--cores", "2", *extra, "--configfile", str(configfile)]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=workdir)
+from .conftest import REPO, run_snakemake
 
 
 def test_savee_tree_to_paired_frames(tiny_savee, tmp_path):
@@ -30,7 +18,7 @@ def test_savee_tree_to_paired_frames(tiny_savee, tmp_path):
     work = tmp_path / "work"
     work.mkdir()
     frames = [f"results/dc/frames/{c}.npz" for c in ("a1", "n4", "su2")]
-    proc = run_snakemake(work, cfg, "results/dc/manifest.tsv", *frames)
+    proc = run_snakemake(work, "--cores", "2", "results/dc/manifest.tsv", *frames, configfile=cfg)
     assert proc.returncode == 0, proc.stderr[-3000:]
     manifest = pd.read_csv(work / "results/dc/manifest.tsv", sep="\t")
     assert len(manifest) == 16 and manifest["split"].value_counts()["train"] == 12
@@ -48,7 +36,7 @@ def test_bad_config_value_is_named(tiny_savee, tmp_path):
     config["split"]["n_test"] = "six"
     cfg = tmp_path / "bad.yaml"
     cfg.write_text(yaml.safe_dump(config))
-    proc = run_snakemake(tmp_path, cfg, "-n")
+    proc = run_snakemake(tmp_path, "-n", configfile=cfg)
     assert proc.returncode != 0
     assert "'six' is not of type 'integer'" in proc.stderr + proc.stdout
 
@@ -58,6 +46,6 @@ def test_missing_corpus_root_is_named(tmp_path):
     config["corpus"].update(root=str(tmp_path / "no_such_savee"))
     cfg = tmp_path / "missing.yaml"
     cfg.write_text(yaml.safe_dump(config))
-    proc = run_snakemake(tmp_path, cfg, "-n")
+    proc = run_snakemake(tmp_path, "-n", configfile=cfg)
     assert proc.returncode != 0
     assert "corpus root not found" in proc.stderr + proc.stdout

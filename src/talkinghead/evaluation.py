@@ -106,10 +106,11 @@ def table1_markdown(table: pd.DataFrame, corpus: str) -> str:
         for inp in ("acoustic", "phonetic"):
             row = six[(six["arch"] == arch) & (six["input"] == inp)]
             if len(row):
-                r = row.iloc[0]
+                r = row.iloc[0].to_dict()
                 cells += [
-                    f"{r.corr:.5f} [{r.corr_ci_low:.3f}, {r.corr_ci_high:.3f}]",
-                    f"{r.paper_corr:.5f}",
+                    f"{r['corr']:.5f} [{r['corr_ci_low']:.3f}, {r['corr_ci_high']:.3f}]"
+                    + (f" ({int(r['parameters']):,} params)" if "parameters" in r else ""),
+                    f"{r['paper_corr']:.5f}",
                 ]
             else:
                 cells += ["-", f"{PAPER_TABLE1[inp][arch]:.5f}"]

@@ -40,6 +40,9 @@ def rule_log(smk, name: str | None = None) -> Iterator[logging.Logger]:
         for h in handlers:
             h.flush()
         sys.exit(1)
+    except Exception:
+        logger.exception("unexpected error (a bug: please report it with this log)")
+        raise
     finally:
         for h in handlers:
             root.removeHandler(h)

@@ -5,6 +5,7 @@
 rule evaluate:
     input:
         predictions=expand(f"{RESULTS}/predictions/{{net}}.npz", net=NETWORKS),
+        networks=expand(f"{RESULTS}/train/{{net}}.pt", net=NETWORKS),
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS),
         ceiling=f"{RESULTS}/aam/true_codes.npz" if SYNTHETIC else [],
     output:

@@ -7,8 +7,9 @@ import pandas as pd
 
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
+from talkinghead.models import count_parameters
 from talkinghead.runlog import rule_log
-from talkinghead.training import fit_stats
+from talkinghead.training import fit_stats, load_checkpoint
 
 with rule_log(snakemake) as log:
     split = snakemake.params.split
@@ -31,6 +32,11 @@ with rule_log(snakemake) as log:
     per_clip = pd.concat(tables, ignore_index=True)
     per_clip.to_csv(snakemake.output.per_clip, sep="\t", index=False)
     table = ev.table1(per_clip, n_boot=snakemake.params.bootstrap)
+    sizes = {}
+    for name, path in zip(snakemake.params.networks, snakemake.input.networks, strict=True):
+        inp, arch, _ = ev.parse_network(name)
+        sizes[(inp, arch)] = count_parameters(load_checkpoint(path)[0])
+    table["parameters"] = [sizes.get((r.input, r.arch), 0) for r in table.itertuples()]
     table.to_csv(snakemake.output.table, index=False)
     found = ev.findings(table[table["input"].isin(["acoustic", "phonetic"])])
     found["corpus"] = snakemake.params.corpus

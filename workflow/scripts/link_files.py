@@ -8,6 +8,9 @@ from talkinghead.runlog import rule_log
 
 
 def link(src: Path, dst: Path) -> None:
+    if not src.exists() and src.parts[-3] == "Landmarks":
+        dst.mkdir(parents=True, exist_ok=True)  # a clip with no annotations (not training)
+        return
     if src.is_dir():
         dst.mkdir(parents=True, exist_ok=True)
         for child in sorted(src.iterdir()):

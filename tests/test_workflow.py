@@ -1,0 +1,131 @@
+"""The whole DAG end to end on the tiny config (config/tiny.yaml), then its report in Chromium."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from talkinghead.savee import read_manifest
+
+from .conftest import REPO, run_snakemake
+
+R = "results/tiny"
+
+
+def test_corpus_and_paired_frames(tiny_run):
+    manifest = read_manifest(tiny_run / R / "manifest.tsv")
+    assert len(manifest) == 9 and manifest["split"].value_counts().to_dict() == {
+        "train": 6,
+        "test": 2,
+        "val": 1,
+    }
+    assert (manifest["fps"] == 60).all() and (manifest["sample_rate"] == 44100).all()
+    root = tiny_run / R / "corpus"
+    assert (root / "AudioVisualClip/SYN/a1.avi").is_file()
+    assert (root / "AudioData/SYN/a01.wav").is_file()
+    assert (root / "PhoneLabels/SYN/n03.lab").is_file()
+    log = (tiny_run / R / "logs/ingest.log").read_text()
+    assert f"{manifest['n_frames'].sum()} paired frames in total" in log
+
+
+def test_every_frame_has_features_and_a_code(tiny_run):
+    manifest = read_manifest(tiny_run / R / "manifest.tsv")
+    phones = (tiny_run / R / "features/phones.txt").read_text().split()
+    for row in manifest.itertuples():
+        acoustic = np.load(tiny_run / R / f"features/acoustic/{row.clip}.npy")
+        phonetic = np.load(tiny_run / R / f"features/phonetic/{row.clip}.npy")
+        with np.load(tiny_run / R / f"codes/{row.clip}.npz") as fit:
+            codes, status = fit["codes"], fit["status"]
+        assert acoustic.shape == (row.n_frames, 40) and np.isfinite(acoustic).all()
+        assert phonetic.shape == (row.n_frames, 3 * len(phones) + 3 + 7)
+        assert codes.shape == (row.n_frames, 16) and len(status) == row.n_frames
+    accuracy = pd.read_csv(tiny_run / R / "aam/accuracy.tsv", sep="\t").set_index("metric")
+    err = accuracy.loc["landmark error median (fraction of inter-ocular distance)", "value"]
+    assert 0 < err < 0.1  # the encoder tracks the simulated face
+    failures = pd.read_csv(tiny_run / R / "aam/failures.tsv", sep="\t")
+    n_failed = accuracy.loc["frames failed", "value"]
+    assert len(failures) == n_failed
+
+
+def test_table1_and_figures(tiny_run):
+    table = pd.read_csv(tiny_run / R / "evaluate/table1.csv")
+    six = table[
+        table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(["FBF", "BFF", "BBF"])
+    ]
+    assert len(six) == 6
+    assert six["corr"].between(-1, 1).all() and (six["corr_ci_low"] <= six["corr"]).all()
+    assert (six["parameters"] > 0).all()
+    assert {"ceiling"} <= set(table["input"]) and "UUF" in set(table["arch"])
+    assert set(six["paper_corr"].round(5)) >= {0.38857, 0.17053}
+    findings = json.loads((tiny_run / R / "evaluate/findings.json").read_text())
+    assert findings["corpus"] == "tiny" and "bbf_best_acoustic" in findings
+    for png in [
+        "evaluate/corr_bars.png",
+        "evaluate/corr_per_emotion.png",
+        "evaluate/trajectories.png",
+        "stimuli/fig4_every20.png",
+        "stimuli/fig5_every5.png",
+        "aam/modes.png",
+        "aam/reconstruction.png",
+        "train/lr_acoustic.png",
+        "questionnaire/screenshot.png",
+        "questionnaire/fig6_emotion.png",
+    ]:
+        assert (tiny_run / R / png).read_bytes()[:4] == b"\x89PNG", png
+
+
+def test_study_is_blinded_and_has_no_answers_yet(tiny_run):
+    study = tiny_run / R / "study"
+    assert (study / "index.html").is_file() and not (study / "key.json").exists()
+    design = json.loads((study / "design.json").read_text())
+    text = json.dumps(design) + (study / "index.html").read_text()
+    assert "proposed" not in text and "phoneme" not in text.replace("phoneme-", "")
+    results = json.loads((tiny_run / R / "questionnaire/results.json").read_text())
+    assert results["status"] == "no answers yet"
+
+
+def test_training_rerun_gives_the_same_numbers(tiny_run, tmp_path):
+    target = f"{R}/train/acoustic_BBF_s0.pt"
+    before = dict(np.load(tiny_run / R / "predictions/acoustic_BBF_s0.npz"))
+    proc = run_snakemake(
+        tiny_run, "--cores", "1", "--force", target, configfile=REPO / "config/tiny.yaml"
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    after = dict(np.load(tiny_run / R / "predictions/acoustic_BBF_s0.npz"))
+    assert before.keys() == after.keys()
+    for clip in before:
+        np.testing.assert_array_equal(before[clip], after[clip])
+
+
+@pytest.mark.browser
+def test_report_opens_in_chromium(tiny_run):
+    if not Path("/usr/bin/chromium").exists():
+        pytest.skip("Debian's chromium is not installed (envs/apt.txt)")
+    proc = run_snakemake(
+        tiny_run, "--report", "report.html", configfile=REPO / "config/tiny.yaml", timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    from playwright.sync_api import sync_playwright
+
+    args = ["--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=args)
+        page = browser.new_page(viewport={"width": 1200, "height": 900})
+        page.goto((tiny_run / "report.html").as_uri())
+        page.wait_for_timeout(1500)
+        body = page.inner_text("body")
+        assert "simulated speaker" in body
+        page.get_by_text("5. Evaluation").first.click()
+        page.wait_for_timeout(800)
+        body = page.inner_text("body")
+        assert "table1.csv" in body and "corr_bars.png" in body
+        shot = tiny_run / "report.png"
+        page.screenshot(path=str(shot), full_page=False)
+        browser.close()
+    assert shot.read_bytes()[:4] == b"\x89PNG"
+    keep = Path(REPO / "results" / "test-artifacts")
+    keep.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(shot, keep / "report.png")
