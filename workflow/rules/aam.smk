@@ -1,6 +1,5 @@
 # Paper 3.2: the active appearance model (menpofit HolisticAAM, 8 shape + 8 appearance
 # components) built on the annotated training frames; every frame encoded to a 16-dim code.
-AAM = config["aam"]
 
 
 rule build_aam:
@@ -55,16 +54,6 @@ rule encode_clip:
         aam=AAM,
     script:
         "../scripts/encode_clip.py"
-
-
-def truth_inputs(wildcards):
-    if not SYNTHETIC:
-        return {}
-    clips = TEST_CLIPS if AAM["true_code_clips"] == "test" else CLIPS
-    return {
-        "truth": expand(f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz", clip=CLIPS),
-        "truth_frames": frames_of(clips),
-    }
 
 
 rule aam_summary:

@@ -38,6 +38,8 @@ SPLIT = savee.split_clips(
 TRAIN_CLIPS = [c for c in CLIPS if SPLIT[c] == "train"]
 VAL_CLIPS = [c for c in CLIPS if SPLIT[c] == "val"]
 TEST_CLIPS = [c for c in CLIPS if SPLIT[c] == "test"]
+TRAIN = config["train"]
+AAM = config["aam"]
 INPUTS = config["train"]["inputs"]
 ARCHS = config["train"]["archs"]
 SEEDS = config["train"]["seeds"]
@@ -104,3 +106,56 @@ def all_targets():
     ):
         targets += globals().get(extra, [])
     return targets
+
+
+def annotation_inputs(wildcards):
+    if SYNTHETIC:
+        return expand(f"{ROOT}/Landmarks/{SPK}/{{clip}}", clip=CLIPS)
+    return [f"{ROOT}/Landmarks"]
+
+
+def truth_inputs(wildcards):
+    if not SYNTHETIC:
+        return {}
+    clips = TEST_CLIPS if AAM["true_code_clips"] == "test" else CLIPS
+    return {
+        "truth": expand(f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz", clip=CLIPS),
+        "truth_frames": frames_of(clips),
+    }
+
+
+def label_path(clip):
+    """The clip's phone labels: the corpus's own (HTK .lab or TextGrid), else forced alignment."""
+    stem = audio_stem(clip)
+    base = Path(ROOT) / CORPUS["phone_labels"] / SPK
+    if SYNTHETIC:
+        return str(base / f"{stem}.lab")
+    for ext in (".lab", ".TextGrid"):
+        if (base / f"{stem}{ext}").is_file():
+            return str(base / f"{stem}{ext}")
+    return f"{RESULTS}/labels/{clip}.lab"
+
+
+def training_data(wildcards):
+    clips = TRAIN_CLIPS + VAL_CLIPS + TEST_CLIPS
+    return {
+        "features": expand(
+            f"{RESULTS}/features/{wildcards.inp}/{{clip}}.npy", clip=clips
+        ),
+        "codes": expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
+        "stats": f"{RESULTS}/features/{wildcards.inp}_stats.npz",
+    }
+
+
+def answer_files(wildcards):
+    """Answer files present now: adding one makes the analysis rerun."""
+    return sorted(
+        str(p) for p in Path(config["questionnaire"]["answers"]).glob("*.json")
+    )
+
+
+def network_width(wildcards):
+    """Units per layer of a network: the paper's table, or the causal network's width."""
+    if wildcards.arch in TRAIN["widths"][wildcards.inp]:
+        return TRAIN["widths"][wildcards.inp][wildcards.arch]
+    return TRAIN["causal"]["width"]

@@ -94,7 +94,6 @@ if SYNTHETIC:
             synthetic=config["synthetic"],
             split=config["split"],
             speaker=SPK,
-            root=ROOT,
         script:
             "../scripts/write_transcripts.py"
 

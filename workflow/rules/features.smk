@@ -2,18 +2,6 @@
 # (c; e; dc; de; d2c; d2e; z), 40 dims. Phonetic: triphone + position + emotion, 3I+3+J dims.
 
 
-def label_path(clip):
-    """The clip's phone labels: the corpus's own (HTK .lab or TextGrid), else forced alignment."""
-    stem = audio_stem(clip)
-    base = Path(ROOT) / CORPUS["phone_labels"] / SPK
-    if SYNTHETIC:
-        return str(base / f"{stem}.lab")
-    for ext in (".lab", ".TextGrid"):
-        if (base / f"{stem}{ext}").is_file():
-            return str(base / f"{stem}{ext}")
-    return f"{RESULTS}/labels/{clip}.lab"
-
-
 rule acoustic_features:
     input:
         f"{RESULTS}/frames/{{clip}}.npz",

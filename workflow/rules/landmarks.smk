@@ -2,12 +2,6 @@
 # clips. The default corpus ships them as an annotator would; for SAVEE they come from a person.
 
 
-def annotation_inputs(wildcards):
-    if SYNTHETIC:
-        return expand(f"{ROOT}/Landmarks/{SPK}/{{clip}}", clip=CLIPS)
-    return [f"{ROOT}/Landmarks"]
-
-
 rule ingest_landmarks:
     input:
         manifest=f"{RESULTS}/manifest.tsv",

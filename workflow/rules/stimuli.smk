@@ -3,9 +3,9 @@
 # with its questionnaire page, the analysis of answers, and objective stand-ins.
 STIM_NET = config["stimuli"]["network"]
 METHOD_CODES = {
-    "original": "codes/{clip}.npz",
-    "proposed": f"predictions/acoustic_{STIM_NET}_s{SEEDS[0]}.npz",
-    "phoneme": f"predictions/phonetic_{STIM_NET}_s{SEEDS[0]}.npz",
+    "original": f"{RESULTS}/codes/{{clip}}.npz",
+    "proposed": f"{RESULTS}/predictions/acoustic_{STIM_NET}_s{SEEDS[0]}.npz",
+    "phoneme": f"{RESULTS}/predictions/phonetic_{STIM_NET}_s{SEEDS[0]}.npz",
 }
 
 
@@ -16,7 +16,7 @@ wildcard_constraints:
 rule render_stimulus:
     input:
         model=f"{RESULTS}/aam/model.pkl",
-        codes=lambda wc: f"{RESULTS}/" + METHOD_CODES[wc.method].format(clip=wc.clip),
+        codes=lambda wc: METHOD_CODES[wc.method].format(clip=wc.clip),
         frames=f"{RESULTS}/frames/{{clip}}.npz",
     output:
         voice=report(
@@ -45,8 +45,8 @@ rule frame_strips:
     input:
         model=f"{RESULTS}/aam/model.pkl",
         frames=frames_of(TEST_CLIPS[: config["evaluate"]["n_strip_clips"]]),
-        proposed=f"{RESULTS}/{METHOD_CODES['proposed']}",
-        phoneme=f"{RESULTS}/{METHOD_CODES['phoneme']}",
+        proposed=METHOD_CODES["proposed"],
+        phoneme=METHOD_CODES["phoneme"],
     output:
         fig4=report(
             f"{RESULTS}/stimuli/fig4_every20.png",
@@ -105,13 +105,6 @@ rule questionnaire:
         "../scripts/questionnaire.py"
 
 
-def answer_files(wildcards):
-    """Answer files present now: adding one makes the analysis rerun."""
-    return sorted(
-        str(p) for p in Path(config["questionnaire"]["answers"]).glob("*.json")
-    )
-
-
 rule analyse_answers:
     input:
         study=f"{RESULTS}/study",
@@ -156,17 +149,14 @@ rule objective:
         model=f"{RESULTS}/aam/model.pkl",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TRAIN_CLIPS + TEST_CLIPS),
         features=expand(f"{RESULTS}/features/acoustic/{{clip}}.npy", clip=TEST_CLIPS),
-        proposed=f"{RESULTS}/{METHOD_CODES['proposed']}",
-        phoneme=f"{RESULTS}/{METHOD_CODES['phoneme']}",
+        proposed=METHOD_CODES["proposed"],
+        phoneme=METHOD_CODES["phoneme"],
     output:
         report(
             f"{RESULTS}/questionnaire/objective.tsv",
             caption="../report/objective.rst",
             category="7. User study",
         ),
-    params:
-        split=SPLIT,
-        fps=config["synthetic"]["fps"],
     log:
         f"{LOGS}/objective.log",
     benchmark:
@@ -177,6 +167,9 @@ rule objective:
     resources:
         mem_mb=1000,
         runtime=10,
+    params:
+        split=SPLIT,
+        fps=config["synthetic"]["fps"],
     script:
         "../scripts/objective.py"
 

@@ -1,24 +1,6 @@
 # Paper 2.2 and 4.2: FBF, BFF and BBF on each input, whole clips as sequences, masked MSE,
 # RMSprop, early stopping on the validation clips; plus the causal network for streaming.
-TRAIN = config["train"]
 GPU = 1 if TRAIN["device"] == "cuda" else 0
-
-
-def network_width(wildcards):
-    if wildcards.arch in TRAIN["widths"][wildcards.inp]:
-        return TRAIN["widths"][wildcards.inp][wildcards.arch]
-    return TRAIN["causal"]["width"]
-
-
-def training_data(wildcards):
-    clips = TRAIN_CLIPS + VAL_CLIPS + TEST_CLIPS
-    return {
-        "features": expand(
-            f"{RESULTS}/features/{wildcards.inp}/{{clip}}.npy", clip=clips
-        ),
-        "codes": expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
-        "stats": f"{RESULTS}/features/{wildcards.inp}_stats.npz",
-    }
 
 
 rule select_lr:

@@ -1,5 +1,7 @@
 """The default corpus's transcripts (clip<TAB>text), as a SAVEE user would supply them."""
 
+from pathlib import Path
+
 from talkinghead import synthetic
 from talkinghead.runlog import rule_log
 
@@ -7,5 +9,5 @@ with rule_log(snakemake) as log:
     plan = synthetic.plan_from_config(
         snakemake.params.synthetic, snakemake.params.split, snakemake.params.speaker
     )
-    synthetic.write_transcripts(snakemake.params.root, plan)
+    synthetic.write_transcripts(Path(snakemake.output[0]).parent, plan)
     log.info("%d transcripts", len(plan))
