@@ -106,12 +106,11 @@ def chosen_learning_rate(settings: dict, inp: str, lr_table: str | None) -> floa
 
 def predict_clips(model, parts: Sequence[SplitData], x_stats: NormStats, y_stats: NormStats):
     """Predicted codes in original units for every clip of ``parts``: clip -> (frames, 16)."""
-    from talkinghead.training import predict
+    from talkinghead.training import predict_codes
 
     clips = [c for part in parts for c in part.clips]
-    inputs = [x_stats.apply(x) for part in parts for x in part.inputs]
-    outputs = predict(model, inputs)
-    return {c: y_stats.invert(y) for c, y in zip(clips, outputs, strict=True)}
+    outputs = predict_codes(model, [x for part in parts for x in part.inputs], x_stats, y_stats)
+    return dict(zip(clips, outputs, strict=True))
 
 
 def annotated_training_frames(

@@ -116,18 +116,41 @@ def count_parameters(model: nn.Module) -> int:
 
 
 def reverse_index(lengths: torch.Tensor, n_frames: int) -> torch.Tensor:
-    """(batch, frames) long: frame t of row b maps to L_b - 1 - t when t < L_b, else to t.
+    """(batch * frames,) long index into a (batch * frames, dims) view of a batch.
 
-    Gathering with it reverses each sequence within its own length and leaves
-    the padding in place (at the end); it is its own inverse.
+    Frame t of row b is taken from frame L_b - 1 - t when t < L_b, else from t:
+    each sequence is reversed within its own length and its padding stays at
+    the end. The permutation is its own inverse.
     """
     t = torch.arange(n_frames, device=lengths.device).unsqueeze(0)
     lengths = lengths.unsqueeze(1)
-    return torch.where(t < lengths, lengths - 1 - t, t)
+    source = torch.where(t < lengths, lengths - 1 - t, t)
+    row_start = torch.arange(len(lengths), device=lengths.device).unsqueeze(1) * n_frames
+    return (source + row_start).reshape(-1)
 
 
-def _gather_frames(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-    return x.gather(1, index.unsqueeze(-1).expand(-1, -1, x.shape[-1]))
+def _take_frames(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """Frames of x (batch, frames, dims) reordered by a :func:`reverse_index` index."""
+    return x.reshape(-1, x.shape[-1])[index].reshape(x.shape)
+
+
+def inverted_dropout(h: torch.Tensor, rate: float) -> torch.Tensor:
+    """Inverted dropout (like ``nn.functional.dropout`` in training mode).
+
+    At rate 0.5 the keep mask comes from random bytes unpacked to bits, which
+    is about 4x faster on CPU than Bernoulli draws (torch's dropout spends
+    15 % of a BBF training epoch drawing masks).
+    """
+    if rate == 0.0:
+        return h
+    if rate == 0.5:
+        n = h.numel()
+        shifts = torch.arange(8, dtype=torch.uint8, device=h.device)
+        random_bytes = torch.randint(0, 256, ((n + 7) // 8, 1), dtype=torch.uint8, device=h.device)
+        keep = ((random_bytes >> shifts) & 1).reshape(-1)[:n].reshape(h.shape)
+    else:
+        keep = torch.rand_like(h) >= rate
+    return h * keep.to(h.dtype) * (1.0 / (1.0 - rate))
 
 
 class BidirectionalLSTM(nn.Module):
@@ -141,8 +164,8 @@ class BidirectionalLSTM(nn.Module):
     def forward(self, x: torch.Tensor, rev: torch.Tensor) -> torch.Tensor:
         """x (batch, frames, n_in), rev from :func:`reverse_index` -> (batch, frames, width)."""
         h_fwd, _ = self.forward_lstm(x)
-        h_bwd, _ = self.backward_lstm(_gather_frames(x, rev))
-        return torch.cat([h_fwd, _gather_frames(h_bwd, rev)], dim=-1)
+        h_bwd, _ = self.backward_lstm(_take_frames(x, rev))
+        return torch.cat([h_fwd, _take_frames(h_bwd, rev)], dim=-1)
 
 
 @dataclass
@@ -173,7 +196,6 @@ class SequenceRegressor(nn.Module):
             else:
                 layers.append(BidirectionalLSTM(a, b))
         self.layers = nn.ModuleList(layers)
-        self.dropout = nn.Dropout(self.dropout_rate)
 
     @property
     def causal(self) -> bool:
@@ -195,7 +217,7 @@ class SequenceRegressor(nn.Module):
             return h
         if kind == "F":
             h = torch.relu(h)
-        return self.dropout(h)
+        return inverted_dropout(h, self.dropout_rate) if self.training else h
 
     def forward(self, x: torch.Tensor, lengths: torch.Tensor | None = None) -> torch.Tensor:
         """x (batch, frames, n_in) float, lengths (batch,) real frames -> (batch, frames, n_out).
@@ -204,7 +226,9 @@ class SequenceRegressor(nn.Module):
         frames are zero.
         """
         if x.dim() != 3 or x.shape[-1] != self.n_in:
-            raise InputError(f"input of shape {tuple(x.shape)}: expected (batch, frames, {self.n_in})")
+            raise InputError(
+                f"input of shape {tuple(x.shape)}: expected (batch, frames, {self.n_in})"
+            )
         n_batch, n_frames, _ = x.shape
         if lengths is None:
             lengths = torch.full((n_batch,), n_frames, dtype=torch.long)
@@ -230,6 +254,7 @@ class SequenceRegressor(nn.Module):
         """Empty streaming state (zero LSTM states are made on the first chunk)."""
         return CausalState(lstm=[None] * len(self.arch), frames_seen=0)
 
+    @torch.no_grad()
     def stream(
         self, x_chunk: torch.Tensor | np.ndarray, state: CausalState | None = None
     ) -> tuple[torch.Tensor | np.ndarray, CausalState]:
@@ -237,8 +262,8 @@ class SequenceRegressor(nn.Module):
 
         x_chunk: (batch, t, n_in) tensor, or (t, n_in) numpy array (then the
         output is a (t, n_out) numpy array). Feeding a sequence chunk by chunk
-        gives the outputs of :meth:`forward` on the whole sequence. Call it in
-        eval mode for reproducible outputs (dropout is active in train mode).
+        gives the outputs of :meth:`forward` on the whole sequence. Runs without
+        gradient tracking; call it in eval mode (dropout is active in train mode).
         """
         if not self.causal:
             raise InputError(
@@ -256,6 +281,9 @@ class SequenceRegressor(nn.Module):
         if h.dim() != 3 or h.shape[-1] != self.n_in:
             raise InputError(f"chunk of shape {tuple(h.shape)}: expected (batch, t, {self.n_in})")
         state = state if state is not None else self.initial_state()
+        if h.shape[1] == 0:
+            empty = h.new_zeros(h.shape[0], 0, self.n_out)
+            return (empty.squeeze(0).cpu().numpy() if as_numpy else empty), state
         new_lstm: list[tuple[torch.Tensor, torch.Tensor] | None] = []
         for i, (kind, layer) in enumerate(zip(self.arch, self.layers, strict=True)):
             hc = state.lstm[i] if i < len(state.lstm) else None
