@@ -251,3 +251,39 @@ def read_manifest(path: str | os.PathLike):
     if missing:
         raise InputError(f"{path}: manifest lacks column(s) {', '.join(missing)}")
     return table
+
+
+#: Paper 2.1: SAVEE speaker DC as paired frames.
+PAPER_TOTAL_PAIRS = 27765
+
+
+def corpus_summary(manifest):
+    """Clips, paired frames and seconds per emotion, with totals and the paper's pair count."""
+    import pandas as pd
+
+    rows = []
+    for code in EMOTION_CODES:
+        part = manifest[manifest["emotion"] == code]
+        if len(part):
+            rows.append(
+                {
+                    "emotion": EMOTIONS[code],
+                    "clips": len(part),
+                    "paired_frames": int(part["n_frames"].sum()),
+                    "seconds": round(float(part["duration_s"].sum()), 1),
+                    "train/val/test": "/".join(
+                        str(int((part["split"] == s).sum())) for s in ("train", "val", "test")
+                    ),
+                }
+            )
+    total = {
+        "emotion": "total",
+        "clips": len(manifest),
+        "paired_frames": int(manifest["n_frames"].sum()),
+        "seconds": round(float(manifest["duration_s"].sum()), 1),
+        "train/val/test": "/".join(
+            str(int((manifest["split"] == s).sum())) for s in ("train", "val", "test")
+        ),
+    }
+    paper = {"emotion": "paper (SAVEE DC)", "clips": 120, "paired_frames": PAPER_TOTAL_PAIRS}
+    return pd.DataFrame(rows + [total, paper])

@@ -92,7 +92,7 @@ def frames_of(clips):
 
 def all_targets():
     """What `snakemake` builds by default: everything up to the report's inputs."""
-    targets = [f"{RESULTS}/manifest.tsv"]
+    targets = [f"{RESULTS}/manifest.tsv", f"{RESULTS}/corpus_summary.tsv"]
     targets += frames_of(CLIPS)
     for extra in (
         "LANDMARK_TARGETS",

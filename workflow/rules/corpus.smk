@@ -141,3 +141,26 @@ rule split_frames:
         window_s=config["frames"]["window_s"],
     script:
         "../scripts/split_frames.py"
+
+
+rule corpus_summary:
+    input:
+        f"{RESULTS}/manifest.tsv",
+    output:
+        report(
+            f"{RESULTS}/corpus_summary.tsv",
+            caption="../report/corpus.rst",
+            category="1. Corpus",
+        ),
+    log:
+        f"{LOGS}/corpus_summary.log",
+    benchmark:
+        f"{BENCH}/corpus_summary.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/corpus_summary.py"
