@@ -51,7 +51,7 @@ aam:
   max_iters: [20, 12]
   fail_threshold: null
   true_code_clips: test
-  max_training_frames: 5400
+  max_training_frames: 2000
   export_frames: 5400
   seed: 0
 

@@ -1,0 +1,216 @@
+"""The AAM facial codes (paper 3.2) on small generated face sets (takeo warped, 320x256)."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from talkinghead import aam
+from talkinghead.detection import box_of_shape, box_overlap, detect_face
+from talkinghead.errors import InputError
+from talkinghead.landmarks import interocular_distance
+
+SIZE = (256, 320)
+
+
+def landmark_error(fitted: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Mean point error / inter-ocular distance, per frame."""
+    return np.linalg.norm(fitted - truth, axis=-1).mean(axis=-1) / interocular_distance(truth)
+
+
+def face_pixels(shape: np.ndarray) -> np.ndarray:
+    """Boolean mask of the inside of the face (hull shrunk by 5 %)."""
+    return aam._face_hull_mask(shape, SIZE, grow=-0.05)
+
+
+@pytest.fixture(scope="module")
+def data():
+    frames, shapes = aam.synthetic_faces(30, frame_size=SIZE, seed=11)
+    held_frames, held_shapes = aam.synthetic_faces(6, frame_size=SIZE, seed=12)
+    return frames, shapes, held_frames, held_shapes
+
+
+@pytest.fixture(scope="module")
+def model(data):
+    frames, shapes, _, _ = data
+    return aam.build_aam(frames, shapes)
+
+
+@pytest.fixture(scope="module")
+def clip():
+    return aam.synthetic_faces(14, frame_size=SIZE, seed=13, smooth=True)
+
+
+def test_model_has_eight_plus_eight_components_and_honest_variance(model, data):
+    frames, shapes, _, _ = data
+    assert (model.n_shape, model.n_appearance, model.n_code) == (8, 8, 16)
+    # shape: our own Procrustes alignment onto the model mean, then PCA
+    aligned = np.array(
+        [
+            aam.apply_similarity(
+                aam.invert_similarity(aam.similarity_align(model.mean_shape, s)), s
+            )
+            for s in shapes
+        ]
+    ).reshape(len(shapes), -1)
+    eig = np.linalg.svd(aligned - aligned.mean(axis=0), compute_uv=False) ** 2
+    # the unexplained shares agree (they are small here, so compare them, not the kept ones)
+    assert 1 - model.variance["shape"] == pytest.approx(1 - eig[:8].sum() / eig.sum(), rel=0.2)
+    # appearance: the training faces sampled in the reference frame, then PCA
+    final = model.levels()[-1]
+    texture = np.array(
+        [
+            aam._sample(aam._pyramid(f, [final])[0], final, s).ravel()
+            for f, s in zip(frames, shapes, strict=True)
+        ]
+    )
+    eig = np.linalg.svd(texture - texture.mean(axis=0), compute_uv=False) ** 2
+    # menpo samples the faces slightly differently (rescaled images), hence the tolerance
+    unexplained = 1 - eig[:8].sum() / eig.sum()
+    assert 0.5 * unexplained < 1 - model.variance["appearance"] < 2 * unexplained
+    assert 0.5 < model.variance["appearance"] < 1.0 and 0.5 < model.variance["shape"] < 1.0
+
+
+def test_reconstructs_held_out_frame(model, data):
+    _, _, held_frames, held_shapes = data
+    codes = aam.codes_from_landmarks(model, held_shapes, held_frames)
+    poses = aam.pose_of_landmarks(model, held_shapes)
+    decoded = aam.decode(model, codes, placement=poses)
+    mean_face = aam.decode(model, np.zeros_like(codes), placement=poses)
+    shapes = aam.decode_landmarks(model, codes, placement=poses)
+    assert np.median(landmark_error(shapes, held_shapes)) < 0.02
+    for i in range(len(codes)):
+        inside = face_pixels(held_shapes[i])
+        err = np.abs(decoded[i][inside].astype(float) - held_frames[i][inside]).mean()
+        err_mean = np.abs(mean_face[i][inside].astype(float) - held_frames[i][inside]).mean()
+        assert err < 8.0, f"frame {i}: mean absolute error {err:.1f} grey levels"
+        assert err < 0.8 * err_mean
+
+
+def test_fit_converges_from_perturbed_start(model, data):
+    _, _, held_frames, held_shapes = data
+    rng = np.random.default_rng(0)
+    for frame, truth in zip(held_frames, held_shapes, strict=True):
+        iod = float(interocular_distance(truth))
+        angle, scale = np.radians(rng.uniform(-2, 2)), rng.uniform(0.97, 1.03)
+        centre = truth.mean(axis=0)
+        pose = np.array([scale * np.cos(angle), scale * np.sin(angle), 0.0, 0.0])
+        pose[2:] = centre - aam.apply_similarity(pose, centre) + rng.normal(0, 0.04 * iod, 2)
+        start = aam.apply_similarity(pose, truth) + rng.normal(0, 0.02 * iod, truth.shape)
+        fit = aam.fit_frame(model, frame, start)
+        before = landmark_error(start, truth)
+        after = landmark_error(fit.shape, truth)
+        assert after < 0.02 and after < 0.3 * before, (before, after)
+        assert fit.error < model.fail_threshold
+
+
+def test_encode_then_decode_reproduces_the_face(model, clip):
+    frames, truth = clip
+    encoded = aam.encode_clip(model, frames)
+    assert encoded["codes"].shape == (len(frames), 16) and encoded["codes"].dtype == np.float32
+    assert encoded["landmarks"].shape == (len(frames), 68, 2)
+    assert encoded["status"] == ["ok"] * len(frames)
+    assert np.percentile(landmark_error(encoded["landmarks"], truth), 95) < 0.02
+    decoded = aam.decode(model, encoded["codes"], placement=encoded["poses"])
+    assert decoded.shape == frames.shape and decoded.dtype == np.uint8
+    for i in (0, len(frames) // 2, len(frames) - 1):
+        inside = face_pixels(truth[i])
+        err = np.abs(decoded[i][inside].astype(float) - frames[i][inside]).mean()
+        assert err < 8.0, f"frame {i}: {err:.1f} grey levels"
+    # default placement: the same face at the training frames' mean pose
+    placed = aam.decode(model, encoded["codes"][:2])
+    assert placed.shape == (2, *SIZE, 3)
+    np.testing.assert_allclose(
+        aam.decode_landmarks(model, encoded["codes"][:1])[0].mean(axis=0),
+        aam.apply_similarity(model.mean_pose, model.mean_shape).mean(axis=0),
+        atol=1e-6,
+    )
+    # codes fitted from frames come close to the codes of the true landmarks
+    ceiling = aam.codes_from_landmarks(model, truth, frames)
+    assert np.sqrt(np.mean((encoded["codes"][:, :3] - ceiling[:, :3]) ** 2)) < 0.3
+
+
+def test_frames_without_a_face_are_flagged_not_dropped(model, clip):
+    frames, truth = clip
+    frames = frames.copy()
+    rng = np.random.default_rng(1)
+    frames[4:7] = rng.integers(0, 256, frames[4:7].shape, dtype=np.uint8)
+    frames[9] = 90
+    encoded = aam.encode_clip(model, frames)
+    status = encoded["status"]
+    assert len(status) == len(frames) and len(encoded["codes"]) == len(frames)
+    for i in (4, 5, 6, 9):
+        assert status[i].startswith("failed"), (i, status[i])
+        assert encoded["errors"][i] > model.fail_threshold
+    good = [i for i in range(len(frames)) if i not in (4, 5, 6, 9)]
+    assert all(status[i] in ("ok", "reinitialised") for i in good), status
+    assert np.all(np.isfinite(encoded["codes"]))
+    assert np.median(landmark_error(encoded["landmarks"][good], truth[good])) < 0.02
+    # a strict threshold fails every frame, with the error in the reason
+    strict = aam.encode_clip(model, frames[:2], fail_threshold=0.01)
+    assert all(s.startswith("failed: fit error") for s in strict["status"]), strict["status"]
+
+
+def test_save_load_round_trip_and_bad_files(model, clip, tmp_path):
+    frames, _ = clip
+    path = tmp_path / "aam.pkl"
+    aam.save_model(model, path)
+    loaded = aam.load_model(path)
+    codes = aam.encode_clip(model, frames[:3])["codes"]
+    np.testing.assert_allclose(aam.encode_clip(loaded, frames[:3])["codes"], codes, atol=1e-4)
+    np.testing.assert_array_equal(aam.decode(loaded, codes), aam.decode(model, codes))
+    assert loaded.variance == model.variance
+
+    with pytest.raises(InputError, match="no such"):
+        aam.load_model(tmp_path / "missing.pkl")
+    broken = tmp_path / "broken.pkl"
+    broken.write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(InputError, match="not a readable"):
+        aam.load_model(broken)
+    other = tmp_path / "other.pkl"
+    other.write_bytes(pickle.dumps({"something": 1}))
+    with pytest.raises(InputError, match="not a talkinghead-aam"):
+        aam.load_model(other)
+    old = tmp_path / "old.pkl"
+    payload = pickle.loads(path.read_bytes())
+    payload["version"] = aam.FORMAT_VERSION + 1
+    old.write_bytes(pickle.dumps(payload))
+    with pytest.raises(InputError, match="format version"):
+        aam.load_model(old)
+
+
+def test_detector_finds_the_face_and_maps_it_to_a_start(model, data):
+    _, _, held_frames, held_shapes = data
+    for frame, truth in zip(held_frames[:3], held_shapes[:3], strict=True):
+        box = detect_face(frame)
+        assert box is not None
+        assert box_overlap(box, box_of_shape(truth)) > 0.4
+        start = aam.shape_from_box(model, box)
+        assert landmark_error(start, truth) < 0.1
+    assert detect_face(np.full((*SIZE, 3), 90, np.uint8)) is None
+    assert model.info["detector_found"] == model.info["detector_tried"] == 30
+
+
+def test_mode_figure(model, tmp_path):
+    path = tmp_path / "modes.png"
+    fig = aam.plot_modes(model, path)
+    assert path.stat().st_size > 10_000
+    images = [ax.get_images()[0].get_array() for ax in fig.axes if ax.get_images()]
+    assert len(images) == 6 * 8
+    # a component at -2 sd differs from the mean face, the two signs differ from each other
+    minus, mean, plus = (np.asarray(images[k], dtype=float) for k in (0, 8, 16))  # rows
+    assert np.abs(minus - mean).mean() > 0.5 and np.abs(minus - plus).mean() > 0.5
+
+
+def test_bad_input_is_refused(model, data):
+    frames, shapes, _, _ = data
+    with pytest.raises(InputError, match="frames but"):
+        aam.build_aam(frames[:5], shapes[:4])
+    with pytest.raises(InputError, match="need at least"):
+        aam.build_aam(frames[:5], shapes[:5])
+    with pytest.raises(InputError, match="codes must be"):
+        aam.decode(model, np.zeros((3, 15)))
+    with pytest.raises(InputError, match="placement"):
+        aam.decode(model, np.zeros((3, 16)), placement=np.zeros((2, 4)))
