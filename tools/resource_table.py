@@ -1,0 +1,29 @@
+#!/usr/bin/env python3
+"""Per-rule peak memory and wall time measured by Snakemake's `benchmark:` files.
+
+Usage: tools/resource_table.py results/synthetic/benchmarks  -> a Markdown table on stdout,
+the figures behind the rules' declared `mem_mb` and `runtime` (declared = measured + headroom).
+"""
+
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+
+def main(folder: str) -> None:
+    rows = []
+    for path in sorted(Path(folder).rglob("*.tsv")):
+        rule = path.parent.name if path.parent != Path(folder) else path.stem
+        table = pd.read_csv(path, sep="\t")
+        rows.append({"rule": rule, "s": table["s"].max(), "max_rss": table["max_rss"].max()})
+    data = pd.DataFrame(rows).groupby("rule").agg(
+        jobs=("s", "size"), max_s=("s", "max"), max_rss_mb=("max_rss", "max")
+    )
+    print("| rule | jobs | longest job (s) | peak memory (MB) |\n|---|---|---|---|")
+    for rule, r in data.iterrows():
+        print(f"| {rule} | {int(r.jobs)} | {r.max_s:.0f} | {r.max_rss_mb:.0f} |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "results/synthetic/benchmarks")
