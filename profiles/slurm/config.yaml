@@ -1,0 +1,63 @@
+# Snakemake workflow profile for SLURM clusters:
+#   snakemake --workflow-profile profiles/slurm --configfile config/<name>.yaml
+# Needs snakemake-executor-plugin-slurm==2.6.1 next to Snakemake 9.27.1 (docs/cluster.md).
+# Site settings come from environment variables, so nothing here needs editing:
+#   TALKINGHEAD_SLURM_PARTITION      partition for every job (empty: the cluster's default)
+#   TALKINGHEAD_SLURM_ACCOUNT        account to charge (empty: the plugin guesses or omits it)
+#   TALKINGHEAD_SLURM_GPU_PARTITION  partition for train_network (empty: the one above)
+#   TALKINGHEAD_SLURM_GPUS           GPUs for train_network (default 0: train on CPU)
+# For anything else, copy this folder and edit the copy.
+
+executor: slurm
+jobs: 100
+# The most cores one job, or one group of grouped jobs, may ask for. It also caps every rule's
+# threads. Set it to the cores of one node (on the command line: --cores N).
+cores: 8
+latency-wait: 60
+rerun-incomplete: true
+printshellcmds: true
+
+# Job status: squeue works without SLURM accounting (slurmdbd); the plugin switches to sacct by
+# itself when the cluster's MinJobAge is too short for squeue (under 3x the delay below).
+slurm-status-command: squeue
+slurm-init-seconds-before-status-checks: 5
+# One log per SLURM job under .snakemake/slurm_logs/, kept also for jobs that succeed.
+slurm-keep-successful-logs: true
+
+default-resources:
+  mem_mb: 2000
+  runtime: 30  # minutes
+  slurm_partition: "__import__('os').environ.get('TALKINGHEAD_SLURM_PARTITION', '')"
+  slurm_account: "__import__('os').environ.get('TALKINGHEAD_SLURM_ACCOUNT', '')"
+
+# Per-rule needs. The rules declare their own threads, mem_mb (-> sbatch --mem) and runtime
+# (minutes, -> sbatch -t); threads reach sbatch as --cpus-per-task. Only what a cluster needs on
+# top of that is set here. Examples of more, if a site needs them:
+#   set-threads:   {train_network: 4}
+#   set-resources: {build_aam: {mem_mb: 16000, runtime: 120}}
+set-resources:
+  train_network:
+    gpu: "int(__import__('os').environ.get('TALKINGHEAD_SLURM_GPUS', '0'))"
+    slurm_partition: "__import__('os').environ.get('TALKINGHEAD_SLURM_GPU_PARTITION') or __import__('os').environ.get('TALKINGHEAD_SLURM_PARTITION', '')"
+
+# Tiny per-clip jobs (seconds each, against 5-10 s of SLURM and Snakemake start-up per job) go
+# to SLURM in batches: up to 20 clips' jobs of one rule per submission, run side by side within
+# the batch, at most `cores` at a time. One group per rule, so that a group never waits for
+# itself through an ungrouped job (e.g. align_phones -> phone_set -> phonetic_features).
+# Rules missing from the workflow (place_* without the synthetic corpus) are ignored.
+groups:
+  generate_clip: generate_clip
+  place_clip: place_clip
+  place_audio: place_audio
+  split_frames: split_frames
+  acoustic_features: acoustic_features
+  align_phones: align_phones
+  phonetic_features: phonetic_features
+group-components:
+  generate_clip: 20
+  place_clip: 20
+  place_audio: 20
+  split_frames: 20
+  acoustic_features: 20
+  align_phones: 20
+  phonetic_features: 20
