@@ -129,3 +129,16 @@ def test_report_opens_in_chromium(tiny_run):
     keep = Path(REPO / "results" / "test-artifacts")
     keep.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(shot, keep / "report.png")
+
+
+def test_export_frames_for_annotation(tiny_run):
+    proc = run_snakemake(
+        tiny_run, "--cores", "1", "export_annotation_frames", configfile=REPO / "config/tiny.yaml"
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    listing = pd.read_csv(tiny_run / R / "to_annotate/frames.tsv", sep="\t")
+    assert len(listing) == 10 and listing[["clip", "frame"]].drop_duplicates().shape[0] == 10
+    split = pd.read_csv(tiny_run / R / "split.tsv", sep="\t").set_index("clip")["split"]
+    assert (listing["clip"].map(split) == "train").all()
+    for name in listing["image"]:
+        assert (tiny_run / R / "to_annotate/images" / name).read_bytes()[:4] == b"\x89PNG"
