@@ -47,7 +47,8 @@ def _decode_with_ffmpeg(path: Path, sr: int | None) -> tuple[np.ndarray, int]:
     if proc.returncode != 0:
         msg = proc.stderr.decode(errors="replace").strip().splitlines()
         reason = msg[-1] if msg else "ffmpeg failed"
-        if "does not contain any stream" in reason or "matches no streams" in reason:
+        no_audio = ("does not contain any stream", "matches no streams", "Output file is empty")
+        if any(marker in line for line in msg for marker in no_audio):
             reason = "the file has no audio track"
         raise InputError(f"{path}: cannot read audio ({reason})")
     signal = np.frombuffer(proc.stdout, dtype=np.float32).copy()

@@ -65,6 +65,8 @@ def write_video(
 
     ``.mp4`` gets H.264 (yuv420p, browser-playable) with AAC audio; ``.avi`` gets
     MJPEG with PCM audio, as SAVEE's clips carry. ``audio`` is ``(signal, sr)``.
+    ``quality="fast"`` trades size for speed (x264 ``ultrafast``, the fast AAC coder), for
+    synthesis on the command line; ``"high"`` is for the corpus and the stimuli.
     Encoding is single-threaded so that a rerun writes the same bytes.
     """
     path = Path(path)
@@ -82,8 +84,11 @@ def write_video(
         params += ["-fflags", "+bitexact"]
     elif suffix == ".mp4":
         codec, audio_codec = "libx264", "aac"
-        crf = "18" if quality == "high" else "26"
-        params = ["-crf", crf, "-preset", "veryfast", "-threads", "1"]
+        if quality == "high":
+            params = ["-crf", "18", "-preset", "veryfast", "-threads", "1"]
+        else:
+            params = ["-crf", "23", "-preset", "ultrafast", "-threads", "1"]
+            params += ["-aac_coder", "fast"] if audio is not None else []
         params += ["-fflags", "+bitexact", "-movflags", "+faststart"]
     else:
         raise InputError(f"{path}: unsupported video extension {suffix!r} (use .mp4 or .avi)")

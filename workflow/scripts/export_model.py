@@ -39,6 +39,7 @@ with rule_log(snakemake) as log:
         "causal": causal,
         "aam": "aam.pkl",
         "corpus": snakemake.params.corpus,
+        "sample_rate": getattr(snakemake.params, "sample_rate", 44100),
         "network_name": best,
         "corr": float(scores[best]),
         "chosen_on": "validation clips (CORR)",

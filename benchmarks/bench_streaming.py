@@ -1,0 +1,119 @@
+"""Benchmark of the streaming mode: latency from audio in to frame out, per chunk, one core.
+
+Model: a causal UUF network of width 262 on the 40 acoustic inputs (random weights; 874,048
+parameters) and an AAM (8 + 8 components) built on 30 frames of
+:func:`talkinghead.aam.synthetic_faces` at 320x256. Audio: CMU ARCTIC ``arctic_a0007`` (the
+pysptk sample, 4.0 s) at 44.1 kHz, pushed as a live microphone would, in chunks of 10, 20 and
+50 ms, in the exact and the low-latency mode, with and without decoding frames.
+
+For each frame: end-to-end latency = (audio received when it came out - its centre time) +
+computing time of the push that emitted it, i.e. the delay between the sound at a frame's
+centre reaching the streamer and the frame being ready, if audio arrives in real time and each
+chunk is processed when it is complete. It is the algorithmic look-ahead + waiting for the
+chunk to fill + computing. One thread (OMP/MKL/torch). Also checked: the streamed codes against
+the offline causal network on the same audio.
+
+Run: ``.venv/bin/python benchmarks/bench_streaming.py [--repeats 2]``
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import tempfile  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+warnings.simplefilter("ignore")
+torch.set_num_threads(1)
+
+from talkinghead import aam, acoustic  # noqa: E402
+from talkinghead.audio import load_audio, resample  # noqa: E402
+from talkinghead.models import build_model  # noqa: E402
+from talkinghead.streaming import (  # noqa: E402
+    Streamer,
+    algorithmic_latency_s,
+    latency_summary,
+    stream_signal,
+)
+from talkinghead.synthesize import load_bundle, predict_codes, write_bundle  # noqa: E402
+from talkinghead.training import NormStats  # noqa: E402
+
+SR = 44100
+FPS = 60.0
+SETTINGS = {"window_s": 0.0333333}
+
+
+def make_bundle(folder: Path, signal: np.ndarray) -> Path:
+    frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
+    face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
+    n = acoustic.n_frames_for(signal.size, SR, FPS)
+    feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    meta = {
+        "input": "acoustic",
+        "input_stats": NormStats(feats.mean(0).astype(float), feats.std(0).astype(float) + 1e-3),
+        "code_stats": NormStats(np.zeros(16), np.full(16, 0.5)),
+        "features": SETTINGS,
+        "fps": FPS,
+    }
+    bbf = build_model("BBF", 40, 262, 16, seed=0)
+    uuf = build_model("UUF", 40, 262, 16, seed=1)
+    return write_bundle(folder, (bbf, meta), face, (uuf, dict(meta)), sample_rate=SR)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=2, help="runs per setting (best kept)")
+    args = parser.parse_args()
+    import pysptk
+
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
+    speech, sr = load_audio(pysptk.util.example_audio_file())
+    signal = resample(speech, sr, SR)
+    with tempfile.TemporaryDirectory() as scratch:
+        bundle = load_bundle(make_bundle(Path(scratch) / "model", signal))
+    offline = predict_codes(bundle, signal, SR, causal=True)
+    for low in (False, True):
+        print(
+            f"\n{'low-latency' if low else 'exact'} mode: algorithmic latency "
+            f"{1000 * algorithmic_latency_s(SR, FPS, SETTINGS, low_latency=low):.1f} ms"
+        )
+        print(
+            "  chunk render | computing per chunk, ms: wall mean/max, CPU mean/max |"
+            " audio in -> frame out, ms: wall p50/p95/max, CPU p50/p95/max | x real time |"
+            " max |code - offline|"
+        )
+        for chunk_ms in (10, 20, 50):
+            for render in (False, True):
+                chunk = int(round(chunk_ms / 1000 * SR))
+                best = None
+                for _ in range(args.repeats):
+                    streamer = Streamer(bundle, render=render, low_latency=low)
+                    frames = list(stream_signal(streamer, signal, chunk))
+                    summary = latency_summary(streamer, frames, chunk)
+                    if best is None or summary.end_to_end_p95_ms < best[0].end_to_end_p95_ms:
+                        best = (summary, frames)
+                s, frames = best
+                diff = np.abs(np.stack([f.code for f in frames]) - offline).max()
+                print(
+                    f"  {chunk_ms:2d} ms {'yes' if render else 'no ':<3} |"
+                    f" {s.compute_mean_ms:6.1f} {s.compute_max_ms:6.1f}"
+                    f" {s.compute_cpu_mean_ms:6.1f} {s.compute_cpu_max_ms:6.1f} |"
+                    f" {s.end_to_end_p50_ms:6.1f} {s.end_to_end_p95_ms:6.1f}"
+                    f" {s.end_to_end_max_ms:6.1f}  {s.end_to_end_cpu_p50_ms:6.1f}"
+                    f" {s.end_to_end_cpu_p95_ms:6.1f} {s.end_to_end_cpu_max_ms:6.1f} |"
+                    f" {s.realtime_factor:5.1f}x | {diff:.1e}"
+                )
+    print("\ntarget: audio in -> frame out under 100 ms on one core")
+    print(f"load average at the end: {os.getloadavg()[0]:.1f}")
+
+
+if __name__ == "__main__":
+    main()

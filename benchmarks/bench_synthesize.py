@@ -1,0 +1,242 @@
+"""Benchmark of the synthesis command: speed on a 4 s utterance, peak memory on a long recording.
+
+Model: real size, random weights -- a BBF network of width 262 on the 40 acoustic inputs
+(599,472 parameters, as in paper 4.2; input statistics from the utterance itself so the inputs
+are standardised as in use), and an AAM (8 + 8 components) built on 30 frames of
+:func:`talkinghead.aam.synthetic_faces` at 320x256. Audio: CMU ARCTIC ``arctic_a0007`` (the
+pysptk sample, 4.0 s), resampled to 44.1 kHz like the training corpora, read from a WAV file.
+
+Measured per run: reading the file, features, network, AAM decoding of every frame (time spent
+producing frames) and encoding (H.264 ``veryfast`` crf 18 + AAC through ffmpeg, the rest of the
+video writing). One thread in this process (OMP/MKL/torch); ffmpeg runs as a child process with
+``-threads 1``, so the work uses two single-threaded processes: the script reports wall time,
+CPU time of both (user + sys, the one-core cost) and wall time with the whole run pinned to one
+core. Best and median of ``--repeats`` runs (the machine may be shared).
+
+Long input: ``--long-minutes`` (default 10) of speech (the utterance repeated with pauses) goes
+through the command line in a fresh process; its peak resident memory (``ru_maxrss``) is
+reported (about 300 MB of it is the interpreter with torch, menpo and cv2 loaded).
+
+Run: ``.venv/bin/python benchmarks/bench_synthesize.py [--repeats 5] [--long-minutes 10]``
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import resource  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+warnings.simplefilter("ignore")
+torch.set_num_threads(1)
+
+from talkinghead import aam, acoustic  # noqa: E402
+from talkinghead.audio import load_audio, resample, write_wav  # noqa: E402
+from talkinghead.models import build_model, count_parameters  # noqa: E402
+from talkinghead.synthesize import load_bundle, synthesize, write_bundle  # noqa: E402
+from talkinghead.training import NormStats  # noqa: E402
+
+SR = 44100
+FPS = 60.0
+SETTINGS = {"window_s": 0.0333333}
+
+
+def make_bundle(folder: Path, signal: np.ndarray) -> Path:
+    """Real-size random-weight networks (BBF 262, causal UUF 262) and a 320x256 AAM."""
+    frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
+    face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
+    n = acoustic.n_frames_for(signal.size, SR, FPS)
+    feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    meta = {
+        "input": "acoustic",
+        "input_stats": NormStats(feats.mean(0).astype(float), feats.std(0).astype(float) + 1e-3),
+        "code_stats": NormStats(np.zeros(16), np.full(16, 0.5)),
+        "features": SETTINGS,
+        "fps": FPS,
+    }
+    bbf = build_model("BBF", 40, 262, 16, seed=0)
+    uuf = build_model("UUF", 40, 262, 16, seed=1)
+    print(
+        f"model: BBF width 262 ({count_parameters(bbf):,} parameters), causal UUF width 262 "
+        f"({count_parameters(uuf):,}); AAM {face.n_shape}+{face.n_appearance} components, "
+        f"frames {face.frame_size[1]}x{face.frame_size[0]}"
+    )
+    return write_bundle(folder, (bbf, meta), face, (uuf, dict(meta)), sample_rate=SR)
+
+
+def cpu_seconds() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def timed_runs(wav: Path, bundle, out: Path, repeats: int) -> list[dict]:
+    rows = []
+    for _ in range(repeats):
+        c0, t0 = cpu_seconds(), time.perf_counter()
+        result = synthesize(wav, bundle, video=out, progress=False)
+        row = dict(result.timings)
+        row["wall"] = time.perf_counter() - t0
+        row["cpu"] = cpu_seconds() - c0
+        rows.append(row)
+    return rows
+
+
+def report(label: str, rows: list[dict], duration: float) -> None:
+    keys = ("load", "features", "network", "decode", "encode", "wall", "cpu")
+    best = {k: min(r[k] for r in rows) for k in keys}
+    median = {k: float(np.median([r[k] for r in rows])) for k in keys}
+    print(f"\n{label} ({len(rows)} runs; best / median, seconds)")
+    for k in keys:
+        print(f"  {k:<9} {best[k]:7.3f} / {median[k]:7.3f}")
+    print(
+        f"  => best wall {best['wall']:.3f} s = {duration / best['wall']:.1f}x real time; "
+        f"CPU {best['cpu']:.3f} s = {duration / best['cpu']:.1f}x real time on one core "
+        f"(target: 10x, < {duration / 10:.2f} s)"
+    )
+
+
+def encoder_presets(bundle, duration: float, signal: np.ndarray, folder: Path) -> None:
+    """Encoding only, on frames decoded beforehand: write_video (veryfast) against ultrafast."""
+    import imageio_ffmpeg
+
+    from talkinghead.synthesize import predict_codes
+    from talkinghead.video import write_video
+
+    codes = predict_codes(bundle, signal, SR)
+    t0 = time.perf_counter()
+    frames = aam.decode(bundle.aam, codes)
+    decode = time.perf_counter() - t0
+    wav = folder / "enc.wav"
+    write_wav(wav, signal, SR)
+    print(f"\nencoding only ({len(frames)} frames 320x256 + AAC; decode alone took {decode:.3f} s)")
+    best = min(
+        _clock(lambda: write_video(folder / "a.mp4", iter(frames), FPS, audio=(signal, SR)))
+        for _ in range(3)
+    )
+    print(f"  write_video (libx264 veryfast crf 18 + AAC): {best:.3f} s")
+    for preset, audio in (("ultrafast", True), ("ultrafast", False), ("veryfast", False)):
+
+        def encode(preset=preset, audio=audio):
+            writer = imageio_ffmpeg.write_frames(
+                str(folder / "b.mp4"),
+                (320, 256),
+                fps=FPS,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                macro_block_size=2,
+                audio_path=str(wav) if audio else None,
+                audio_codec="aac" if audio else None,
+                output_params=["-crf", "18", "-preset", preset, "-threads", "1"],
+                ffmpeg_log_level="error",
+            )
+            writer.send(None)
+            for frame in frames:
+                writer.send(frame)
+            writer.close()
+
+        best = min(_clock(encode) for _ in range(3))
+        what = "+ AAC" if audio else "no audio"
+        print(f"  libx264 {preset} crf 18 {what}: {best:.3f} s")
+
+
+def _clock(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+_LONG = """
+import resource, sys, time
+import torch
+torch.set_num_threads(1)
+from talkinghead.cli import main
+t0 = time.perf_counter()
+code = main(sys.argv[1:])
+wall = time.perf_counter() - t0
+own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(code, own, wall)
+"""
+
+
+def long_run(bundle_dir: Path, signal: np.ndarray, minutes: float, folder: Path) -> None:
+    pause = np.zeros(SR // 2, np.float32)
+    unit = np.concatenate([signal, pause])
+    reps = int(np.ceil(minutes * 60 * SR / unit.size))
+    long = np.tile(unit, reps)[: int(minutes * 60 * SR)]
+    wav = folder / "long.wav"
+    write_wav(wav, long, SR)
+    del long
+    out = folder / "long.mp4"
+    cmd = [sys.executable, "-c", _LONG, "synthesize", str(wav), "-o", str(out)]
+    cmd += ["--model", str(bundle_dir), "-q"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        print(proc.stderr)
+        raise SystemExit("long run failed")
+    code, own, wall = proc.stdout.split()
+    from talkinghead.video import probe_video
+
+    info = probe_video(out)
+    print(
+        f"\n{minutes:g}-minute recording ({wav.stat().st_size / 1e6:.0f} MB WAV, 44.1 kHz) -> "
+        f"{info['n_frames']} frames {info['size'][0]}x{info['size'][1]}: "
+        f"{float(wall):.1f} s ({minutes * 60 / float(wall):.1f}x real time); peak RSS of the "
+        f"python process {int(own) / 1024:.0f} MB -- target < 1 GB"
+    )
+    # (ffmpeg's own ru_maxrss is not reported: Linux keeps the high-water mark across the
+    # fork + exec, so it would show the python process's size at the time it started ffmpeg)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--long-minutes", type=float, default=10.0, help="0 skips the long run")
+    args = parser.parse_args()
+    import pysptk
+
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
+    speech, sr = load_audio(pysptk.util.example_audio_file())
+    signal = resample(speech, sr, SR)
+    duration = signal.size / SR
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = Path(scratch)
+        bundle_dir = make_bundle(folder / "model", signal)
+        bundle = load_bundle(bundle_dir)
+        wav = folder / "utterance.wav"
+        write_wav(wav, signal, SR)
+        print(f"utterance: {duration:.2f} s, {acoustic.n_frames_for(signal.size, SR, FPS)} frames")
+        synthesize(wav, bundle, video=folder / "warm.mp4", progress=False)  # warm caches
+        report(
+            "4 s utterance -> MP4 with sound",
+            timed_runs(wav, bundle, folder / "o.mp4", args.repeats),
+            duration,
+        )
+        if hasattr(os, "sched_setaffinity"):
+            cpus = os.sched_getaffinity(0)
+            os.sched_setaffinity(0, {min(cpus)})
+            try:
+                rows = timed_runs(wav, bundle, folder / "p.mp4", args.repeats)
+            finally:
+                os.sched_setaffinity(0, cpus)
+            report("same, whole run (python + ffmpeg) pinned to one core", rows, duration)
+        encoder_presets(bundle, duration, signal, folder)
+        if args.long_minutes > 0:
+            long_run(bundle_dir, signal, args.long_minutes, folder)
+    print(f"\nload average at the end: {os.getloadavg()[0]:.1f}")
+
+
+if __name__ == "__main__":
+    main()

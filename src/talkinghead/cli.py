@@ -1,0 +1,353 @@
+"""The ``talkinghead`` command: speech in, talking head out (paper section 2, Fig. 1).
+
+``talkinghead synthesize speech.wav -o head.mp4`` runs the trained acoustic network of a model
+bundle over a recording and renders the AAM face with the recording's sound;
+``talkinghead stream speech.wav -o head.mp4`` does the same through the low-latency streaming
+mode (causal network, audio fed in chunks as from a live microphone) and reports its latency.
+See ``talkinghead --help`` and ``talkinghead <command> --help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from talkinghead import __version__
+from talkinghead.errors import InputError
+
+EXIT_OK = 0
+EXIT_ERROR = 1  # anything unexpected (a bug): one line, no traceback
+EXIT_BAD_INPUT = 2  # bad input file, option or model (also argparse's usage errors)
+EXIT_INTERRUPTED = 130
+
+DESCRIPTION = """\
+Speech-driven talking heads with expression and intonation: turn any recording (WAV, FLAC,
+MP3, or the audio track of a video; any sample rate, mono or stereo, any length) into an
+expressive talking-head video, using a trained model bundle (acoustic network + AAM).
+"""
+
+EPILOG = f"""\
+examples:
+  talkinghead synthesize speech.wav -o head.mp4
+  talkinghead synthesize talk.mp3 -o head.mp4 --size 640x512 --fps 25 --codes codes.csv
+  talkinghead synthesize speech.flac --no-video --landmarks landmarks.npz
+  talkinghead stream speech.wav -o head.mp4 --chunk-ms 10 --low-latency
+  (`talkinghead synthesize --help`, `talkinghead stream --help`: all options)
+
+model:
+  --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.pkl). The
+  default is ${{TALKINGHEAD_MODEL}} if set, else results/synthetic/model in the current folder;
+  make it with `make reproduce` or `snakemake --cores 2 results/synthetic/model/model.json`.
+
+exit status:
+  {EXIT_OK}    success
+  {EXIT_ERROR}    unexpected internal error (reported in one line; set TALKINGHEAD_DEBUG=1 for
+       the traceback)
+  {EXIT_BAD_INPUT}    bad input: a missing, unreadable or empty file, a file with no audio, a bad
+       option value, or a model bundle that is missing, corrupt or of an incompatible version
+  {EXIT_INTERRUPTED}  interrupted (Ctrl-C)
+
+A silent recording is not an error: it gives the face the network predicts for silence.
+"""
+
+SYNTH_HELP = """\
+Turn a recording into a talking-head video: acoustic features of every frame, the acoustic
+network over the whole utterance (bidirectional; --causal for the causal network), AAM
+decoding, H.264 + AAC video with the input's sound. Long recordings run in bounded memory.
+A progress bar is drawn on stderr when it is a terminal.
+"""
+
+STREAM_HELP = """\
+Run the low-latency streaming mode over a file, simulating a live microphone: the audio
+(resampled once to the model's rate) is pushed in chunks of --chunk-ms, features are computed
+incrementally and the causal network steps through them with its state, frames are decoded as
+they come out. Writes the same outputs as `synthesize` and prints a latency summary on stdout:
+the algorithmic look-ahead, the computing time per chunk and the audio-in to frame-out latency.
+Default (exact) mode waits until every feature row equals the offline one (look-ahead 133 ms
+at 60 fps); --low-latency emits a row once its deltas are final (83 ms) with F0 from the audio
+received so far.
+"""
+
+OUTPUT_TABLES = """\
+tables: --codes/--landmarks write .csv (one row a frame: frame, time in s, values) or .npz
+(codes: 'codes' (F,16), 'times', 'fps', 'names'; landmarks: 'landmarks' (F,68,2) x,y pixels in
+the output frame, 'times', 'fps', 'frame_size' (H,W)). Code columns: p1..p8 shape, a1..a8
+appearance parameters (AAM units: standard deviations of each component).
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit status 2)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _common_outputs(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", help="speech recording: WAV, FLAC, MP3 or a video with sound")
+    p.add_argument(
+        "-o", "--output", metavar="OUT.mp4", help="video to write (.mp4: H.264 + AAC; .avi: MJPEG)"
+    )
+    p.add_argument(
+        "--model",
+        metavar="DIR",
+        help="model bundle folder (default: $TALKINGHEAD_MODEL or results/synthetic/model)",
+    )
+    p.add_argument(
+        "--size",
+        metavar="WxH",
+        help="output frame size in pixels, even numbers (default: the AAM's training frames; "
+        "the face is scaled to fit)",
+    )
+    p.add_argument(
+        "--codes",
+        metavar="FILE",
+        help="also write the 16-dim code of every frame with time stamps (.csv or .npz)",
+    )
+    p.add_argument(
+        "--landmarks",
+        metavar="FILE",
+        help="also write the 68 landmarks of every frame (.csv or .npz), e.g. to drive a robot "
+        "face or a 3D rig",
+    )
+    p.add_argument("--no-video", action="store_true", help="write no video (only the tables)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``talkinghead`` command."""
+    parser = _Parser(
+        prog="talkinghead",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"talkinghead {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    synth = sub.add_parser(
+        "synthesize",
+        help="turn a recording into a talking-head video",
+        description=SYNTH_HELP,
+        epilog=OUTPUT_TABLES + "\n" + EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _common_outputs(synth)
+    synth.add_argument(
+        "--fps",
+        type=float,
+        help="output frame rate (default: the network's, 60). Another rate resamples the code "
+        "sequence in time: each output frame centre gets the linear interpolation of the two "
+        "network frames around it",
+    )
+    synth.add_argument(
+        "--causal",
+        action="store_true",
+        help="use the causal acoustic network of the bundle instead of the bidirectional one",
+    )
+    stream = sub.add_parser(
+        "stream",
+        help="the same through the low-latency streaming mode, with a latency summary",
+        description=STREAM_HELP,
+        epilog=OUTPUT_TABLES + "\n" + EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _common_outputs(stream)
+    stream.add_argument(
+        "--chunk-ms",
+        type=float,
+        default=20.0,
+        help="audio chunk pushed at a time, in milliseconds (default 20)",
+    )
+    stream.add_argument(
+        "--low-latency",
+        action="store_true",
+        help="emit frames once their deltas are final (83 ms look-ahead) instead of waiting for "
+        "the exact F0 (133 ms)",
+    )
+    stream.add_argument(
+        "--latency-json", metavar="FILE", help="also write the latency summary as JSON"
+    )
+    parser.commands = {"synthesize": synth, "stream": stream}
+    return parser
+
+
+def _say(args, text: str) -> None:
+    if not args.quiet:
+        print(text, file=sys.stderr, flush=True)
+
+
+def _check_outputs(args, parser) -> None:
+    if args.no_video and args.output:
+        parser.error("--no-video and -o/--output contradict each other")
+    if not args.no_video and not args.output:
+        parser.error("give -o OUT.mp4, or --no-video with --codes/--landmarks")
+    if args.no_video and not (args.codes or args.landmarks):
+        parser.error("--no-video without --codes or --landmarks leaves nothing to write")
+    if args.output and Path(args.output).suffix.lower() not in (".mp4", ".avi"):
+        raise InputError(f"{args.output}: the video must be a .mp4 or .avi file")
+    for name in ("codes", "landmarks"):
+        value = getattr(args, name)
+        if value and Path(value).suffix.lower() not in (".csv", ".npz"):
+            raise InputError(f"{value}: the {name} file must be .csv or .npz")
+    if not Path(args.input).is_file():
+        raise InputError(f"{args.input}: no such file")
+
+
+def _run_synthesize(args, parser) -> int:
+    from talkinghead.synthesize import load_bundle, parse_size, synthesize
+
+    _check_outputs(args, parser)
+    size = parse_size(args.size) if args.size else None
+    if args.fps is not None and not 0 < args.fps <= 240:
+        raise InputError(f"--fps {args.fps:g}: expected a frame rate in (0, 240]")
+    bundle = load_bundle(args.model)
+    t0 = time.perf_counter()
+    result = synthesize(
+        args.input,
+        bundle,
+        video=None if args.no_video else args.output,
+        fps=args.fps,
+        frame_size=size,
+        codes_path=args.codes,
+        landmarks_path=args.landmarks,
+        causal=args.causal,
+        progress=False if args.quiet else None,
+    )
+    seconds = time.perf_counter() - t0
+    wrote = ", ".join(str(p) for p in result.outputs.values())
+    _say(
+        args,
+        f"wrote {wrote}: {result.n_frames} frames at {result.fps:g} fps "
+        f"({result.duration_s:.2f} s of audio) in {seconds:.2f} s "
+        f"({result.duration_s / max(seconds, 1e-9):.1f}x real time)",
+    )
+    return EXIT_OK
+
+
+def _run_stream(args, parser) -> int:
+    import numpy as np
+
+    from talkinghead import aam
+    from talkinghead.streaming import Streamer, latency_summary, stream_signal
+    from talkinghead.synthesize import (
+        Progress,
+        code_names,
+        load_bundle,
+        load_speech,
+        parse_size,
+        write_codes,
+        write_landmarks,
+    )
+
+    _check_outputs(args, parser)
+    size = parse_size(args.size) if args.size else None
+    if not 1 <= args.chunk_ms <= 1000:
+        raise InputError(f"--chunk-ms {args.chunk_ms:g}: expected 1..1000 milliseconds")
+    bundle = load_bundle(args.model)
+    model, _ = bundle.network_for(causal=True)  # clear error if the bundle has none
+    signal = load_speech(args.input, bundle.sample_rate)
+    render = not args.no_video
+    streamer = Streamer(bundle, render=render, frame_size=size, low_latency=args.low_latency)
+    size = streamer.frame_size or size or tuple(bundle.aam.frame_size)
+    chunk = max(1, int(round(args.chunk_ms / 1000 * streamer.sample_rate)))
+    bar = Progress(
+        "streaming",
+        max(1, int(np.ceil(signal.size / streamer.sample_rate * streamer.fps))),
+        enabled=False if args.quiet else None,
+    )
+    frames = []  # StreamFrames without their images (codes are small)
+
+    def images():
+        for frame in stream_signal(streamer, signal, chunk):
+            image, frame.image = frame.image, None
+            frames.append(frame)
+            bar.update(len(frames))
+            if image is not None:
+                yield image
+
+    outputs = []
+    if render:
+        from talkinghead.video import write_video
+
+        write_video(
+            args.output,
+            images(),
+            streamer.fps,
+            audio=(signal, streamer.sample_rate),
+            quality="fast",
+        )
+        outputs.append(args.output)
+    else:
+        for _ in images():
+            pass
+    bar.close()
+    codes = np.stack([f.code for f in frames])
+    if args.codes:
+        outputs.append(write_codes(args.codes, codes, streamer.fps, code_names(bundle.aam)))
+    if args.landmarks:
+        shapes = aam.decode_landmarks(bundle.aam, codes, frame_size=size)
+        outputs.append(write_landmarks(args.landmarks, shapes, streamer.fps, size))
+    summary = latency_summary(streamer, frames, chunk)
+    mode = "low-latency" if args.low_latency else "exact"
+    if not args.quiet:
+        print(f"streaming ({mode} mode, network {model.arch}):")
+        for line in summary.lines():
+            print(f"  {line}")
+    if args.latency_json:
+        from dataclasses import asdict
+
+        record = {"mode": mode, "network": model.arch, **asdict(summary)}
+        Path(args.latency_json).write_text(json.dumps(record, indent=1))
+        outputs.append(args.latency_json)
+    _say(args, "wrote " + ", ".join(str(p) for p in outputs))
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``talkinghead``; returns the exit status (see ``talkinghead --help``).
+
+    Never raises: usage errors, ``--help`` and ``--version`` return their status too.
+    """
+    try:
+        return _main(argv)
+    except SystemExit as exc:  # argparse: --help, --version, usage errors
+        return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else 1)
+
+
+def _main(argv: list[str] | None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
+    run = {"synthesize": _run_synthesize, "stream": _run_stream}[args.command]
+    try:
+        return run(args, parser.commands[args.command])
+    except InputError as exc:
+        print(f"talkinghead: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"talkinghead: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("talkinghead: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug: one line unless debugging
+        if os.environ.get("TALKINGHEAD_DEBUG"):
+            raise
+        text = str(exc).splitlines()[0] if str(exc) else ""
+        print(
+            f"talkinghead: internal error: {type(exc).__name__}: {text} "
+            "(set TALKINGHEAD_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

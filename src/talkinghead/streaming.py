@@ -1,0 +1,294 @@
+"""Low-latency streaming synthesis with the causal acoustic network.
+
+A bidirectional network has to wait for the end of the utterance. The workflow also trains a
+causal variant (layers ``U``/``F`` only, e.g. "UUF"), which :class:`Streamer` runs as audio
+arrives: audio is pushed in chunks (10-50 ms) at the network's sample rate (resample a source
+once, before streaming), feature rows are computed as soon as they are final, the network steps
+through them carrying its LSTM state (:meth:`talkinghead.models.SequenceRegressor.stream`), and
+codes (and, if asked, decoded frames) come out frame by frame.
+
+When is a row final? Its Δ and Δ² need the 4 frames after it and their windows, i.e. audio up
+to 4 frame periods plus half a window past the frame centre (83.3 ms at 60 fps). Its F0 needs
+the largest SWIPE' window plus one F0 hop past the centre (133 ms at ``f0_min`` 60 Hz;
+:func:`talkinghead.synthesize.f0_context_s`). Two modes:
+
+- ``low_latency=False`` (default, *exact*): a row is emitted once both are available, so every
+  row equals the offline row (:func:`talkinghead.synthesize.blockwise_features`, itself equal to
+  :func:`talkinghead.acoustic.acoustic_features` of the whole signal for the default F0 settings)
+  and the codes equal the offline causal network's on the same audio, whatever the chunking.
+  Algorithmic latency: about 133 ms at 60 fps.
+- ``low_latency=True``: a row is emitted once its deltas are final (83.3 ms); its F0 then comes
+  from the audio received so far and may differ a little from the offline value near voicing
+  changes (the F0 column only; MFCC, energy and deltas stay exact).
+
+The features of each emission are computed from a rolling buffer that starts on the grid the
+F0 analysis needs (:func:`talkinghead.synthesize.f0_alignment`) and holds just the history the
+next rows need, so memory and work per chunk stay bounded however long the stream runs.
+:func:`algorithmic_latency_s` gives the look-ahead in seconds; ``benchmarks/bench_streaming.py``
+measures the end-to-end latency (look-ahead + chunking + computing).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from talkinghead import aam as aam_module
+from talkinghead import acoustic
+from talkinghead.audio import to_mono
+from talkinghead.errors import InputError
+from talkinghead.models import CausalState, SequenceRegressor
+from talkinghead.synthesize import (
+    Bundle,
+    FeatureContext,
+    _sample_rate,
+    feature_settings,
+    segment_features,
+)
+
+
+@dataclass
+class StreamFrame:
+    """One frame out of the stream."""
+
+    index: int  # frame number (0-based) at the network's frame rate
+    time: float  # frame centre in seconds from the start of the stream
+    code: np.ndarray  # (16,) float32, AAM units
+    image: np.ndarray | None  # (H, W, 3) uint8 when the streamer renders, else None
+    available_s: float  # seconds of audio the streamer had received when it emitted the frame
+    features: np.ndarray | None = None  # (40,) float32 raw acoustic features of the frame
+
+
+def algorithmic_latency_s(
+    sr: int, fps: float = 60.0, settings: dict | None = None, low_latency: bool = False
+) -> float:
+    """Look-ahead of the streaming mode in seconds: how much audio past a frame's centre must
+    have arrived before the frame can be emitted (worst case over frames). 133 ms (exact) or
+    83.3 ms (``low_latency``) at 60 fps, 44.1 kHz, default settings."""
+    ctx = FeatureContext(int(sr), float(fps), dict(settings or {"window_s": 1 / 30}))
+    frames = range(ctx.rows, ctx.rows + int(np.ceil(fps)) + 1)
+    worst = max(ctx.samples_needed(i, exact_f0=not low_latency) - ctx.centre(i) for i in frames)
+    return float(worst) / sr
+
+
+class Streamer:
+    """Incremental synthesis: ``push(audio chunk) -> [StreamFrame]``, then ``flush()``.
+
+    Give a :class:`~talkinghead.synthesize.Bundle` (its causal network and AAM are used), or a
+    causal ``model`` with its checkpoint ``meta`` (and ``face``, an AAM, to render frames).
+    ``render``: also decode each code into an image of ``frame_size`` (H, W).
+    """
+
+    def __init__(
+        self,
+        bundle: Bundle | None = None,
+        *,
+        model: SequenceRegressor | None = None,
+        meta: dict | None = None,
+        face: aam_module.FaceModel | None = None,
+        sample_rate: int | None = None,
+        render: bool = False,
+        frame_size: tuple[int, int] | None = None,
+        low_latency: bool = False,
+    ):
+        if bundle is not None:
+            model, meta = bundle.network_for(causal=True)
+            face = face or bundle.aam
+            sample_rate = sample_rate or bundle.sample_rate
+        if model is None or meta is None:
+            raise InputError("Streamer: give a bundle, or a causal model and its meta")
+        if not model.causal:
+            raise InputError(
+                f"Streamer: network layout {model.arch!r} is not causal (it has a B layer)"
+            )
+        if render and face is None:
+            raise InputError("Streamer: render=True needs an AAM (face)")
+        self.model, self.meta, self.face = model.eval(), meta, face
+        self.sample_rate = int(sample_rate or _sample_rate({}, meta))
+        self.fps = float(meta.get("fps") or 60.0)
+        self.settings = feature_settings(meta)
+        self.ctx = FeatureContext(self.sample_rate, self.fps, self.settings)
+        self.render = bool(render)
+        self.frame_size = tuple(frame_size) if frame_size is not None else None
+        if self.render and self.frame_size is None:
+            self.frame_size = tuple(face.frame_size)
+        self.low_latency = bool(low_latency)
+        self.latency_s = algorithmic_latency_s(
+            self.sample_rate, self.fps, self.settings, self.low_latency
+        )
+        if self.render:  # the decoder builds its tables on first use (about a second): now
+            blank = np.zeros((1, face.n_code), np.float32)
+            next(aam_module.iter_decode(face, blank, frame_size=self.frame_size))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all audio and network state (start a new stream)."""
+        self._buf = np.zeros(0, np.float32)
+        self._buf_start = 0  # absolute index of self._buf[0]
+        self._received = 0  # samples pushed so far
+        self._next = 0  # next frame to emit
+        self._state: CausalState = self.model.initial_state()
+        self._done = False
+        # per push: samples, frames, seconds of computing (wall clock and this thread's CPU)
+        self.chunk_log: list[dict] = []
+
+    @property
+    def received_s(self) -> float:
+        """Seconds of audio pushed so far."""
+        return self._received / self.sample_rate
+
+    @property
+    def frames_out(self) -> int:
+        """Frames emitted so far."""
+        return self._next
+
+    def push(self, chunk: np.ndarray) -> list[StreamFrame]:
+        """Add ``chunk`` (``(samples,)`` or ``(samples, channels)``, float in [-1, 1], at
+        :attr:`sample_rate`); return the frames that became ready, in order."""
+        if self._done:
+            raise InputError("Streamer: push after flush; call reset() to start a new stream")
+        t0, c0 = time.perf_counter(), time.thread_time()
+        chunk = to_mono(np.asarray(chunk, dtype=np.float32)).ravel()
+        if not np.all(np.isfinite(chunk)):
+            raise InputError("Streamer: the audio chunk holds NaN or infinite samples")
+        self._buf = np.concatenate([self._buf, chunk]) if self._buf.size else chunk.copy()
+        self._received += chunk.size
+        last = self._next - 1
+        exact = not self.low_latency
+        while self.ctx.samples_needed(last + 1, exact_f0=exact) <= self._received:
+            last += 1
+        frames = self._emit(last, final=False) if last >= self._next else []
+        self._log(chunk.size, len(frames), t0, c0)
+        return frames
+
+    def _log(self, samples: int, frames: int, t0: float, c0: float) -> None:
+        self.chunk_log.append(
+            {
+                "samples": samples,
+                "frames": frames,
+                "seconds": time.perf_counter() - t0,
+                "cpu_seconds": time.thread_time() - c0,
+            }
+        )
+
+    def flush(self) -> list[StreamFrame]:
+        """End of the stream: emit the remaining frames (edge frames handled as offline)."""
+        if self._done:
+            return []
+        t0, c0 = time.perf_counter(), time.thread_time()
+        self._done = True
+        if self._received == 0:
+            return []
+        total = max(1, acoustic.n_frames_for(self._received, self.sample_rate, self.fps))
+        frames = self._emit(total - 1, final=True, total=total) if total > self._next else []
+        self._log(0, len(frames), t0, c0)
+        return frames
+
+    def _emit(self, last: int, final: bool, total: int | None = None) -> list[StreamFrame]:
+        first = self._next
+        rows = segment_features(
+            self._buf, self._buf_start, first, last, total if final else None, self.ctx
+        )
+        x = self.meta["input_stats"].apply(rows)
+        with torch.inference_mode():
+            y, self._state = self.model.stream(x, self._state)
+        codes = self.meta["code_stats"].invert(y).astype(np.float32)
+        images: list = [None] * len(codes)
+        if self.render:
+            images = list(aam_module.iter_decode(self.face, codes, frame_size=self.frame_size))
+        available = self._received / self.sample_rate
+        out = [
+            StreamFrame(
+                first + k, (first + k + 0.5) / self.fps, codes[k], images[k], available, rows[k]
+            )
+            for k in range(len(codes))
+        ]
+        self._next = last + 1
+        keep_from = self.ctx.segment_start(self._next)
+        if keep_from > self._buf_start:
+            self._buf = self._buf[keep_from - self._buf_start :].copy()
+            self._buf_start = keep_from
+        return out
+
+
+def stream_signal(
+    streamer: Streamer, signal: np.ndarray, chunk_samples: int
+) -> Iterator[StreamFrame]:
+    """Feed ``signal`` (at the streamer's rate) in chunks as a live microphone would, yielding
+    frames as they come out; flushes at the end."""
+    if chunk_samples < 1:
+        raise InputError(f"chunk of {chunk_samples} samples: expected at least 1")
+    for start in range(0, signal.size, chunk_samples):
+        yield from streamer.push(signal[start : start + chunk_samples])
+    yield from streamer.flush()
+
+
+@dataclass
+class LatencySummary:
+    """Latency of a streamed run, in milliseconds."""
+
+    algorithmic_ms: float  # look-ahead of the features (see algorithmic_latency_s)
+    chunk_ms: float  # duration of one pushed chunk
+    compute_mean_ms: float  # computing time per push (features + network [+ decode]), wall
+    compute_max_ms: float
+    end_to_end_p50_ms: float  # sound at a frame's centre -> frame out, per frame (wall compute)
+    end_to_end_p95_ms: float
+    end_to_end_max_ms: float
+    compute_cpu_mean_ms: float  # the same with CPU time: what a dedicated core would take
+    compute_cpu_max_ms: float
+    end_to_end_cpu_p50_ms: float
+    end_to_end_cpu_p95_ms: float
+    end_to_end_cpu_max_ms: float
+    n_frames: int
+    n_chunks: int
+    realtime_factor: float  # audio seconds / computing seconds (wall)
+
+    def lines(self) -> list[str]:
+        return [
+            f"algorithmic latency (look-ahead): {self.algorithmic_ms:.1f} ms",
+            f"chunk: {self.chunk_ms:.1f} ms; computing per chunk: mean {self.compute_mean_ms:.2f}"
+            f" ms, max {self.compute_max_ms:.2f} ms ({self.n_chunks} chunks)",
+            f"audio in -> frame out: median {self.end_to_end_p50_ms:.1f} ms, 95th percentile "
+            f"{self.end_to_end_p95_ms:.1f} ms, max {self.end_to_end_max_ms:.1f} ms "
+            f"({self.n_frames} frames)",
+            f"with CPU time instead of wall time (a dedicated core): computing per chunk mean "
+            f"{self.compute_cpu_mean_ms:.2f} ms, max {self.compute_cpu_max_ms:.2f} ms; audio in "
+            f"-> frame out median {self.end_to_end_cpu_p50_ms:.1f} ms, 95th percentile "
+            f"{self.end_to_end_cpu_p95_ms:.1f} ms, max {self.end_to_end_cpu_max_ms:.1f} ms",
+            f"speed: {self.realtime_factor:.1f}x real time",
+        ]
+
+
+def latency_summary(
+    streamer: Streamer, frames: list[StreamFrame], chunk_samples: int
+) -> LatencySummary:
+    """End-to-end latency of each frame: the audio received past its centre when it came out,
+    plus the computing time of the push that emitted it (as if audio arrived in real time and
+    computing started when a chunk was complete)."""
+    log = streamer.chunk_log
+    if not frames or not log:
+        raise InputError("latency_summary: no frames were streamed")
+    waits = np.array([f.available_s - f.time for f in frames])
+    stats = {}
+    for key, name in (("seconds", ""), ("cpu_seconds", "_cpu")):
+        compute = np.array([c[key] for c in log])
+        per_frame = np.concatenate([np.full(c["frames"], c[key]) for c in log if c["frames"]])
+        total = (waits + per_frame[: len(waits)]) * 1000.0
+        stats[f"compute{name}_mean_ms"] = float(compute.mean() * 1000.0)
+        stats[f"compute{name}_max_ms"] = float(compute.max() * 1000.0)
+        stats[f"end_to_end{name}_p50_ms"] = float(np.percentile(total, 50))
+        stats[f"end_to_end{name}_p95_ms"] = float(np.percentile(total, 95))
+        stats[f"end_to_end{name}_max_ms"] = float(total.max())
+    busy = sum(c["seconds"] for c in log)
+    return LatencySummary(
+        algorithmic_ms=streamer.latency_s * 1000.0,
+        chunk_ms=chunk_samples / streamer.sample_rate * 1000.0,
+        n_frames=len(frames),
+        n_chunks=len(log),
+        realtime_factor=float(streamer.received_s / max(busy, 1e-9)),
+        **stats,
+    )

@@ -1,0 +1,168 @@
+"""The streaming mode: incremental features, the causal network step by step, latency."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from talkinghead import aam, acoustic
+from talkinghead.errors import InputError
+from tests.test_synthesize import FPS, SETTINGS, SR, make_test_bundle, speechlike
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    from talkinghead.synthesize import load_bundle
+
+    return load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
+
+
+@pytest.fixture(scope="module")
+def speech():
+    """The real ARCTIC utterance, a pause, then generated speech-like bursts (16 kHz)."""
+    import pysptk
+
+    from talkinghead.audio import load_audio
+
+    signal, sr = load_audio(pysptk.util.example_audio_file())
+    assert sr == SR
+    extra = speechlike(np.random.default_rng(5), 1.5)
+    return np.concatenate([signal, np.zeros(SR // 3, np.float32), extra])
+
+
+def _stream(streamer, signal, chunks):
+    out, pos = [], 0
+    for size in chunks:
+        out += streamer.push(signal[pos : pos + size])
+        pos += size
+    assert pos >= signal.size
+    return out + streamer.flush()
+
+
+def _chunkings(n: int):
+    rng = np.random.default_rng(0)
+    random_sizes = rng.integers(1, int(0.08 * SR), size=n)  # 0.06..80 ms, irregular
+    random_sizes = random_sizes[: np.searchsorted(np.cumsum(random_sizes), n) + 1]
+    return {
+        "10ms": [SR // 100] * (n // (SR // 100) + 1),
+        "50ms": [SR // 20] * (n // (SR // 20) + 1),
+        "random": list(random_sizes),
+    }
+
+
+def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
+    """The issue's test: same codes as the offline causal network on the same audio, for any
+    chunking, because every streamed feature row equals the offline row."""
+    from talkinghead.streaming import Streamer
+    from talkinghead.synthesize import blockwise_features, predict_codes
+
+    offline_codes = predict_codes(bundle, speech, SR, causal=True)
+    n = acoustic.n_frames_for(speech.size, SR, FPS)
+    offline_rows = blockwise_features(speech, SR, n, FPS, bundle.features)
+    whole_rows = acoustic.acoustic_features(
+        speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS
+    )
+    np.testing.assert_allclose(offline_rows, whole_rows, rtol=0, atol=1e-4)
+    chunkings = _chunkings(speech.size)
+    for name in ("50ms", "random"):  # (10 ms chunks: test_frames_come_out_after_the_lookahead)
+        chunks = chunkings[name]
+        frames = _stream(Streamer(bundle), speech, chunks)
+        assert [f.index for f in frames] == list(range(n)), name
+        rows = np.stack([f.features for f in frames])
+        np.testing.assert_allclose(rows, whole_rows, rtol=0, atol=1e-4, err_msg=name)
+        codes = np.stack([f.code for f in frames])
+        np.testing.assert_allclose(codes, offline_codes, rtol=0, atol=1e-4, err_msg=name)
+    # the codes really move: the comparison is not between constants
+    assert offline_codes.std(axis=0).max() > 0.1
+
+
+def test_frames_come_out_after_the_lookahead(bundle, speech):
+    """10 ms chunks: every frame comes out as soon as its look-ahead has arrived (and, in the
+    exact mode, with the offline causal network's code)."""
+    from talkinghead.streaming import Streamer, algorithmic_latency_s
+    from talkinghead.synthesize import predict_codes
+
+    part = speech[: 2 * SR]
+    offline_codes = predict_codes(bundle, part, SR, causal=True)
+    for low in (False, True):
+        streamer = Streamer(bundle, low_latency=low)
+        chunk = SR // 100
+        waits, frames = [], []
+        for start in range(0, part.size, chunk):
+            for frame in streamer.push(part[start : start + chunk]):
+                waits.append(frame.available_s - frame.time)
+                frames.append(frame)
+        frames += streamer.flush()
+        if not low:
+            codes = np.stack([f.code for f in frames])
+            np.testing.assert_allclose(codes, offline_codes, rtol=0, atol=1e-4)
+        latency = algorithmic_latency_s(SR, FPS, SETTINGS, low_latency=low)
+        assert streamer.latency_s == pytest.approx(latency)
+        assert min(waits) >= latency - 1.5 / FPS  # (per-frame need varies by < a frame)
+        assert max(waits) <= latency + chunk / SR + 1e-9
+    delta_lookahead = acoustic.lookahead_frames() / FPS + 0.5 / 30
+    assert algorithmic_latency_s(SR, FPS, SETTINGS, low_latency=True) == pytest.approx(
+        delta_lookahead, abs=2 / SR
+    )
+    assert algorithmic_latency_s(SR, FPS, SETTINGS) >= 0.128 + 0.005
+
+
+def test_low_latency_mode_keeps_everything_but_f0_exact(bundle, speech):
+    from talkinghead.streaming import Streamer
+
+    part = speech[: 3 * SR]
+    n = acoustic.n_frames_for(part.size, SR, FPS)
+    whole = acoustic.acoustic_features(part, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    frames = _stream(
+        Streamer(bundle, low_latency=True), part, [SR // 50] * (part.size // (SR // 50) + 1)
+    )
+    rows = np.stack([f.features for f in frames])
+    np.testing.assert_allclose(rows[:, :39], whole[:, :39], rtol=0, atol=1e-4)
+    f0_off = np.abs(rows[:, 39] - whole[:, 39]) > 1.0
+    assert f0_off.mean() < 0.1
+
+
+def test_rendered_frames_are_the_decoded_codes(bundle, speech):
+    from talkinghead.streaming import Streamer, stream_signal
+
+    streamer = Streamer(bundle, render=True, frame_size=(64, 80))
+    frames = list(stream_signal(streamer, speech[: SR // 2], SR // 50))
+    codes = np.stack([f.code for f in frames])
+    images = np.stack([f.image for f in frames])
+    assert images.shape == (len(frames), 64, 80, 3)
+    np.testing.assert_array_equal(images, aam.decode(bundle.aam, codes, frame_size=(64, 80)))
+
+
+def test_buffer_stays_bounded_on_a_long_stream(bundle):
+    from talkinghead.streaming import Streamer
+
+    streamer = Streamer(bundle)
+    rng = np.random.default_rng(1)
+    largest = 0
+    for _ in range(10):
+        for chunk in np.array_split(speechlike(rng, 1.0), 10):
+            streamer.push(chunk)
+            largest = max(largest, streamer._buf.size)
+    assert streamer.frames_out > 9 * FPS
+    assert largest < 1.0 * SR  # under a second of audio held, after 10 s streamed
+
+
+def test_misuse_is_reported(bundle, tmp_path_factory):
+    from talkinghead.streaming import Streamer, latency_summary
+    from talkinghead.synthesize import load_bundle
+
+    streamer = Streamer(bundle)
+    assert streamer.flush() == []  # nothing pushed
+    with pytest.raises(InputError, match="push after flush"):
+        streamer.push(np.zeros(10, np.float32))
+    streamer.reset()
+    assert len(streamer.push(np.zeros(SR // 2, np.float32)) + streamer.flush()) == 30
+    with pytest.raises(InputError, match="NaN"):
+        Streamer(bundle).push(np.array([0.0, np.nan], np.float32))
+    with pytest.raises(InputError, match="not causal"):
+        Streamer(model=bundle.network, meta=bundle.network_meta)
+    no_causal = load_bundle(make_test_bundle(tmp_path_factory)["no_causal"])
+    with pytest.raises(InputError, match="no causal network"):
+        Streamer(no_causal)
+    with pytest.raises(InputError, match="no frames"):
+        latency_summary(Streamer(bundle), [], 160)

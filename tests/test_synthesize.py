@@ -1,0 +1,341 @@
+"""The synthesis library: model bundles, blocked features, codes, output tables.
+
+The fixture bundle is small but trained: an AAM built on 24 generated 120x96 faces, and two
+tiny acoustic networks (FBF and causal UUF, width 16) trained for a few seconds on generated
+speech-like audio whose target codes open the mouth in proportion to the frame's loudness
+(``speechlike`` + ``loudness_codes``). With it "the mouth opens during speech and closes in
+silence" is a property the pipeline has to carry from audio to landmarks, not a tautology.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from talkinghead import aam, acoustic
+from talkinghead.errors import InputError
+from talkinghead.landmarks import mouth_opening
+
+SR = 16000
+FPS = 60.0
+SETTINGS = {"window_s": 1 / 30}
+_CACHE: dict = {}
+
+
+def speechlike(rng: np.random.Generator, seconds: float, sr: int = SR) -> np.ndarray:
+    """Bursts of harmonic 'voice' (random pitch and loudness) between stretches of silence."""
+    out = np.zeros(int(seconds * sr), np.float32)
+    pos = int(rng.uniform(0.05, 0.3) * sr)
+    while pos < out.size:
+        n = int(rng.uniform(0.15, 0.6) * sr)
+        t = np.arange(n) / sr
+        f0 = rng.uniform(90, 260) * (1 + 0.1 * np.sin(2 * np.pi * rng.uniform(1, 4) * t))
+        phase = 2 * np.pi * np.cumsum(f0) / sr
+        voice = sum(np.sin(k * phase) / k for k in range(1, 8))
+        env = np.sin(np.pi * np.arange(n) / n) ** 0.5 * rng.uniform(0.05, 0.5)
+        burst = (env * (voice + 0.1 * rng.standard_normal(n))).astype(np.float32)
+        out[pos : pos + n] = burst[: out.size - pos]
+        pos += n + int(rng.uniform(0.1, 0.5) * sr)
+    return out
+
+
+def mouth_codes(face) -> tuple[np.ndarray, np.ndarray]:
+    """Codes of the most closed and the most open mouth among the AAM's training shapes."""
+    frames, shapes = _CACHE["faces"]
+    shape_codes = aam.shape_code_from_landmarks(face, shapes)
+    opening = mouth_opening(shapes)
+    closed = np.concatenate([shape_codes[np.argmin(opening)], np.zeros(face.n_appearance)])
+    opened = np.concatenate([shape_codes[np.argmax(opening)], np.zeros(face.n_appearance)])
+    return closed, opened
+
+
+def loudness_codes(features: np.ndarray, closed: np.ndarray, opened: np.ndarray) -> np.ndarray:
+    """Target codes: closed mouth in silence, opening with the log energy (column 12)."""
+    s = np.clip((features[:, 12] - 12.0) / 10.0, 0.0, 1.0)[:, None]
+    return (closed + s * (opened - closed)).astype(np.float32)
+
+
+def make_test_bundle(tmp_path_factory) -> dict:
+    """Build (once per test session) the trained tiny bundle; returns paths and pieces."""
+    if "info" in _CACHE:
+        return _CACHE["info"]
+    from talkinghead.models import build_model
+    from talkinghead.synthesize import write_bundle
+    from talkinghead.training import TrainConfig, fit_stats, train
+
+    root = tmp_path_factory.mktemp("bundle")
+    _CACHE["faces"] = aam.synthetic_faces(24, frame_size=(96, 120), seed=0)
+    face = aam.build_aam(*_CACHE["faces"], n_shape=8, n_appearance=8)
+    closed, opened = mouth_codes(face)
+    rng = np.random.default_rng(0)
+    xs, ys = [], []
+    for _ in range(16):
+        signal = speechlike(rng, 2.0)
+        n = acoustic.n_frames_for(signal.size, SR, FPS)
+        feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+        xs.append(feats)
+        ys.append(loudness_codes(feats, closed, opened))
+    x_stats, y_stats = fit_stats(xs[:12]), fit_stats(ys[:12])
+    tx, ty = [x_stats.apply(x) for x in xs], [y_stats.apply(y) for y in ys]
+    config = TrainConfig(lr=0.01, max_epochs=60, patience=60, batch_size=4)
+    nets = {}
+    for arch in ("FBF", "UUF"):
+        model = build_model(arch, 40, 16, 16, dropout=0.0, seed=0)
+        train(model, tx[:12], ty[:12], tx[12:], ty[12:], config)
+        nets[arch] = model
+
+    def meta():
+        return {
+            "input": "acoustic",
+            "input_stats": x_stats,
+            "code_stats": y_stats,
+            "features": dict(SETTINGS),
+            "fps": FPS,
+        }
+
+    bundle = write_bundle(
+        root / "model",
+        (nets["FBF"], meta()),
+        face,
+        (nets["UUF"], meta()),
+        corpus="test",
+        network_name="acoustic_FBF_s0",
+        corr=0.9,
+        sample_rate=SR,
+    )
+    no_causal = write_bundle(root / "model_nocausal", (nets["FBF"], meta()), face, sample_rate=SR)
+    _CACHE["info"] = {
+        "bundle": bundle,
+        "no_causal": no_causal,
+        "closed": closed,
+        "opened": opened,
+        "face": face,
+    }
+    return _CACHE["info"]
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    return make_test_bundle(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def bundle(built):
+    from talkinghead.synthesize import load_bundle
+
+    return load_bundle(built["bundle"])
+
+
+@pytest.fixture(scope="module")
+def arctic():
+    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s): a real recorded utterance."""
+    import pysptk
+
+    from talkinghead.audio import load_audio
+
+    return load_audio(pysptk.util.example_audio_file())
+
+
+# ---------------------------------------------------------------------------- bundle
+
+
+def test_load_bundle_reads_everything(bundle, built):
+    from talkinghead.synthesize import load_bundle
+
+    assert bundle.fps == FPS and bundle.sample_rate == SR
+    assert bundle.features["window_s"] == pytest.approx(1 / 30)
+    assert bundle.network.arch == "FBF" and bundle.causal.arch == "UUF"
+    assert bundle.aam.n_code == 16
+    model, meta = bundle.network_for(causal=True)
+    assert model.causal and "input_stats" in meta
+    # the manifest itself may be given
+    assert load_bundle(built["bundle"] / "model.json").network.arch == "FBF"
+    with pytest.raises(InputError, match="no causal network"):
+        load_bundle(built["no_causal"]).network_for(causal=True)
+
+
+def _copy_bundle(src, dst):
+    import shutil
+
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
+    from talkinghead.synthesize import load_bundle
+
+    with pytest.raises(InputError, match=r"nowhere.*make reproduce"):
+        load_bundle(tmp_path / "nowhere")
+    monkeypatch.setenv("TALKINGHEAD_MODEL", str(tmp_path / "from_env"))
+    with pytest.raises(InputError, match="from_env"):
+        load_bundle()
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no model.json"):
+        load_bundle(tmp_path / "empty")
+    broken = _copy_bundle(built["bundle"], tmp_path / "broken")
+    (broken / "model.json").write_text("{not json")
+    with pytest.raises(InputError, match="corrupt"):
+        load_bundle(broken)
+    manifest = json.loads((built["bundle"] / "model.json").read_text())
+    (broken / "model.json").write_text(json.dumps({**manifest, "version": 99}))
+    with pytest.raises(InputError, match="version 99"):
+        load_bundle(broken)
+    (broken / "model.json").write_text(json.dumps({**manifest, "format": "something-else"}))
+    with pytest.raises(InputError, match="not a talkinghead-model-bundle"):
+        load_bundle(broken)
+    (broken / "model.json").write_text(json.dumps(manifest))
+    (broken / "network.pt").write_bytes(b"garbage")
+    with pytest.raises(InputError, match="network.pt"):
+        load_bundle(broken)
+    (broken / "network.pt").unlink()
+    with pytest.raises(InputError, match="network.pt: no such file"):
+        load_bundle(broken)
+    other = _copy_bundle(built["bundle"], tmp_path / "other")
+    (other / "aam.pkl").write_bytes(b"\x80\x04junk")
+    with pytest.raises(InputError, match="aam.pkl"):
+        load_bundle(other)
+
+
+def test_phoneme_network_is_refused(built, tmp_path):
+    from talkinghead.models import build_model
+    from talkinghead.synthesize import load_bundle, write_bundle
+    from talkinghead.training import NormStats
+
+    net = build_model("FBF", 148, 8, 16, seed=0)
+    meta = {
+        "input_stats": NormStats(np.zeros(148), np.ones(148)),
+        "code_stats": NormStats(np.zeros(16), np.ones(16)),
+        "fps": FPS,
+    }
+    folder = write_bundle(tmp_path / "phon", (net, meta), built["face"])
+    with pytest.raises(InputError, match="148 inputs"):
+        load_bundle(folder)
+
+
+# ---------------------------------------------------------------------------- features
+
+
+@pytest.mark.parametrize("rate", [SR, 44100])
+def test_blockwise_features_equal_whole_signal_features(arctic, rate):
+    """Blocks cut with the context the rows need reproduce the whole-signal features, F0
+    included (SWIPE' windows placed on the same grid)."""
+    from talkinghead.audio import resample
+    from talkinghead.synthesize import blockwise_features
+
+    signal = resample(arctic[0], arctic[1], rate)
+    n = acoustic.n_frames_for(signal.size, rate, FPS)
+    whole = acoustic.acoustic_features(signal, rate, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    blocks = blockwise_features(signal, rate, n, FPS, SETTINGS, block_frames=37)
+    assert blocks.shape == whole.shape == (n, 40)
+    assert np.mean(whole[:, -1] > 0) > 0.3  # the utterance is voiced: F0 is really compared
+    np.testing.assert_allclose(blocks, whole, rtol=0, atol=1e-4)
+
+
+def test_f0_context_and_alignment():
+    from talkinghead.synthesize import f0_alignment, f0_context_s
+
+    # largest SWIPE' window at 60 Hz: 2048 samples at 16 kHz; plus one 5 ms hop
+    assert f0_context_s(SR, SETTINGS) >= 0.128 + 0.005
+    assert f0_alignment(SR, SETTINGS) % 1024 == 0 and f0_alignment(SR, SETTINGS) % 80 == 0
+    a44 = f0_alignment(44100, SETTINGS)
+    assert a44 % 441 == 0 and (a44 * 160 // 441) % 5120 == 0
+
+
+# ---------------------------------------------------------------------------- codes
+
+
+def test_resample_codes_interpolates_linearly():
+    from talkinghead.synthesize import frame_times, resample_codes
+
+    t = frame_times(120, 60.0)
+    codes = np.stack([2.0 * t + 1.0, -t], axis=1)
+    out = resample_codes(codes, 60.0, 25.0, 50)
+    u = frame_times(50, 25.0)
+    inside = (u >= t[0]) & (u <= t[-1])
+    np.testing.assert_allclose(out[inside, 0], 2.0 * u[inside] + 1.0, atol=1e-5)
+    np.testing.assert_allclose(out[inside, 1], -u[inside], atol=1e-5)
+    assert np.array_equal(resample_codes(codes, 60.0, 60.0, 120), codes.astype(np.float32))
+
+
+def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arctic):
+    """Speech, 2 s of digital silence, speech: the decoded mouth is open in speech and sits
+    at the closed-mouth code throughout the silence, with both networks."""
+    from talkinghead.synthesize import predict_codes
+
+    signal, sr = arctic
+    test = np.concatenate([signal, np.zeros(2 * sr, np.float32), signal])
+    closed = mouth_opening(aam.decode_landmarks(bundle.aam, built["closed"][None]))[0]
+    opened = mouth_opening(aam.decode_landmarks(bundle.aam, built["opened"][None]))[0]
+    n_speech = int(signal.size / sr * FPS)
+    for causal in (False, True):
+        codes = predict_codes(bundle, test, sr, causal=causal)
+        assert codes.shape == (acoustic.n_frames_for(test.size, sr, FPS), 16)
+        opening = mouth_opening(aam.decode_landmarks(bundle.aam, codes))
+        silence = opening[n_speech + 30 : n_speech + int(2 * FPS) - 30]
+        assert np.all(np.abs(silence - closed) < 0.15 * (opened - closed))
+        assert opening[:n_speech].mean() > closed + 0.3 * (opened - closed)
+
+
+def test_short_and_silent_input(bundle, built):
+    from talkinghead.synthesize import synthesize
+
+    tiny = synthesize((np.full(160, 0.1, np.float32), SR), bundle)  # 10 ms
+    assert tiny.n_frames == 1 and np.all(np.isfinite(tiny.codes))
+    quiet = synthesize((np.zeros(SR, np.float32), SR), bundle)
+    assert quiet.n_frames == 60
+    opening = mouth_opening(aam.decode_landmarks(bundle.aam, quiet.codes))
+    closed = mouth_opening(aam.decode_landmarks(bundle.aam, built["closed"][None]))[0]
+    assert np.allclose(opening[10:-10], closed, atol=0.3)
+    with pytest.raises(InputError, match="empty"):
+        synthesize((np.zeros(0, np.float32), SR), bundle)
+
+
+def test_other_rates_and_channels_are_resampled(bundle, arctic):
+    """Stereo 44.1 kHz in gives the same codes as the mono 16 kHz original (to resampling
+    accuracy)."""
+    from talkinghead.audio import resample
+    from talkinghead.synthesize import synthesize
+
+    signal, sr = arctic
+    ref = synthesize((signal, sr), bundle).codes
+    up = resample(signal, sr, 44100)
+    stereo = np.stack([up, up], axis=1)
+    got = synthesize((stereo, 44100), bundle).codes
+    assert got.shape == ref.shape
+    assert np.corrcoef(got.ravel(), ref.ravel())[0, 1] > 0.99
+
+
+# ---------------------------------------------------------------------------- tables
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
+    from talkinghead.synthesize import code_names, read_codes, write_codes, write_landmarks
+
+    codes = np.random.default_rng(0).standard_normal((7, 16)).astype(np.float32)
+    path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, code_names())
+    got, times = read_codes(path)
+    np.testing.assert_allclose(got, codes, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(times, (np.arange(7) + 0.5) / 25.0, atol=1e-6)
+    shapes = np.random.default_rng(1).uniform(0, 100, (7, 68, 2))
+    lm = write_landmarks(tmp_path / f"l{suffix}", shapes, 25.0, (96, 120))
+    if suffix == ".npz":
+        with np.load(lm) as data:
+            np.testing.assert_allclose(data["landmarks"], shapes, atol=1e-3)
+            assert tuple(data["frame_size"]) == (96, 120)
+    else:
+        table = np.loadtxt(lm, delimiter=",", skiprows=1)
+        np.testing.assert_allclose(table[:, 2:].reshape(7, 68, 2), shapes, atol=1e-3)
+    with pytest.raises(InputError, match=r"\.csv or \.npz"):
+        write_codes(tmp_path / "c.txt", codes, 25.0)
+
+
+def test_parse_size():
+    from talkinghead.synthesize import parse_size
+
+    assert parse_size("320x256") == (256, 320)
+    for bad in ("320", "321x256", "axb", "8x8"):
+        with pytest.raises(InputError):
+            parse_size(bad)
