@@ -34,4 +34,65 @@ rule export_model:
         "../scripts/export_model.py"
 
 
-SYNTH_TARGETS = [f"{RESULTS}/model/model.json"]
+rule synthesize:
+    input:
+        audio=f"{SYNTH_IN}/{{name}}.wav",
+        bundle=f"{RESULTS}/model/model.json",
+        network=f"{RESULTS}/model/network.pt",
+        aam=f"{RESULTS}/model/aam.pkl",
+    output:
+        video=f"{RESULTS}/synthesized/{{name}}.mp4",
+        codes=f"{RESULTS}/synthesized/{{name}}_codes.csv",
+        landmarks=f"{RESULTS}/synthesized/{{name}}_landmarks.csv",
+    log:
+        f"{LOGS}/synthesize/{{name}}.log",
+    benchmark:
+        f"{BENCH}/synthesize/{{name}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=30,
+    script:
+        "../scripts/synthesize.py"
+
+
+# A real human recording that ships inside pysptk (CMU ARCTIC, speaker bdl, 16 kHz), run
+# through the exported model: the synthesis part on speech the networks never saw.
+rule synthesize_demo:
+    input:
+        bundle=f"{RESULTS}/model/model.json",
+        network=f"{RESULTS}/model/network.pt",
+        aam=f"{RESULTS}/model/aam.pkl",
+    output:
+        video=report(
+            f"{RESULTS}/synthesized/demo_arctic_a0007.mp4",
+            caption="../report/synthesize_demo.rst",
+            category="6. Talking heads",
+            subcategory="Any speech",
+        ),
+        codes=f"{RESULTS}/synthesized/demo_arctic_a0007_codes.csv",
+        landmarks=f"{RESULTS}/synthesized/demo_arctic_a0007_landmarks.csv",
+    log:
+        f"{LOGS}/synthesize_demo.log",
+    benchmark:
+        f"{BENCH}/synthesize_demo.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    script:
+        "../scripts/synthesize.py"
+
+
+SYNTH_TARGETS = [
+    f"{RESULTS}/model/model.json",
+    f"{RESULTS}/synthesized/demo_arctic_a0007.mp4",
+]
+SYNTH_TARGETS += expand(
+    f"{RESULTS}/synthesized/{{name}}.mp4",
+    name=sorted(p.stem for p in Path(SYNTH_IN).glob("*.wav")),
+)
