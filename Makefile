@@ -18,7 +18,8 @@ reproduce: setup
 report:
 	$(SNAKEMAKE) --cores $(CORES) --report report.html
 
-test: setup
+test:
+	tools/setup.sh envs/apt-slurm.txt
 	$(VENV)/bin/python -m pytest -ra
 
 lint:

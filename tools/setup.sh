@@ -26,10 +26,11 @@ if [[ ! -x "$VENV/bin/python" ]]; then
   "$PYTHON" -m venv "$VENV"
 fi
 stamp="$VENV/.requirements.sha"
-want=$(cat envs/requirements.txt pyproject.toml | sha1sum | cut -d' ' -f1)
+want=$(cat envs/requirements.txt envs/requirements-nodeps.txt pyproject.toml | sha1sum | cut -d' ' -f1)
 if [[ ! -f "$stamp" || "$(cat "$stamp")" != "$want" ]]; then
   echo "setup: installing pinned requirements into $VENV (about 2 minutes the first time)"
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r envs/requirements.txt
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps -r envs/requirements-nodeps.txt
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
   echo "$want" > "$stamp"
 fi

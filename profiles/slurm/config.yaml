@@ -14,6 +14,9 @@ jobs: 100
 # threads. Set it to the cores of one node (on the command line: --cores N).
 cores: 8
 latency-wait: 60
+# The ILP scheduler spends seconds per decision on the full DAG (and is passed on to every job);
+# greedy is as good here.
+scheduler: greedy
 rerun-incomplete: true
 printshellcmds: true
 
