@@ -1,6 +1,6 @@
 # Snakemake workflow profile for SLURM clusters:
 #   snakemake --workflow-profile profiles/slurm --configfile config/<name>.yaml
-# Needs snakemake-executor-plugin-slurm==2.6.1 next to Snakemake 9.27.1 (docs/cluster.md).
+# Needs snakemake-executor-plugin-slurm==2.6.1 next to Snakemake 9.27.1 (README, "Running on a cluster").
 # Site settings come from environment variables, so nothing here needs editing:
 #   TALKINGHEAD_SLURM_PARTITION      partition for every job (empty: the cluster's default)
 #   TALKINGHEAD_SLURM_ACCOUNT        account to charge (empty: the plugin guesses or omits it)
