@@ -1,12 +1,15 @@
-# Real SAVEE (registration needed; never shipped). Set corpus.root to the unpacked download,
-# e.g. --config corpus='{root: /data/SAVEE}' or edit this file. Everything else as the paper.
+# Real SAVEE speaker DC (registration needed; never shipped): the paper's experiment. Set
+# corpus.root to the unpacked download (in a copy of this file), add the
+# landmark annotations and phone labels or transcripts (README, "Real SAVEE"). Keys:
+# config/README.md.
 corpus:
   name: savee_DC
   kind: savee
   root: /path/to/SAVEE
   speaker: DC
-  transcripts: /path/to/SAVEE/transcripts.tsv
+  transcripts: ""
   phone_labels: PhoneLabels
+
 synthetic:
   seed: 0
   n_per_emotion: 15
@@ -18,12 +21,15 @@ synthetic:
   annotated_frames_per_clip: 50
   annotator_noise_px: 0.7
   sentences: full
+
 split:
   seed: 0
   n_val: 6
   n_test: 6
+
 frames:
   window_s: 0.0333333
+
 acoustic:
   preemphasis: 0.97
   n_filters: 20
@@ -34,9 +40,11 @@ acoustic:
   f0_min: 60.0
   f0_max: 400.0
   f0_mode: raw
+
 phonetic:
   silence_phone: pau
   alignment_check_clips: 20
+
 aam:
   n_shape: 8
   n_appearance: 8
@@ -47,53 +55,40 @@ aam:
   max_training_frames: 5400
   export_frames: 5400
   seed: 0
+
 train:
-  inputs:
-  - acoustic
-  - phonetic
-  archs:
-  - FBF
-  - BFF
-  - BBF
+  inputs: [acoustic, phonetic]
+  archs: [FBF, BFF, BBF]
   widths:
-    acoustic:
-      FBF: 312
-      BFF: 418
-      BBF: 262
-    phonetic:
-      FBF: 624
-      BFF: 806
-      BBF: 516
+    acoustic: {FBF: 312, BFF: 418, BBF: 262}
+    phonetic: {FBF: 624, BFF: 806, BBF: 516}
   dropout: 0.5
   learning_rate:
     acoustic: 0.1
     phonetic: 0.001
-  lr_candidates:
-  - 0.1
-  - 0.01
-  - 0.001
+  lr_candidates: [0.1, 0.01, 0.001]
   select_lr: true
   lr_probe_epochs: 8
   batch_size: 12
   max_epochs: 60
   patience: 10
-  seeds:
-  - 0
+  seeds: [0]
   device: cpu
   causal:
     enabled: true
     arch: UUF
     width: 262
+
 evaluate:
   bootstrap: 1000
   n_strip_clips: 1
+
 stimuli:
-  methods:
-  - original
-  - proposed
-  - phonetic
+  network: BBF
   seed: 0
+
 questionnaire:
   answers: answers
+
 synthesize:
   inputs: inputs
