@@ -112,7 +112,7 @@ properties:
         enum: [test, all]
         default: test
         description: Default corpus only, clips whose codes are also computed from true landmarks.
-      max_training_frames: {type: integer, minimum: 2, default: 5400}
+      max_training_frames: {type: integer, minimum: 2, default: 2000}
       export_frames: {type: integer, minimum: 0, default: 5400}
       seed: {type: integer, minimum: 0, default: 0}
   train:

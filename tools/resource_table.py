@@ -17,8 +17,10 @@ def main(folder: str) -> None:
         rule = path.parent.name if path.parent != Path(folder) else path.stem
         table = pd.read_csv(path, sep="\t")
         rows.append({"rule": rule, "s": table["s"].max(), "max_rss": table["max_rss"].max()})
-    data = pd.DataFrame(rows).groupby("rule").agg(
-        jobs=("s", "size"), max_s=("s", "max"), max_rss_mb=("max_rss", "max")
+    data = (
+        pd.DataFrame(rows)
+        .groupby("rule")
+        .agg(jobs=("s", "size"), max_s=("s", "max"), max_rss_mb=("max_rss", "max"))
     )
     print("| rule | jobs | longest job (s) | peak memory (MB) |\n|---|---|---|---|")
     for rule, r in data.iterrows():

@@ -79,7 +79,8 @@ def table1(per_clip: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> pd.Data
 def findings(table: pd.DataFrame) -> dict[str, object]:
     """Whether the paper's two findings hold: proposed beats phoneme-based; BBF is best."""
     out: dict[str, object] = {}
-    pivot = table.pivot(index="arch", columns="input", values="corr")
+    six = table[table["arch"].isin(PAPER_TABLE1["acoustic"])]
+    pivot = six.pivot(index="arch", columns="input", values="corr")
     if {"acoustic", "phonetic"} <= set(pivot.columns):
         wins = (pivot["acoustic"] > pivot["phonetic"]).dropna()
         out["proposed_beats_phonetic"] = f"{int(wins.sum())} of {len(wins)} layouts"
