@@ -34,38 +34,17 @@ import torch  # noqa: E402
 warnings.simplefilter("ignore")
 torch.set_num_threads(1)
 
-from talkinghead import aam, acoustic  # noqa: E402
+# the same real-size bundle as the synthesis benchmark (run from any folder: this one is on path)
+from bench_synthesize import FPS, SETTINGS, SR, make_bundle  # noqa: E402
+
 from talkinghead.audio import load_audio, resample  # noqa: E402
-from talkinghead.models import build_model  # noqa: E402
 from talkinghead.streaming import (  # noqa: E402
     Streamer,
     algorithmic_latency_s,
     latency_summary,
     stream_signal,
 )
-from talkinghead.synthesize import load_bundle, predict_codes, write_bundle  # noqa: E402
-from talkinghead.training import NormStats  # noqa: E402
-
-SR = 44100
-FPS = 60.0
-SETTINGS = {"window_s": 0.0333333}
-
-
-def make_bundle(folder: Path, signal: np.ndarray) -> Path:
-    frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
-    face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
-    n = acoustic.n_frames_for(signal.size, SR, FPS)
-    feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
-    meta = {
-        "input": "acoustic",
-        "input_stats": NormStats(feats.mean(0).astype(float), feats.std(0).astype(float) + 1e-3),
-        "code_stats": NormStats(np.zeros(16), np.full(16, 0.5)),
-        "features": SETTINGS,
-        "fps": FPS,
-    }
-    bbf = build_model("BBF", 40, 262, 16, seed=0)
-    uuf = build_model("UUF", 40, 262, 16, seed=1)
-    return write_bundle(folder, (bbf, meta), face, (uuf, dict(meta)), sample_rate=SR)
+from talkinghead.synthesize import load_bundle, predict_codes  # noqa: E402
 
 
 def main() -> None:

@@ -256,26 +256,6 @@ def test_chunk_with_context_reproduces_offline_values():
     assert not np.allclose(short[ctx : last - lo_f], offline[first:last], atol=1e-3)
 
 
-def test_feature_stats_and_standardise():
-    rng = np.random.default_rng(0)
-    parts = [rng.normal(3.0, 2.0, size=(n, 4)) for n in (50, 70, 30)]
-    for p in parts:
-        p[:, 3] = 7.0  # a constant column
-    mean, std = A.feature_stats(parts, min_std=1e-4)
-    allx = np.concatenate(parts)
-    np.testing.assert_allclose(mean, allx.mean(0))
-    np.testing.assert_allclose(std[:3], allx.std(0)[:3])
-    assert std[3] == 1e-4
-    z = A.standardise(allx, mean, std)
-    assert z.dtype == np.float32 and np.all(np.isfinite(z))
-    np.testing.assert_allclose(z[:, :3].mean(0), 0, atol=1e-5)
-    np.testing.assert_allclose(z[:, :3].std(0), 1, atol=1e-5)
-    with pytest.raises(InputError):
-        A.standardise(allx[:, :3], mean, std)
-    with pytest.raises(InputError):
-        A.feature_stats([])
-
-
 def test_frame_times_convention():
     np.testing.assert_allclose(A.frame_times_for(3, 60), [0.5 / 60, 1.5 / 60, 2.5 / 60])
     assert A.n_frames_for(44100, 44100, 60) == 60

@@ -74,7 +74,6 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
 
 import numpy as np
 from python_speech_features.base import lifter as _pspf_lifter
@@ -416,32 +415,3 @@ def acoustic_features_from_file(
         return acoustic_features(signal, sr, frame_times_for(n_frames, fps), **kw)
     except InputError as err:
         raise InputError(f"{path}: {err}") from err
-
-
-def feature_stats(
-    arrays: Sequence[np.ndarray], min_std: float = 1e-4
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per-dimension mean and std ``(D,)`` over all rows of ``arrays`` (each ``(F_k, D)``).
-
-    Call it on the training split only. std is the population std, floored at ``min_std``.
-    """
-    arrays = [np.asarray(a, dtype=np.float64) for a in arrays]
-    if not arrays or sum(len(a) for a in arrays) == 0:
-        raise InputError("feature_stats: no frames given")
-    dims = {a.shape[1] for a in arrays if a.ndim == 2}
-    if len(dims) != 1 or any(a.ndim != 2 for a in arrays):
-        raise InputError(f"feature_stats: arrays must be 2-D with one width, got {sorted(dims)}")
-    n = sum(len(a) for a in arrays)
-    mean = sum(a.sum(axis=0) for a in arrays) / n
-    var = sum(((a - mean) ** 2).sum(axis=0) for a in arrays) / n
-    return mean, np.maximum(np.sqrt(var), min_std)
-
-
-def standardise(x: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
-    """``(x - mean) / std`` as float32, same shape as ``x``."""
-    x = np.asarray(x, dtype=np.float64)
-    if x.shape[-1] != np.shape(mean)[-1] or np.shape(mean) != np.shape(std):
-        raise InputError(
-            f"standardise: x has {x.shape[-1]} dims, mean {np.shape(mean)}, std {np.shape(std)}"
-        )
-    return ((x - mean) / std).astype(np.float32)
