@@ -252,19 +252,27 @@ def write_bundle(
     if causal is not None:
         save_checkpoint(folder / "causal.pt", *causal)
     aam_module.save_model(face, folder / "aam.pkl")
+    write_bundle_manifest(folder, causal is not None, **info)
+    return folder
+
+
+def write_bundle_manifest(folder: str | os.PathLike, has_causal: bool, **info) -> Path:
+    """Write ``model.json`` for a folder holding ``network.pt``, ``aam.pkl`` (and, with
+    ``has_causal``, ``causal.pt``); ``info`` adds manifest keys. Returns the manifest's path."""
     manifest = {
         "format": BUNDLE_FORMAT,
         "version": BUNDLE_VERSION,
         "network": "network.pt",
-        "causal": "causal.pt" if causal is not None else None,
+        "causal": "causal.pt" if has_causal else None,
         "aam": "aam.pkl",
         "corpus": "",
         "network_name": "",
         "corr": None,
         **info,
     }
-    (folder / BUNDLE_MANIFEST).write_text(json.dumps(manifest, indent=1))
-    return folder
+    path = Path(folder) / BUNDLE_MANIFEST
+    path.write_text(json.dumps(manifest, indent=1))
+    return path
 
 
 # --------------------------------------------------------------------------------------

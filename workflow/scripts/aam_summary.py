@@ -6,6 +6,7 @@ import pandas as pd
 from talkinghead import aam
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
+from talkinghead.metrics import corr_time
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
@@ -47,16 +48,10 @@ with rule_log(snakemake) as log:
             with np.load(path) as data:
                 true_codes[clip] = aam.codes_from_landmarks(model, truth[clip], data["images"])
         np.savez(snakemake.output.true_codes, **true_codes)
-        corr = [
-            np.corrcoef(true_codes[c][:, d], fits[c]["codes"][:, d])[0, 1]
-            for c in true_codes
-            for d in range(true_codes[c].shape[1])
-        ]
+        clips = sorted(true_codes)
+        corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])
         rows.append(
-            {
-                "metric": "correlation over time, fitted vs true-landmark codes (mean)",
-                "value": float(np.nanmean(corr)),
-            }
+            {"metric": "correlation over time, fitted vs true-landmark codes (mean)", "value": corr}
         )
     table = pd.DataFrame(rows)
     table.to_csv(snakemake.output.accuracy, sep="\t", index=False)

@@ -1,7 +1,6 @@
 """The model bundle for synthesis: the acoustic network best on the validation clips, the
 causal network, and the AAM, with a manifest the command line reads."""
 
-import json
 import shutil
 from pathlib import Path
 
@@ -10,6 +9,7 @@ import numpy as np
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
 from talkinghead.runlog import rule_log
+from talkinghead.synthesize import write_bundle_manifest
 from talkinghead.training import fit_stats
 
 with rule_log(snakemake) as log:
@@ -28,22 +28,16 @@ with rule_log(snakemake) as log:
         snakemake.input.networks[snakemake.params.networks.index(best)], snakemake.output.network
     )
     shutil.copyfile(snakemake.input.aam, snakemake.output.aam)
-    causal = None
     if snakemake.input.causal:
-        causal = "causal.pt"
-        shutil.copyfile(snakemake.input.causal[0], out / causal)
-    bundle = {
-        "format": "talkinghead-model-bundle",
-        "version": 1,
-        "network": "network.pt",
-        "causal": causal,
-        "aam": "aam.pkl",
-        "corpus": snakemake.params.corpus,
-        "sample_rate": getattr(snakemake.params, "sample_rate", 44100),
-        "network_name": best,
-        "corr": float(scores[best]),
-        "chosen_on": "validation clips (CORR)",
-        "validation_corr": {k: float(v) for k, v in scores.items()},
-    }
-    Path(snakemake.output.bundle).write_text(json.dumps(bundle, indent=1))
+        shutil.copyfile(snakemake.input.causal[0], out / "causal.pt")
+    write_bundle_manifest(
+        out,
+        bool(snakemake.input.causal),
+        corpus=snakemake.params.corpus,
+        sample_rate=getattr(snakemake.params, "sample_rate", 44100),
+        network_name=best,
+        corr=float(scores[best]),
+        chosen_on="validation clips (CORR)",
+        validation_corr={k: float(v) for k, v in scores.items()},
+    )
     log.info("bundle: %s (validation CORR %.3f)", best, scores[best])
