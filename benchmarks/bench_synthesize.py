@@ -51,10 +51,12 @@ from talkinghead.training import NormStats  # noqa: E402
 SR = 44100
 FPS = 60.0
 SETTINGS = {"window_s": 0.0333333}
+CAUSAL_INPUT_DELAY = 2  # frames, as the workflow trains the causal network (config/config.yaml)
 
 
 def make_bundle(folder: Path, signal: np.ndarray) -> Path:
-    """Real-size random-weight networks (BBF 262, causal UUF 262) and a 320x256 AAM."""
+    """Real-size random-weight networks (BBF 262, causal UUF 262 with the workflow's input
+    delay) and a 320x256 AAM."""
     frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
     face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
     n = acoustic.n_frames_for(signal.size, SR, FPS)
@@ -67,7 +69,7 @@ def make_bundle(folder: Path, signal: np.ndarray) -> Path:
         "fps": FPS,
     }
     bbf = build_model("BBF", 40, 262, 16, seed=0)
-    uuf = build_model("UUF", 40, 262, 16, seed=1)
+    uuf = build_model("UUF", 40, 262, 16, seed=1, input_delay=CAUSAL_INPUT_DELAY)
     print(
         f"model: BBF width 262 ({count_parameters(bbf):,} parameters), causal UUF width 262 "
         f"({count_parameters(uuf):,}); AAM {face.n_shape}+{face.n_appearance} components, "

@@ -80,6 +80,9 @@ train:
     enabled: true
     arch: UUF
     width: 262
+    # frames the causal network reads its input late (it learns to anticipate the face):
+    # streaming look-ahead 83 ms - 16.7 ms each (low-latency mode, 60 fps)
+    input_delay: 2
 
 evaluate:
   bootstrap: 1000

@@ -161,6 +161,7 @@ properties:
           enabled: {type: boolean, default: true}
           arch: {type: string, pattern: "^[UF]*F$", default: UUF}
           width: {type: integer, minimum: 2, default: 262}
+          input_delay: {type: integer, minimum: 0, maximum: 4, default: 2}
   evaluate:
     type: object
     additionalProperties: false

@@ -69,6 +69,7 @@ import numpy as np
 from talkinghead import detection
 from talkinghead.errors import InputError
 from talkinghead.landmarks import N_POINTS, interocular_distance
+from talkinghead.warp import warp_planes, warp_triangles
 
 FORMAT_NAME = "talkinghead-aam"
 FORMAT_VERSION = 1
@@ -122,78 +123,6 @@ def invert_similarity(params: np.ndarray) -> np.ndarray:
     d = a * a + b * b
     ia, ib = a / d, -b / d
     return np.array([ia, ib, -(ia * tx - ib * ty), -(ib * tx + ia * ty)])
-
-
-def _triangle_affines(src: np.ndarray, dst: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Per-triangle affine maps ``(T, 2, 3)`` taking triangle ``t`` of ``dst`` onto ``src``."""
-    d0 = dst[triangles[:, 0]]
-    d_mat = np.stack([dst[triangles[:, 1]] - d0, dst[triangles[:, 2]] - d0], axis=-1)
-    s0 = src[triangles[:, 0]]
-    s_mat = np.stack([src[triangles[:, 1]] - s0, src[triangles[:, 2]] - s0], axis=-1)
-    det = d_mat[:, 0, 0] * d_mat[:, 1, 1] - d_mat[:, 0, 1] * d_mat[:, 1, 0]
-    det = np.where(np.abs(det) < 1e-12, 1e-12, det)
-    inv = np.empty_like(d_mat)
-    inv[:, 0, 0] = d_mat[:, 1, 1] / det
-    inv[:, 1, 1] = d_mat[:, 0, 0] / det
-    inv[:, 0, 1] = -d_mat[:, 0, 1] / det
-    inv[:, 1, 0] = -d_mat[:, 1, 0] / det
-    lin = s_mat @ inv
-    off = s0 - np.einsum("tij,tj->ti", lin, d0)
-    return np.concatenate([lin, off[:, :, None]], axis=2)
-
-
-def _rasterise(points: np.ndarray, triangles: np.ndarray, size: tuple[int, int]):
-    """Label each pixel of an ``(H, W)`` frame with 1 + the triangle covering it (0: none).
-
-    Returns ``(labels, (x0, y0))`` restricted to the bounding box of ``points``.
-    """
-    height, width = size
-    low = np.floor(points.min(axis=0)).astype(int) - 1
-    high = np.ceil(points.max(axis=0)).astype(int) + 2
-    x0, y0 = max(low[0], 0), max(low[1], 0)
-    x1, y1 = min(high[0], width), min(high[1], height)
-    if x1 <= x0 or y1 <= y0:
-        return np.zeros((0, 0), np.int32), (x0, y0)
-    labels = np.zeros((y1 - y0, x1 - x0), np.int32)
-    shift = 4
-    polygons = np.round((points - [x0, y0]) * (1 << shift)).astype(np.int32)[triangles]
-    fill = cv2.fillConvexPoly
-    for t in range(len(polygons)):
-        fill(labels, polygons[t], t + 1, cv2.LINE_8, shift)
-    return labels, (x0, y0)
-
-
-def warp_piecewise_affine(
-    image: np.ndarray,
-    src_points: np.ndarray,
-    dst_points: np.ndarray,
-    triangles: np.ndarray,
-    out: np.ndarray,
-) -> np.ndarray:
-    """Warp ``image`` into ``out`` (in place) so that ``src_points`` land on ``dst_points``.
-
-    ``image`` and ``out`` are ``(h, w, C)`` arrays of one dtype; points ``(n, 2)``
-    (x, y); ``triangles`` ``(T, 3)`` indices into the points. Pixels of ``out``
-    covered by the triangles of ``dst_points`` get bilinear samples of ``image``,
-    the others keep their values. Returns ``out``.
-    """
-    labels, (x0, y0) = _rasterise(dst_points, triangles, out.shape[:2])
-    if labels.size == 0:
-        return out
-    aff = _triangle_affines(src_points, dst_points, triangles).reshape(-1, 6)
-    table = np.empty((len(aff) + 1, 6), np.float32)
-    table[0] = (0.0, 0.0, -1e5, 0.0, 0.0, -1e5)  # uncovered pixels sample far outside
-    table[1:] = aff
-    coef = table[labels]
-    h, w = labels.shape
-    xs = np.arange(x0, x0 + w, dtype=np.float32)[None, :]
-    ys = np.arange(y0, y0 + h, dtype=np.float32)[:, None]
-    map_x = coef[..., 0] * xs + coef[..., 1] * ys + coef[..., 2]
-    map_y = coef[..., 3] * xs + coef[..., 4] * ys + coef[..., 5]
-    patch = np.ascontiguousarray(out[y0 : y0 + h, x0 : x0 + w])
-    cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, dst=patch, borderMode=cv2.BORDER_TRANSPARENT)
-    out[y0 : y0 + h, x0 : x0 + w] = patch
-    return out
 
 
 def _delaunay(points: np.ndarray) -> np.ndarray:
@@ -331,7 +260,7 @@ def synthetic_faces(
         sim[2:] = centre + [tx, ty] - apply_similarity(sim, centre)
         target = apply_similarity(sim, local)
         dest = np.concatenate([target, apply_similarity(sim, ring), edge])
-        frame = warp_piecewise_affine(canvas, source, dest, triangles, canvas.copy())
+        frame = warp_triangles(canvas, source, dest, triangles, canvas.copy())
         gain, offset = 1.0 + light[i, 0], light[i, 1]
         noisy = frame.astype(np.float32) * gain + offset
         if noise_sigma > 0:
@@ -1150,9 +1079,19 @@ def decode_landmarks(
     return out
 
 
-def _decoder_arrays(model: FaceModel):
-    if "decoder" not in model._cache:
+def _decoder_arrays(model: FaceModel, colour: str):
+    """Texture model of the final scale on the whole reference grid, planar, 0..255 scale:
+    ``(final level, mean (D,), modes (K, D))`` float32. ``colour="rgb"``: three planes of the
+    reference grid ``(Hr, Wr)``; ``"yuv"`` (BT.601 limited range,
+    :data:`talkinghead.video.RGB_TO_YUV`): the Y plane, then U and V at half resolution
+    ``(Hr // 2, Wr // 2)`` (2x2 means), as the I420 frames they are drawn into. Pixels outside
+    the face mask take their nearest face pixel's value, so bilinear samples at the mask's edge
+    stay face colour."""
+    key = ("decoder", colour)
+    if key not in model._cache:
         from scipy import ndimage
+
+        from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
 
         final = model.levels()[-1]
         height, width = final.ref_size
@@ -1161,9 +1100,42 @@ def _decoder_arrays(model: FaceModel):
         index[px[:, 1], px[:, 0]] = np.arange(len(px))
         _, nearest = ndimage.distance_transform_edt(index < 0, return_indices=True)
         fill = index[nearest[0], nearest[1]].ravel()
-        scaled = final.components * np.sqrt(final.eigenvalues)[:, None, None].astype(np.float32)
-        model._cache["decoder"] = (final, fill, scaled.reshape(len(scaled), -1) * 255.0)
-    return model._cache["decoder"]
+        # mean and modes as (1 + K, H, W, 3) images on the 0..255 scale
+        scale = np.sqrt(final.eigenvalues)[:, None, None] * 255.0
+        images = np.concatenate([final.mean[None] * 255.0, final.components * scale])
+        images = images[:, fill].astype(np.float64).reshape(-1, height, width, 3)
+        if colour == "rgb":
+            planes = [images[..., c] for c in range(3)]
+        else:
+            yuv = images @ RGB_TO_YUV.T
+            yuv[0] += YUV_OFFSET
+            h2, w2 = height // 2, width // 2
+            blocks = yuv[:, : 2 * h2, : 2 * w2].reshape(-1, h2, 2, w2, 2, 3).mean(axis=(2, 4))
+            planes = [yuv[..., 0], blocks[..., 1], blocks[..., 2]]
+        flat = np.concatenate([p.reshape(len(images), -1) for p in planes], axis=1)
+        flat = np.ascontiguousarray(flat, dtype=np.float32)
+        model._cache[key] = (final, flat[0], flat[1:])
+    return model._cache[key]
+
+
+def _background(model: FaceModel, background, size: tuple[int, int]) -> np.ndarray:
+    """The ``(H, W, 3)`` uint8 frame the face is drawn on."""
+    if isinstance(background, str):
+        if background != "mean":
+            raise InputError(f"background must be 'mean' or an RGB triple, got {background!r}")
+        back = model.background
+        if back.shape[:2] != size:
+            back = cv2.resize(back, (size[1], size[0]), interpolation=cv2.INTER_AREA)
+        return back
+    colour = np.asarray(background, dtype=float)
+    if colour.shape != (3,):
+        raise InputError(f"background colour must be 3 values (R, G, B), got {background!r}")
+    back = np.empty(size + (3,), np.uint8)
+    back[:] = np.clip(np.round(colour), 0, 255).astype(np.uint8)
+    return back
+
+
+PIXEL_FORMATS = ("rgb24", "yuv420p")
 
 
 def iter_decode(
@@ -1173,32 +1145,56 @@ def iter_decode(
     frame_size: tuple[int, int] | None = None,
     placement: str | np.ndarray = "mean",
     background: str | Sequence[int] = "mean",
+    pixel_format: str = "rgb24",
 ) -> Iterator[np.ndarray]:
-    """Yield one RGB ``(H, W, 3)`` uint8 frame per code, lazily (see :func:`decode`)."""
+    """Yield one frame per code, lazily (see :func:`decode`).
+
+    ``pixel_format="rgb24"``: ``(H, W, 3)`` uint8 RGB. ``"yuv420p"`` (even H and W): planar
+    I420 ``(H * 3 // 2, W)`` uint8 -- the Y plane, then U and V at half resolution -- in BT.601
+    limited range, what an H.264 encoder takes without a colour conversion of its own; the face
+    is drawn straight into the three planes (chroma sampled at the centres of 2x2 blocks).
+    """
+    if pixel_format not in PIXEL_FORMATS:
+        raise InputError(f"pixel_format must be one of {PIXEL_FORMATS}, got {pixel_format!r}")
     codes = _check_codes(model, codes)
     size = tuple(int(v) for v in (frame_size if frame_size is not None else model.frame_size))
     shapes = decode_landmarks(model, codes, frame_size=size, placement=placement)
-    if isinstance(background, str):
-        if background != "mean":
-            raise InputError(f"background must be 'mean' or an RGB triple, got {background!r}")
-        back = model.background
-        if back.shape[:2] != size:
-            back = cv2.resize(back, (size[1], size[0]), interpolation=cv2.INTER_AREA)
-    else:
-        colour = np.asarray(background, dtype=float)
-        if colour.shape != (3,):
-            raise InputError(f"background colour must be 3 values (R, G, B), got {background!r}")
-        back = np.empty(size + (3,), np.uint8)
-        back[:] = np.clip(np.round(colour), 0, 255).astype(np.uint8)
-    final, fill, scaled = _decoder_arrays(model)
-    mean = final.mean.reshape(-1) * np.float32(255.0)
-    height, width = final.ref_size
+    back = _background(model, background, size)
+    yuv = pixel_format == "yuv420p"
+    if yuv:
+        from talkinghead.video import rgb_to_yuv420
+
+        height, width = size
+        if height % 2 or width % 2:
+            raise InputError(f"yuv420p needs an even frame size, got {width}x{height}")
+        back = rgb_to_yuv420(back)
+    final, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
+    ref_h, ref_w = final.ref_size
+    ref_points = final.ref_points
     tris = model.triangles
     weights = codes[:, model.n_shape :].astype(np.float32)
+    if yuv:
+        # chroma sample (i, j) sits at the centre of luma pixels 2i..2i+1, 2j..2j+1, in the
+        # frame and in the reference grid alike
+        n_ref = ref_h * ref_w
+        ref_half = (ref_points - 0.5) / 2.0
+        chroma_size = (ref_h // 2, ref_w // 2)
+        n_y = height * width
     for i in range(len(codes)):
-        texture = np.clip(mean + weights[i] @ scaled + 0.5, 0, 255).astype(np.uint8)
-        ref_image = texture.reshape(-1, 3)[fill].reshape(height, width, 3)
-        yield warp_piecewise_affine(ref_image, final.ref_points, shapes[i], tris, back.copy())
+        texture = mean + weights[i] @ modes
+        frame = back.copy()
+        if not yuv:
+            planes = texture.reshape(3, ref_h, ref_w)
+            warp_planes(planes, ref_points, shapes[i], tris, np.moveaxis(frame, -1, 0))
+            yield frame
+            continue
+        flat = frame.reshape(-1)
+        luma = texture[:n_ref].reshape(1, ref_h, ref_w)
+        warp_planes(luma, ref_points, shapes[i], tris, flat[:n_y].reshape(1, height, width))
+        chroma = texture[n_ref:].reshape(2, *chroma_size)
+        out = flat[n_y:].reshape(2, height // 2, width // 2)
+        warp_planes(chroma, ref_half, (shapes[i] - 0.5) / 2.0, tris, out)
+        yield frame
 
 
 def decode(

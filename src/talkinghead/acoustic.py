@@ -72,6 +72,7 @@ so streamed F0 only approximates the offline values.
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 
@@ -208,6 +209,20 @@ def _dct_matrix(n_ceps: int, n_filters: int) -> np.ndarray:
     return np.sqrt(2.0 / n_filters) * np.cos(np.pi * j * (m - 0.5) / n_filters)
 
 
+@functools.lru_cache(maxsize=16)
+def _mfcc_tables(n_filters, nfft, sr, low_freq, high_freq, n_ceps, n_win):
+    """Filterbank, DCT matrix and Hamming window of one setting (cached: the streaming mode
+    computes a few rows at a time)."""
+    tables = (
+        htk_mel_filterbank(n_filters, nfft, sr, low_freq, high_freq),
+        _dct_matrix(n_ceps, n_filters),
+        np.hamming(n_win),
+    )
+    for table in tables:
+        table.setflags(write=False)
+    return tables
+
+
 def mfcc_energy(
     signal: np.ndarray,
     sr: int,
@@ -237,9 +252,7 @@ def mfcc_energy(
         raise InputError(f"nfft={nfft} is shorter than the window ({n_win} samples at {sr} Hz)")
     if n_ceps >= n_filters:
         raise InputError(f"n_ceps={n_ceps} must be below n_filters={n_filters}")
-    fb = htk_mel_filterbank(n_filters, nfft, sr, low_freq, high_freq)
-    dct = _dct_matrix(n_ceps, n_filters)
-    window = np.hamming(n_win)
+    fb, dct, window = _mfcc_tables(n_filters, nfft, sr, low_freq, high_freq, n_ceps, n_win)
     x = signal * INT16_SCALE
     out = np.empty((t.size, n_ceps + 1))
     for b0 in range(0, t.size, block):
@@ -277,10 +290,17 @@ def deltas(x: np.ndarray, window: int = 2) -> np.ndarray:
     return num / (2.0 * sum(k * k for k in range(1, window + 1)))
 
 
-def _f0_track(
-    signal: np.ndarray, sr: int, method: str, f0_min: float, f0_max: float, hop_s: float
+def f0_track(
+    signal: np.ndarray,
+    sr: int,
+    *,
+    method: str = "swipe",
+    f0_min: float = 60.0,
+    f0_max: float = 400.0,
+    hop_s: float = F0_HOP_S,
 ) -> tuple[np.ndarray, float]:
-    """Raw SPTK F0 track (Hz, 0 unvoiced) and its frame period in seconds (frame k at k*period)."""
+    """Raw SPTK F0 track of a whole signal: ``(track (K,) Hz with 0 unvoiced, period s)``, frame
+    ``k`` at ``k * period`` seconds from the first sample. Analysed at ``min(sr, 16 kHz)``."""
     f0_sr = min(sr, F0_MAX_SR)
     x = resample(signal, sr, f0_sr).astype(np.float64) if f0_sr != sr else signal
     hop = max(1, int(round(hop_s * f0_sr)))
@@ -297,32 +317,13 @@ def _f0_track(
     return track, hop / f0_sr
 
 
-def f0(
-    signal: np.ndarray,
-    sr: int,
-    frame_times: np.ndarray,
-    *,
-    method: str = "swipe",
-    f0_min: float = 60.0,
-    f0_max: float = 400.0,
-    mode: str = "raw",
-    hop_s: float = F0_HOP_S,
-    window_s: float = 1 / 30,
+def f0_at(
+    track: np.ndarray, period: float, times: np.ndarray, mode: str = "raw", f0_min: float = 60.0
 ) -> np.ndarray:
-    """F0 at ``frame_times``: ``(F,)`` float64, Hz with 0 unvoiced (``mode="raw"``) or
-    interpolated natural-log F0 (``mode="log_interp"``). ``method``: "swipe" or "rapt"."""
-    if method not in F0_METHODS:
-        raise InputError(f"f0 method must be one of {F0_METHODS}, got {method!r}")
-    if mode not in F0_MODES:
-        raise InputError(f"f0 mode must be one of {F0_MODES}, got {mode!r}")
-    if not 0 < f0_min < f0_max:
-        raise InputError(f"need 0 < f0_min < f0_max, got {f0_min}, {f0_max}")
-    if f0_max >= min(sr, F0_MAX_SR) / 2:
-        raise InputError(f"f0_max={f0_max} Hz is not below the Nyquist rate of {sr} Hz audio")
-    signal = _check_signal(signal, sr, window_s)
-    t = _check_times(frame_times)
-    track, period = _f0_track(signal, sr, method, f0_min, f0_max, hop_s)
-    pos = t / period
+    """F0 of a :func:`f0_track` at ``times`` (s, on the track's clock): ``(F,)``. Linear
+    between the two neighbouring track frames when both are voiced, else the nearer frame's
+    value (unvoiced stays 0); ``mode="log_interp"`` then applies :func:`log_interp`."""
+    pos = np.asarray(times, dtype=np.float64) / period
     k0 = np.floor(pos).astype(np.int64)
     w = pos - k0
     n = track.size
@@ -337,6 +338,39 @@ def f0(
     if mode == "log_interp":
         out = log_interp(out, f0_min)
     return out
+
+
+def check_f0_settings(sr: int, method: str, mode: str, f0_min: float, f0_max: float) -> None:
+    """Raise :class:`InputError` for F0 settings SPTK cannot use on ``sr`` Hz audio."""
+    if method not in F0_METHODS:
+        raise InputError(f"f0 method must be one of {F0_METHODS}, got {method!r}")
+    if mode not in F0_MODES:
+        raise InputError(f"f0 mode must be one of {F0_MODES}, got {mode!r}")
+    if not 0 < f0_min < f0_max:
+        raise InputError(f"need 0 < f0_min < f0_max, got {f0_min}, {f0_max}")
+    if f0_max >= min(sr, F0_MAX_SR) / 2:
+        raise InputError(f"f0_max={f0_max} Hz is not below the Nyquist rate of {sr} Hz audio")
+
+
+def f0(
+    signal: np.ndarray,
+    sr: int,
+    frame_times: np.ndarray,
+    *,
+    method: str = "swipe",
+    f0_min: float = 60.0,
+    f0_max: float = 400.0,
+    mode: str = "raw",
+    hop_s: float = F0_HOP_S,
+    window_s: float = 1 / 30,
+) -> np.ndarray:
+    """F0 at ``frame_times``: ``(F,)`` float64, Hz with 0 unvoiced (``mode="raw"``) or
+    interpolated natural-log F0 (``mode="log_interp"``). ``method``: "swipe" or "rapt"."""
+    check_f0_settings(sr, method, mode, f0_min, f0_max)
+    signal = _check_signal(signal, sr, window_s)
+    t = _check_times(frame_times)
+    track, period = f0_track(signal, sr, method=method, f0_min=f0_min, f0_max=f0_max, hop_s=hop_s)
+    return f0_at(track, period, t, mode, f0_min)
 
 
 def log_interp(f0_hz: np.ndarray, fill_hz: float = 60.0) -> np.ndarray:
@@ -366,13 +400,15 @@ def acoustic_features(
     f0_max: float = 400.0,
     f0_mode: str = "raw",
     nfft: int | None = None,
+    include_f0: bool = True,
 ) -> np.ndarray:
     """The paper's 40-dim input: ``(len(frame_times), 40)`` float32, columns :data:`FEATURE_NAMES`.
 
     ``signal``: ``(samples,)`` (or ``(samples, channels)``, averaged), any rate ``sr`` in Hz.
     ``frame_times``: window centres in seconds (normally :func:`frame_times_for`); deltas treat
-    consecutive entries as consecutive frames. Raises :class:`InputError` for audio shorter than
-    one window or non-finite samples.
+    consecutive entries as consecutive frames. ``include_f0=False`` leaves the F0 column 0 and
+    skips its analysis, for callers that track F0 themselves (the streaming mode). Raises
+    :class:`InputError` for audio shorter than one window or non-finite samples.
     """
     if n_ceps != N_CEPS:
         raise InputError(f"the 40-dim layout needs n_ceps={N_CEPS}, got {n_ceps}")
@@ -389,6 +425,9 @@ def acoustic_features(
     )
     d1 = deltas(base, delta_window)
     d2 = deltas(d1, delta_window)
+    if not include_f0:
+        check_f0_settings(sr, f0_method, f0_mode, f0_min, f0_max)
+        return np.hstack([base, d1, d2, np.zeros((len(base), 1))]).astype(np.float32)
     z = f0(
         signal,
         sr,

@@ -69,7 +69,9 @@ they come out. Writes the same outputs as `synthesize` and prints a latency summ
 the algorithmic look-ahead, the computing time per chunk and the audio-in to frame-out latency.
 Default (exact) mode waits until every feature row equals the offline one (look-ahead 133 ms
 at 60 fps); --low-latency emits a row once its deltas are final (83 ms) with F0 from the audio
-received so far.
+received so far (SWIPE' analyses shared by the rows 33 ms or more behind the audio it saw). A
+causal network trained with an input delay of d frames (the workflow's default: 2) emits each
+code d frame periods sooner: 50 ms of look-ahead in the low-latency mode.
 """
 
 OUTPUT_TABLES = """\

@@ -92,6 +92,22 @@ def findings(table: pd.DataFrame) -> dict[str, object]:
     return out
 
 
+def streaming_lookahead_ms(model, meta: dict, sr: int) -> float | None:
+    """Algorithmic latency of a causal network in the low-latency streaming mode (ms): the
+    features' look-ahead less its input delay; None for a network that needs the whole
+    utterance (a B layer)."""
+    if not model.causal:
+        return None
+    from talkinghead.streaming import algorithmic_latency_s
+    from talkinghead.synthesize import feature_settings
+
+    fps = float(meta.get("fps") or 60.0)
+    seconds = algorithmic_latency_s(
+        int(sr), fps, feature_settings(meta), low_latency=True, input_delay=model.input_delay
+    )
+    return round(1000.0 * seconds, 1)
+
+
 def table1_markdown(table: pd.DataFrame, corpus: str) -> str:
     """Table 1 laid out as the paper's (rows FBF/BFF/BBF; ours beside the paper's)."""
     lines = [
@@ -116,6 +132,12 @@ def table1_markdown(table: pd.DataFrame, corpus: str) -> str:
             else:
                 cells += ["-", f"{PAPER_TABLE1[inp][arch]:.5f}"]
         lines.append(f"| {arch} | " + " | ".join(cells) + " |")
+    causal = table[table["lookahead_ms"].notna()] if "lookahead_ms" in table else table[:0]
+    for r in causal.itertuples():
+        lines.append(
+            f"| {r.arch} ({r.input}, causal, streaming look-ahead {r.lookahead_ms:.1f} ms) | "
+            f"{r.corr:.5f} [{r.corr_ci_low:.3f}, {r.corr_ci_high:.3f}] | - | - | - |"
+        )
     return "\n".join(lines) + "\n"
 
 

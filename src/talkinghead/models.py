@@ -23,6 +23,11 @@ padded frames are set to zero.
 Streaming: a model of ``U`` and ``F`` layers only is causal, and
 :meth:`SequenceRegressor.stream` runs it chunk by chunk with a
 :class:`CausalState`, giving the same outputs as the full-sequence forward.
+
+Input delay: ``input_delay = d`` frames makes output frame ``i`` read input rows up to
+``i - d`` only (the first row stands in for rows before the start), so a streamed code can come
+out ``d`` frame periods before its own input row is ready: the network is trained to anticipate
+the face by ``d`` frames, trading some accuracy for ``d / fps`` seconds less latency.
 """
 
 from __future__ import annotations
@@ -173,20 +178,31 @@ class CausalState:
     """Carry-over between streamed chunks: (h, c) of each U layer (None for other layers)."""
 
     lstm: list[tuple[torch.Tensor, torch.Tensor] | None] = field(default_factory=list)
-    frames_seen: int = 0
+    frames_seen: int = 0  # input rows consumed so far
 
 
 class SequenceRegressor(nn.Module):
     """Layer stack of a layout string; maps (batch, frames, n_in) to (batch, frames, n_out)."""
 
-    def __init__(self, arch: str, n_in: int, width: int, n_out: int = 16, dropout: float = 0.5):
+    def __init__(
+        self,
+        arch: str,
+        n_in: int,
+        width: int,
+        n_out: int = 16,
+        dropout: float = 0.5,
+        input_delay: int = 0,
+    ):
         super().__init__()
         layout = parse_arch(arch)
         _check_sizes(layout, n_in, width, n_out)
         if not 0.0 <= float(dropout) < 1.0:
             raise InputError(f"dropout={dropout!r}: expected a rate in [0, 1)")
+        if not isinstance(input_delay, int | np.integer) or input_delay < 0:
+            raise InputError(f"input_delay={input_delay!r}: expected a whole number of frames >= 0")
         self.arch, self.n_in, self.width, self.n_out = layout, int(n_in), int(width), int(n_out)
         self.dropout_rate = float(dropout)
+        self.input_delay = int(input_delay)
         layers = []
         for kind, a, b in _layer_sizes(layout, self.n_in, self.width, self.n_out):
             if kind == "F":
@@ -210,7 +226,16 @@ class SequenceRegressor(nn.Module):
             "width": self.width,
             "n_out": self.n_out,
             "dropout": self.dropout_rate,
+            "input_delay": self.input_delay,
         }
+
+    def _delayed(self, x: torch.Tensor) -> torch.Tensor:
+        """Rows shifted ``input_delay`` frames later along dim 1 (the first row repeated in
+        front), as many frames as ``x``."""
+        d = self.input_delay
+        if d == 0:
+            return x
+        return torch.cat([x[:, :1].expand(-1, d, -1), x], dim=1)[:, : x.shape[1]]
 
     def _after_layer(self, i: int, kind: str, h: torch.Tensor) -> torch.Tensor:
         if i == len(self.arch) - 1:
@@ -239,7 +264,7 @@ class SequenceRegressor(nn.Module):
             )
         mask = torch.arange(n_frames, device=x.device).unsqueeze(0) < lengths.unsqueeze(1)
         rev = reverse_index(lengths, n_frames) if "B" in self.arch else None
-        h = x
+        h = self._delayed(x)
         for i, (kind, layer) in enumerate(zip(self.arch, self.layers, strict=True)):
             if kind == "F":
                 h = layer(h)
@@ -264,6 +289,10 @@ class SequenceRegressor(nn.Module):
         output is a (t, n_out) numpy array). Feeding a sequence chunk by chunk
         gives the outputs of :meth:`forward` on the whole sequence. Runs without
         gradient tracking; call it in eval mode (dropout is active in train mode).
+
+        With an ``input_delay`` of d frames the first chunk gives d more outputs than it
+        has rows (frames 0..d-1 read the first row), so outputs run d frames ahead of the
+        rows fed; the caller drops those past the end of the sequence.
         """
         if not self.causal:
             raise InputError(
@@ -284,6 +313,9 @@ class SequenceRegressor(nn.Module):
         if h.shape[1] == 0:
             empty = h.new_zeros(h.shape[0], 0, self.n_out)
             return (empty.squeeze(0).cpu().numpy() if as_numpy else empty), state
+        n_rows = h.shape[1]
+        if state.frames_seen == 0 and self.input_delay:
+            h = torch.cat([h[:, :1].expand(-1, self.input_delay, -1), h], dim=1)
         new_lstm: list[tuple[torch.Tensor, torch.Tensor] | None] = []
         for i, (kind, layer) in enumerate(zip(self.arch, self.layers, strict=True)):
             hc = state.lstm[i] if i < len(state.lstm) else None
@@ -293,7 +325,7 @@ class SequenceRegressor(nn.Module):
                 h, hc = layer(h, hc) if hc is not None else layer(h)
             new_lstm.append(hc)
             h = self._after_layer(i, kind, h)
-        new_state = CausalState(lstm=new_lstm, frames_seen=state.frames_seen + h.shape[1])
+        new_state = CausalState(lstm=new_lstm, frames_seen=state.frames_seen + n_rows)
         if as_numpy:
             return h.squeeze(0).detach().cpu().numpy(), new_state
         return h, new_state
@@ -306,15 +338,17 @@ def build_model(
     n_out: int = 16,
     dropout: float = 0.5,
     seed: int | None = None,
+    input_delay: int = 0,
 ) -> SequenceRegressor:
-    """A network of layout ``arch`` (e.g. "BBF", "UUF"), hidden width ``width``.
+    """A network of layout ``arch`` (e.g. "BBF", "UUF"), hidden width ``width``; see
+    :class:`SequenceRegressor` for ``input_delay``.
 
     With ``seed`` the initial weights come from that seed without touching the
     global torch random state; without it, from the global state. Weights use
     PyTorch's default initialisation.
     """
     if seed is None:
-        return SequenceRegressor(arch, n_in, width, n_out, dropout)
+        return SequenceRegressor(arch, n_in, width, n_out, dropout, input_delay)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(int(seed))
-        return SequenceRegressor(arch, n_in, width, n_out, dropout)
+        return SequenceRegressor(arch, n_in, width, n_out, dropout, input_delay)

@@ -19,7 +19,11 @@ the largest SWIPE' window plus one F0 hop past the centre (133 ms at ``f0_min`` 
   Algorithmic latency: about 133 ms at 60 fps.
 - ``low_latency=True``: a row is emitted once its deltas are final (83.3 ms); its F0 then comes
   from the audio received so far and may differ a little from the offline value near voicing
-  changes (the F0 column only; MFCC, energy and deltas stay exact).
+  changes (the F0 column only; MFCC, energy and deltas stay exact). SPTK's SWIPE' costs about
+  15 ms a call whatever the length of the signal (it builds its pitch kernels each time), more
+  than a 10 ms chunk lasts, so this mode runs it once for several rows: an analysis of the
+  buffer serves every row whose centre lies at least ``f0_lookahead_s`` (default 33 ms) before
+  the end of the audio it saw, and the next analysis runs only when a row lies beyond that.
 
 The features of each emission are computed from a rolling buffer that starts on the grid the
 F0 analysis needs (:func:`talkinghead.synthesize.f0_alignment`) and holds just the history the
@@ -60,19 +64,26 @@ class StreamFrame:
     code: np.ndarray  # (16,) float32, AAM units
     image: np.ndarray | None  # (H, W, 3) uint8 when the streamer renders, else None
     available_s: float  # seconds of audio the streamer had received when it emitted the frame
-    features: np.ndarray | None = None  # (40,) float32 raw acoustic features of the frame
+    # (40,) float32 raw acoustic features the code was computed from: the frame's own row, or
+    # with a network input delay of d frames the row of frame index - d (0 at the start)
+    features: np.ndarray | None = None
 
 
 def algorithmic_latency_s(
-    sr: int, fps: float = 60.0, settings: dict | None = None, low_latency: bool = False
+    sr: int,
+    fps: float = 60.0,
+    settings: dict | None = None,
+    low_latency: bool = False,
+    input_delay: int = 0,
 ) -> float:
     """Look-ahead of the streaming mode in seconds: how much audio past a frame's centre must
     have arrived before the frame can be emitted (worst case over frames). 133 ms (exact) or
-    83.3 ms (``low_latency``) at 60 fps, 44.1 kHz, default settings."""
+    83.3 ms (``low_latency``) at 60 fps, 44.1 kHz, default settings, less ``input_delay``
+    frame periods for a network that reads its input that many frames late."""
     ctx = FeatureContext(int(sr), float(fps), dict(settings or {"window_s": 1 / 30}))
     frames = range(ctx.rows, ctx.rows + int(np.ceil(fps)) + 1)
     worst = max(ctx.samples_needed(i, exact_f0=not low_latency) - ctx.centre(i) for i in frames)
-    return float(worst) / sr
+    return float(worst) / sr - input_delay / float(fps)
 
 
 class Streamer:
@@ -94,6 +105,7 @@ class Streamer:
         render: bool = False,
         frame_size: tuple[int, int] | None = None,
         low_latency: bool = False,
+        f0_lookahead_s: float = 0.033,
     ):
         if bundle is not None:
             model, meta = bundle.network_for(causal=True)
@@ -117,8 +129,15 @@ class Streamer:
         if self.render and self.frame_size is None:
             self.frame_size = tuple(face.frame_size)
         self.low_latency = bool(low_latency)
+        lookahead_cap = self.ctx.rows / self.fps + self.ctx.n_win / 2 / self.sample_rate
+        if not 0.0 <= f0_lookahead_s <= lookahead_cap:
+            raise InputError(
+                f"Streamer: f0_lookahead_s={f0_lookahead_s!r} must be in [0, "
+                f"{lookahead_cap:.3f}] s (the look-ahead the deltas need)"
+            )
+        self.f0_lookahead_s = float(f0_lookahead_s)
         self.latency_s = algorithmic_latency_s(
-            self.sample_rate, self.fps, self.settings, self.low_latency
+            self.sample_rate, self.fps, self.settings, self.low_latency, model.input_delay
         )
         if self.render:  # the decoder builds its tables on first use (about a second): now
             blank = np.zeros((1, face.n_code), np.float32)
@@ -130,9 +149,13 @@ class Streamer:
         self._buf = np.zeros(0, np.float32)
         self._buf_start = 0  # absolute index of self._buf[0]
         self._received = 0  # samples pushed so far
-        self._next = 0  # next frame to emit
+        self._next = 0  # next feature row to compute
+        self._frames = 0  # frames emitted (the network's input delay puts them ahead of rows)
         self._state: CausalState = self.model.initial_state()
         self._done = False
+        # low-latency F0: the last analysis (track, its period, where it starts and ends, s)
+        self._f0: tuple[np.ndarray, float, float, float] | None = None
+        self.f0_analyses = 0
         # per push: samples, frames, seconds of computing (wall clock and this thread's CPU)
         self.chunk_log: list[dict] = []
 
@@ -144,7 +167,7 @@ class Streamer:
     @property
     def frames_out(self) -> int:
         """Frames emitted so far."""
-        return self._next
+        return self._frames
 
     def push(self, chunk: np.ndarray) -> list[StreamFrame]:
         """Add ``chunk`` (``(samples,)`` or ``(samples, channels)``, float in [-1, 1], at
@@ -170,6 +193,7 @@ class Streamer:
             {
                 "samples": samples,
                 "frames": frames,
+                "received_s": self.received_s,
                 "seconds": time.perf_counter() - t0,
                 "cpu_seconds": time.thread_time() - c0,
             }
@@ -185,14 +209,45 @@ class Streamer:
             return []
         total = max(1, acoustic.n_frames_for(self._received, self.sample_rate, self.fps))
         frames = self._emit(total - 1, final=True, total=total) if total > self._next else []
+        frames = [f for f in frames if f.index < total]
+        self._frames = min(self._frames, total)
         self._log(0, len(frames), t0, c0)
         return frames
 
+    def _low_latency_f0(self, first: int, last: int) -> np.ndarray:
+        """F0 of rows ``first..last`` from the latest analysis of the buffer, analysing it
+        anew when the latest saw less than ``f0_lookahead_s`` past the last row's centre."""
+        centres = (np.arange(first, last + 1) + 0.5) / self.fps
+        if self._f0 is None or centres[-1] > self._f0[3] - self.f0_lookahead_s:
+            s = self.settings
+            track, period = acoustic.f0_track(
+                self._buf,
+                self.sample_rate,
+                method=s.get("f0_method", "swipe"),
+                f0_min=float(s.get("f0_min", 60.0)),
+                f0_max=float(s.get("f0_max", 400.0)),
+            )
+            start = self._buf_start / self.sample_rate
+            self._f0 = (track, period, start, self.received_s)
+            self.f0_analyses += 1
+        track, period, start, _ = self._f0
+        mode = self.settings.get("f0_mode", "raw")
+        return acoustic.f0_at(track, period, centres - start, mode, self.settings.get("f0_min", 60))
+
     def _emit(self, last: int, final: bool, total: int | None = None) -> list[StreamFrame]:
         first = self._next
+        batched = self.low_latency and not final
         rows = segment_features(
-            self._buf, self._buf_start, first, last, total if final else None, self.ctx
+            self._buf,
+            self._buf_start,
+            first,
+            last,
+            total if final else None,
+            self.ctx,
+            include_f0=not batched,
         )
+        if batched:
+            rows[:, -1] = self._low_latency_f0(first, last)
         x = self.meta["input_stats"].apply(rows)
         with torch.inference_mode():
             y, self._state = self.model.stream(x, self._state)
@@ -201,12 +256,15 @@ class Streamer:
         if self.render:
             images = list(aam_module.iter_decode(self.face, codes, frame_size=self.frame_size))
         available = self._received / self.sample_rate
-        out = [
-            StreamFrame(
-                first + k, (first + k + 0.5) / self.fps, codes[k], images[k], available, rows[k]
+        delay = self.model.input_delay
+        out = []
+        for k in range(len(codes)):
+            index = self._frames + k
+            row = rows[max(index - delay, 0) - first]  # the input row its code read
+            out.append(
+                StreamFrame(index, (index + 0.5) / self.fps, codes[k], images[k], available, row)
             )
-            for k in range(len(codes))
-        ]
+        self._frames += len(codes)
         self._next = last + 1
         keep_from = self.ctx.segment_start(self._next)
         if keep_from > self._buf_start:
@@ -266,18 +324,23 @@ class LatencySummary:
 def latency_summary(
     streamer: Streamer, frames: list[StreamFrame], chunk_samples: int
 ) -> LatencySummary:
-    """End-to-end latency of each frame: the audio received past its centre when it came out,
-    plus the computing time of the push that emitted it (as if audio arrived in real time and
-    computing started when a chunk was complete)."""
+    """End-to-end latency of each frame on one core fed in real time: chunk ``k`` is complete
+    when its last sample has arrived, its computing starts then or when the previous chunk's
+    computing ends, whichever is later (a backlog delays what follows), and a frame is out when
+    the computing of the chunk that emitted it ends. Latency = that moment - the frame's centre.
+    """
     log = streamer.chunk_log
     if not frames or not log:
         raise InputError("latency_summary: no frames were streamed")
-    waits = np.array([f.available_s - f.time for f in frames])
+    centres = np.array([f.time for f in frames])
     stats = {}
     for key, name in (("seconds", ""), ("cpu_seconds", "_cpu")):
         compute = np.array([c[key] for c in log])
-        per_frame = np.concatenate([np.full(c["frames"], c[key]) for c in log if c["frames"]])
-        total = (waits + per_frame[: len(waits)]) * 1000.0
+        done, out = 0.0, []
+        for chunk, seconds in zip(log, compute, strict=True):
+            done = max(done, chunk["received_s"]) + seconds
+            out += [done] * chunk["frames"]
+        total = (np.array(out[: len(centres)]) - centres) * 1000.0
         stats[f"compute{name}_mean_ms"] = float(compute.mean() * 1000.0)
         stats[f"compute{name}_max_ms"] = float(compute.max() * 1000.0)
         stats[f"end_to_end{name}_p50_ms"] = float(np.percentile(total, 50))

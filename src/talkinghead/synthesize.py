@@ -360,18 +360,19 @@ def segment_features(
     last: int,
     n_frames: int | None,
     ctx: FeatureContext,
+    include_f0: bool = True,
 ) -> np.ndarray:
     """Rows ``first..last`` (inclusive) of the features of a signal, from the stretch
     ``segment`` that starts at sample ``seg_start`` of it. ``n_frames``: the signal's total
     frame count when ``segment`` reaches its end (edge rows replicated there, as offline),
-    else None. ``(last - first + 1, 40)`` float32."""
+    else None. ``(last - first + 1, 40)`` float32 (F0 column 0 with ``include_f0=False``)."""
     lo = max(0, first - ctx.rows)
     hi = last + ctx.rows if n_frames is None else min(n_frames - 1, last + ctx.rows)
     times = (np.arange(lo, hi + 1, dtype=np.float64) + 0.5) / ctx.fps - seg_start / ctx.sr
     seg = segment
     if seg.size < ctx.n_win:  # shorter than one window (only at the very end): zero-pad
         seg = np.concatenate([seg, np.zeros(ctx.n_win - seg.size, seg.dtype)])
-    rows = acoustic.acoustic_features(seg, ctx.sr, times, **ctx.settings)
+    rows = acoustic.acoustic_features(seg, ctx.sr, times, include_f0=include_f0, **ctx.settings)
     return rows[first - lo : last - lo + 1]
 
 
@@ -734,7 +735,12 @@ def synthesize(
 
         spent = [0.0]
         bar = Progress("video", n_out, stream, progress)
-        frames = aam_module.iter_decode(bundle.aam, codes, frame_size=size)
+        # straight into the encoder's pixel format when it can take it: no colour conversion
+        even = size[0] % 2 == 0 and size[1] % 2 == 0
+        pixel_format = "yuv420p" if even and Path(video).suffix.lower() == ".mp4" else "rgb24"
+        frames = aam_module.iter_decode(
+            bundle.aam, codes, frame_size=size, pixel_format=pixel_format
+        )
         t1 = time.perf_counter()
         result.outputs["video"] = write_video(
             video, _timed(frames, spent, bar), out_fps, audio=(signal, sr), quality="fast"

@@ -549,7 +549,12 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[SequenceRegressor, dict]:
     meta = dict(payload.get("meta") or {})
     try:
         model = build_model(
-            meta["arch"], meta["n_in"], meta["width"], meta["n_out"], meta["dropout"]
+            meta["arch"],
+            meta["n_in"],
+            meta["width"],
+            meta["n_out"],
+            meta["dropout"],
+            input_delay=int(meta.get("input_delay", 0)),
         )
         model.load_state_dict(payload["state_dict"])
         for key in REQUIRED_META:

@@ -1,7 +1,9 @@
 """Reading and writing video with the bundled ffmpeg (``imageio-ffmpeg``).
 
 Frames are ``(height, width, 3)`` uint8 RGB arrays; a clip is ``(frames, height,
-width, 3)``. Writers go to a temporary file that is renamed when complete, so an
+width, 3)``. The writer also takes planar I420 frames ``(height * 3 // 2, width)`` (Y, then
+U and V at half resolution, BT.601 limited range: :func:`rgb_to_yuv420`), which the H.264
+encoder reads as they are. Writers go to a temporary file that is renamed when complete, so an
 interrupted run never leaves a half-written video under the final name.
 """
 
@@ -17,6 +19,49 @@ import numpy as np
 
 from talkinghead.audio import write_wav
 from talkinghead.errors import InputError
+
+# BT.601, limited range (Y 16..235, U/V 16..240): what ffmpeg converts RGB to for yuv420p
+RGB_TO_YUV = (
+    np.array(
+        [
+            [65.481, 128.553, 24.966],
+            [-37.797, -74.203, 112.0],
+            [112.0, -93.786, -18.214],
+        ]
+    )
+    / 255.0
+)
+YUV_OFFSET = np.array([16.0, 128.0, 128.0])
+
+
+def rgb_to_yuv420(frame: np.ndarray) -> np.ndarray:
+    """RGB ``(H, W, 3)`` uint8 (H, W even) -> planar I420 ``(H * 3 // 2, W)`` uint8; chroma is
+    the conversion of each 2x2 block's mean colour."""
+    height, width = frame.shape[:2]
+    if height % 2 or width % 2:
+        raise InputError(f"yuv420p needs an even frame size, got {width}x{height}")
+    rgb = frame.astype(np.float64)
+    y = rgb @ RGB_TO_YUV[0] + YUV_OFFSET[0]
+    blocks = rgb.reshape(height // 2, 2, width // 2, 2, 3).mean(axis=(1, 3))
+    uv = blocks @ RGB_TO_YUV[1:].T + YUV_OFFSET[1:]
+    planes = np.concatenate([y.ravel(), uv[..., 0].ravel(), uv[..., 1].ravel()])
+    return np.clip(np.round(planes), 0, 255).astype(np.uint8).reshape(height * 3 // 2, width)
+
+
+def yuv420_to_rgb(frame: np.ndarray) -> np.ndarray:
+    """Planar I420 ``(H * 3 // 2, W)`` uint8 -> RGB ``(H, W, 3)`` uint8 (chroma repeated 2x2),
+    the inverse of :func:`rgb_to_yuv420` up to rounding."""
+    width = frame.shape[1]
+    height = frame.shape[0] * 2 // 3
+    flat = frame.reshape(-1).astype(np.float64)
+    n_y, n_c = height * width, height * width // 4
+    y = flat[:n_y].reshape(height, width)
+    u, v = (flat[n_y + k * n_c : n_y + (k + 1) * n_c] for k in (0, 1))
+    uv = np.stack([u, v], axis=-1).reshape(height // 2, width // 2, 2)
+    uv = uv.repeat(2, axis=0).repeat(2, axis=1)
+    yuv = np.concatenate([y[..., None], uv], axis=-1) - YUV_OFFSET
+    rgb = yuv @ np.linalg.inv(RGB_TO_YUV).T
+    return np.clip(np.round(rgb), 0, 255).astype(np.uint8)
 
 
 def probe_video(path: str | os.PathLike) -> dict:
@@ -61,7 +106,9 @@ def write_video(
     audio: tuple[np.ndarray, int] | None = None,
     quality: str = "high",
 ) -> Path:
-    """Encode RGB frames (each ``(h, w, 3)`` uint8) to ``path``, with optional mono audio.
+    """Encode frames to ``path``, with optional mono audio: RGB ``(h, w, 3)`` uint8, or planar
+    I420 ``(h * 3 // 2, w)`` uint8 (:func:`rgb_to_yuv420`; even h and w), told apart by the
+    first frame's number of dimensions.
 
     ``.mp4`` gets H.264 (yuv420p, browser-playable) with AAC audio; ``.avi`` gets
     MJPEG with PCM audio, as SAVEE's clips carry. ``audio`` is ``(signal, sr)``.
@@ -76,7 +123,12 @@ def write_video(
         first = np.asarray(next(iterator))
     except StopIteration:
         raise InputError(f"{path}: no frames to write") from None
-    height, width = first.shape[:2]
+    if first.ndim == 2:
+        pix_fmt_in, height, width = "yuv420p", first.shape[0] * 2 // 3, first.shape[1]
+        if first.shape[0] % 3 or height % 2 or width % 2:
+            raise InputError(f"{path}: an I420 frame must be (h * 3 // 2, w), got {first.shape}")
+    else:
+        pix_fmt_in, (height, width) = "rgb24", first.shape[:2]
     suffix = path.suffix.lower()
     if suffix == ".avi":
         codec, audio_codec = "mjpeg", "pcm_s16le"
@@ -87,7 +139,7 @@ def write_video(
         if quality == "high":
             params = ["-crf", "18", "-preset", "veryfast", "-threads", "1"]
         else:
-            params = ["-crf", "23", "-preset", "ultrafast", "-threads", "1"]
+            params = ["-qp", "23", "-preset", "ultrafast", "-threads", "1"]
             params += ["-aac_coder", "fast"] if audio is not None else []
         params += ["-fflags", "+bitexact", "-movflags", "+faststart"]
     else:
@@ -103,6 +155,7 @@ def write_video(
             (width, height),
             fps=fps,
             codec=codec,
+            pix_fmt_in=pix_fmt_in,
             pix_fmt_out="yuvj420p" if codec == "mjpeg" else "yuv420p",
             macro_block_size=1 if codec == "mjpeg" else 2,
             audio_path=audio_path,

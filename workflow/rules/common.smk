@@ -159,3 +159,10 @@ def network_width(wildcards):
     if wildcards.arch in TRAIN["widths"][wildcards.inp]:
         return TRAIN["widths"][wildcards.inp][wildcards.arch]
     return TRAIN["causal"]["width"]
+
+
+def network_input_delay(wildcards):
+    """Frames a network reads its input late: the causal network's setting, else 0."""
+    if wildcards.arch in TRAIN["widths"][wildcards.inp]:
+        return 0
+    return TRAIN["causal"]["input_delay"]

@@ -48,6 +48,7 @@ rule evaluate:
         bootstrap=config["evaluate"]["bootstrap"],
         corpus=CORPUS["name"],
         fps=config["synthetic"]["fps"],
+        sr=config["synthetic"]["sample_rate"],
     script:
         "../scripts/evaluate.py"
 

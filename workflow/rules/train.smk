@@ -64,6 +64,7 @@ rule train_network:
         train=TRAIN,
         split=SPLIT,
         width=network_width,
+        input_delay=network_input_delay,
     script:
         "../scripts/train_network.py"
 

@@ -32,11 +32,14 @@ with rule_log(snakemake) as log:
     per_clip = pd.concat(tables, ignore_index=True)
     per_clip.to_csv(snakemake.output.per_clip, sep="\t", index=False)
     table = ev.table1(per_clip, n_boot=snakemake.params.bootstrap)
-    sizes = {}
+    sizes, lookahead = {}, {}
     for name, path in zip(snakemake.params.networks, snakemake.input.networks, strict=True):
         inp, arch, _ = ev.parse_network(name)
-        sizes[(inp, arch)] = count_parameters(load_checkpoint(path)[0])
+        model, meta = load_checkpoint(path)
+        sizes[(inp, arch)] = count_parameters(model)
+        lookahead[(inp, arch)] = ev.streaming_lookahead_ms(model, meta, snakemake.params.sr)
     table["parameters"] = [sizes.get((r.input, r.arch), 0) for r in table.itertuples()]
+    table["lookahead_ms"] = [lookahead.get((r.input, r.arch)) for r in table.itertuples()]
     table.to_csv(snakemake.output.table, index=False)
     found = ev.findings(table[table["input"].isin(["acoustic", "phonetic"])])
     found["corpus"] = snakemake.params.corpus

@@ -24,13 +24,15 @@ with rule_log(snakemake) as log:
         16,
         settings["dropout"],
         seed=int(wc.seed),
+        input_delay=snakemake.params.input_delay,
     )
     log.info(
-        "%s %s: width %d, %d parameters, lr %g",
+        "%s %s: width %d, %d parameters, input delay %d frames, lr %g",
         wc.inp,
         wc.arch,
         snakemake.params.width,
         count_parameters(model),
+        model.input_delay,
         lr,
     )
     result = train(model, train_x, train_y, val_x, val_y, config, log=log.info)

@@ -1,0 +1,147 @@
+"""Piecewise-affine image warps over a triangle mesh, compiled with numba.
+
+A warp moves an image so that its points ``src_points`` land on ``dst_points``; each triangle of
+``triangles`` (indices into both point sets) is mapped by its own affine map, so the whole map is
+continuous across the mesh. The kernel walks the triangles of the destination one scanline at a
+time (pixel centres at integer ``(x, y)``), maps every covered pixel back into the source with
+its triangle's inverse affine map and samples the source bilinearly there. Nothing is allocated
+per pixel: the frame cost is a few nanoseconds per covered pixel, which is what lets the
+synthesis decode a 320x256 talking head in well under a millisecond
+(``benchmarks/bench_aam.py``).
+
+Conventions: points ``(n, 2)`` are ``(x, y)`` pixels; images ``(h, w, C)``; a pixel whose centre
+lies on an edge shared by two triangles is drawn by both (same value up to rounding), so the mesh
+leaves no gaps; source positions outside the source image are clamped to its border.
+
+The compiled code is cached on disk next to this file (numba ``cache=True``), so only the first
+run on a machine pays the compilation (a few seconds).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_EPS = 1e-4  # pixels: coverage tolerance at triangle edges, so shared edges leave no gaps
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
+def _warp_kernel(src, src_points, dst_points, triangles, out):
+    """``src`` (C, hs, ws) uint8/float32 into ``out`` (C, h, w) uint8 (any strides), in place."""
+    n_channels, h, w = out.shape
+    hs, ws = src.shape[1], src.shape[2]
+    u_max, v_max = ws - 1.0, hs - 1.0
+    iu_max, iv_max = max(ws - 2, 0), max(hs - 2, 0)
+    step_u, step_v = min(ws - 1, 1), min(hs - 1, 1)
+    bound = np.empty((2, 3, 2))  # [left/right, edge, (x at y = 0, dx/dy)]
+    for t in range(triangles.shape[0]):
+        i0, i1, i2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        x0, y0 = dst_points[i0, 0], dst_points[i0, 1]
+        x1, y1 = dst_points[i1, 0], dst_points[i1, 1]
+        x2, y2 = dst_points[i2, 0], dst_points[i2, 1]
+        det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        if abs(det) < 1e-9:
+            continue
+        # the affine map frame -> source: barycentric (l1, l2) of (x, y), then the source point
+        # s0 + l1 (s1 - s0) + l2 (s2 - s0), as u = ux x + uy y + uc, v = vx x + vy y + vc
+        a1, b1 = (y2 - y0) / det, -(x2 - x0) / det
+        a2, b2 = -(y1 - y0) / det, (x1 - x0) / det
+        su0, sv0 = src_points[i0, 0], src_points[i0, 1]
+        du1, dv1 = src_points[i1, 0] - su0, src_points[i1, 1] - sv0
+        du2, dv2 = src_points[i2, 0] - su0, src_points[i2, 1] - sv0
+        ux, uy = a1 * du1 + a2 * du2, b1 * du1 + b2 * du2
+        vx, vy = a1 * dv1 + a2 * dv2, b1 * dv1 + b2 * dv2
+        uc = su0 - ux * x0 - uy * y0
+        vc = sv0 - vx * x0 - vy * y0
+        # each non-horizontal edge bounds the rows' spans on the left or on the right (by which
+        # side of it the triangle lies): x = c0 + c1 y
+        n_left, n_right = 0, 0
+        for e in range(3):
+            xa, ya = dst_points[triangles[t, e], 0], dst_points[triangles[t, e], 1]
+            ib = triangles[t, (e + 1) % 3]
+            xb, yb = dst_points[ib, 0], dst_points[ib, 1]
+            if yb == ya:
+                continue
+            c1 = (xb - xa) / (yb - ya)
+            if (yb - ya) * det < 0.0:
+                bound[0, n_left, 0], bound[0, n_left, 1] = xa - c1 * ya, c1
+                n_left += 1
+            else:
+                bound[1, n_right, 0], bound[1, n_right, 1] = xa - c1 * ya, c1
+                n_right += 1
+        y_lo = max(int(math.ceil(min(y0, y1, y2) - _EPS)), 0)
+        y_hi = min(int(math.floor(max(y0, y1, y2) + _EPS)), h - 1)
+        for y in range(y_lo, y_hi + 1):
+            left, right = -1e30, 1e30
+            for k in range(n_left):
+                left = max(left, bound[0, k, 0] + bound[0, k, 1] * y)
+            for k in range(n_right):
+                right = min(right, bound[1, k, 0] + bound[1, k, 1] * y)
+            x_lo = max(int(math.ceil(left - _EPS)), 0)
+            x_hi = min(int(math.floor(right + _EPS)), w - 1)
+            u_row, v_row = uy * y + uc, vy * y + vc
+            for x in range(x_lo, x_hi + 1):
+                # bilinear sample of the source at (u, v), clamped to its border
+                u = min(max(ux * x + u_row, 0.0), u_max)
+                v = min(max(vx * x + v_row, 0.0), v_max)
+                iu, iv = min(int(u), iu_max), min(int(v), iv_max)
+                fu, fv = np.float32(u - iu), np.float32(v - iv)
+                ju, jv = iu + step_u, iv + step_v
+                for c in range(n_channels):
+                    p00, p01 = np.float32(src[c, iv, iu]), np.float32(src[c, iv, ju])
+                    p10, p11 = np.float32(src[c, jv, iu]), np.float32(src[c, jv, ju])
+                    top = p00 + (p01 - p00) * fu
+                    value = top + (p10 + (p11 - p10) * fu - top) * fv + np.float32(0.5)
+                    out[c, y, x] = min(max(value, np.float32(0.0)), np.float32(255.0))
+
+
+def warp_triangles(
+    image: np.ndarray,
+    src_points: np.ndarray,
+    dst_points: np.ndarray,
+    triangles: np.ndarray,
+    out: np.ndarray,
+) -> np.ndarray:
+    """Warp ``image`` into ``out`` (in place) so that ``src_points`` land on ``dst_points``.
+
+    ``image``: ``(hs, ws)`` or ``(hs, ws, C)``, uint8 or float32 (values on the 0..255 scale);
+    ``out``: uint8 ``(h, w)`` or ``(h, w, C)``, the same C. Points ``(n, 2)`` (x, y) pixels;
+    ``triangles`` ``(T, 3)`` indices into the points. Pixels of ``out`` covered by the triangles
+    of ``dst_points`` get bilinear samples of ``image`` (rounded, saturated to 0..255); the
+    others keep their values. Returns ``out``.
+    """
+    src = np.asarray(image)
+    planes = src[None] if src.ndim == 2 else np.moveaxis(src, -1, 0)
+    target = out[None] if out.ndim == 2 else np.moveaxis(out, -1, 0)
+    warp_planes(planes, src_points, dst_points, triangles, target)
+    return out
+
+
+def warp_planes(
+    planes: np.ndarray,
+    src_points: np.ndarray,
+    dst_points: np.ndarray,
+    triangles: np.ndarray,
+    out: np.ndarray,
+) -> np.ndarray:
+    """:func:`warp_triangles` on channel planes: ``planes`` ``(C, hs, ws)`` into ``out``
+    ``(C, h, w)`` uint8 (any strides: a view into a frame works). Returns ``out``."""
+    if out.ndim != 3 or out.dtype != np.uint8 or out.shape[0] != len(planes):
+        raise ValueError(
+            f"out must be uint8 (C, h, w) with C = {len(planes)}, got {out.dtype} {out.shape}"
+        )
+    src = np.ascontiguousarray(planes)
+    if src.ndim != 3:
+        raise ValueError(f"planes must be (C, hs, ws), got shape {src.shape}")
+    if src.dtype not in (np.uint8, np.float32):
+        src = src.astype(np.float32)
+    _warp_kernel(
+        src,
+        np.ascontiguousarray(src_points, dtype=np.float64),
+        np.ascontiguousarray(dst_points, dtype=np.float64),
+        np.ascontiguousarray(triangles, dtype=np.int64),
+        out,
+    )
+    return out
