@@ -6,12 +6,16 @@ parameters) and an AAM (8 + 8 components) built on 30 frames of
 pysptk sample, 4.0 s) at 44.1 kHz, pushed as a live microphone would, in chunks of 10, 20 and
 50 ms, in the exact and the low-latency mode, with and without decoding frames.
 
-For each frame: end-to-end latency = (audio received when it came out - its centre time) +
-computing time of the push that emitted it, i.e. the delay between the sound at a frame's
-centre reaching the streamer and the frame being ready, if audio arrives in real time and each
-chunk is processed when it is complete. It is the algorithmic look-ahead + waiting for the
-chunk to fill + computing. One thread (OMP/MKL/torch). Also checked: the streamed codes against
-the offline causal network on the same audio.
+The causal network reads its input 2 frames late, as the workflow trains it
+(``train.causal.input_delay``), so its codes need 33 ms less look-ahead than the features.
+
+For each frame: end-to-end latency = the moment the frame is ready - its centre time, on one
+core fed in real time: a chunk is processed once its last sample has arrived and the core is
+free (a slow chunk, e.g. one that runs SWIPE', delays the chunks behind it). It is the
+algorithmic look-ahead + waiting for the chunk to fill + queueing + computing. One thread
+(OMP/MKL/torch). Also checked: the streamed codes against the offline causal network on the
+same audio (equal in the exact mode; the low-latency mode's F0 differs a little), and how many
+SWIPE' analyses the stream ran.
 
 Run: ``.venv/bin/python benchmarks/bench_streaming.py [--repeats 2]``
 """
@@ -35,7 +39,14 @@ warnings.simplefilter("ignore")
 torch.set_num_threads(1)
 
 # the same real-size bundle as the synthesis benchmark (run from any folder: this one is on path)
-from bench_synthesize import FPS, SETTINGS, SR, make_bundle  # noqa: E402
+from bench_synthesize import (  # noqa: E402
+    CAUSAL_INPUT_DELAY,
+    FPS,
+    SETTINGS,
+    SR,
+    make_bundle,
+    reference_ms,
+)
 
 from talkinghead.audio import load_audio, resample  # noqa: E402
 from talkinghead.streaming import (  # noqa: E402
@@ -55,19 +66,23 @@ def main() -> None:
 
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
     speech, sr = load_audio(pysptk.util.example_audio_file())
+    print(
+        f"machine speed reference (SWIPE' on the 4 s utterance): {reference_ms(speech, sr):.1f} ms"
+    )
     signal = resample(speech, sr, SR)
     with tempfile.TemporaryDirectory() as scratch:
         bundle = load_bundle(make_bundle(Path(scratch) / "model", signal))
     offline = predict_codes(bundle, signal, SR, causal=True)
+    streamer_of: dict[int, Streamer] = {}
     for low in (False, True):
         print(
             f"\n{'low-latency' if low else 'exact'} mode: algorithmic latency "
-            f"{1000 * algorithmic_latency_s(SR, FPS, SETTINGS, low_latency=low):.1f} ms"
+            f"{1000 * algorithmic_latency_s(SR, FPS, SETTINGS, low, CAUSAL_INPUT_DELAY):.1f} ms"
         )
         print(
             "  chunk render | computing per chunk, ms: wall mean/max, CPU mean/max |"
             " audio in -> frame out, ms: wall p50/p95/max, CPU p50/p95/max | x real time |"
-            " max |code - offline|"
+            " max |code - offline| | F0 analyses"
         )
         for chunk_ms in (10, 20, 50):
             for render in (False, True):
@@ -77,6 +92,7 @@ def main() -> None:
                     streamer = Streamer(bundle, render=render, low_latency=low)
                     frames = list(stream_signal(streamer, signal, chunk))
                     summary = latency_summary(streamer, frames, chunk)
+                    streamer_of[id(summary)] = streamer
                     if best is None or summary.end_to_end_p95_ms < best[0].end_to_end_p95_ms:
                         best = (summary, frames)
                 s, frames = best
@@ -88,7 +104,7 @@ def main() -> None:
                     f" {s.end_to_end_p50_ms:6.1f} {s.end_to_end_p95_ms:6.1f}"
                     f" {s.end_to_end_max_ms:6.1f}  {s.end_to_end_cpu_p50_ms:6.1f}"
                     f" {s.end_to_end_cpu_p95_ms:6.1f} {s.end_to_end_cpu_max_ms:6.1f} |"
-                    f" {s.realtime_factor:5.1f}x | {diff:.1e}"
+                    f" {s.realtime_factor:5.1f}x | {diff:.1e} | {streamer_of[id(s)].f0_analyses}"
                 )
     print("\ntarget: audio in -> frame out under 100 ms on one core")
     print(f"load average at the end: {os.getloadavg()[0]:.1f}")

@@ -6,16 +6,22 @@ are standardised as in use), and an AAM (8 + 8 components) built on 30 frames of
 :func:`talkinghead.aam.synthetic_faces` at 320x256. Audio: CMU ARCTIC ``arctic_a0007`` (the
 pysptk sample, 4.0 s), resampled to 44.1 kHz like the training corpora, read from a WAV file.
 
-Measured per run: reading the file, features, network, AAM decoding of every frame (time spent
-producing frames) and encoding (H.264 ``veryfast`` crf 18 + AAC through ffmpeg, the rest of the
-video writing). One thread in this process (OMP/MKL/torch); ffmpeg runs as a child process with
-``-threads 1``, so the work uses two single-threaded processes: the script reports wall time,
-CPU time of both (user + sys, the one-core cost) and wall time with the whole run pinned to one
-core. Best and median of ``--repeats`` runs (the machine may be shared).
+Measured per run: reading the file, features, network, AAM decoding of every frame straight
+into I420 (time spent producing frames) and encoding (H.264 x264 ``ultrafast`` at constant QP
+23 + AAC through ffmpeg, the rest of the video writing). One thread in this process
+(OMP/MKL/torch); ffmpeg runs as a child process with ``-threads 1``, so the work uses two
+single-threaded processes: the script reports wall time, CPU time of both (user + sys, the
+one-core cost) and wall time with the whole run pinned to one core, at the network's 60 fps and
+at 30 fps (``--fps 30``). Best and median of ``--repeats`` runs (the machine may be shared).
+Then decoding and encoding alone, and the encoder settings side by side.
 
 Long input: ``--long-minutes`` (default 10) of speech (the utterance repeated with pauses) goes
 through the command line in a fresh process; its peak resident memory (``ru_maxrss``) is
 reported (about 300 MB of it is the interpreter with torch, menpo and cv2 loaded).
+
+The machine-speed reference printed first (SWIPE' on the utterance) lets figures from a busy
+and a quiet machine be compared: this VM's host ran it in 38 ms when quiet and 83 ms when busy,
+and everything below scales with it.
 
 Run: ``.venv/bin/python benchmarks/bench_synthesize.py [--repeats 5] [--long-minutes 10]``
 """
@@ -78,17 +84,32 @@ def make_bundle(folder: Path, signal: np.ndarray) -> Path:
     return write_bundle(folder, (bbf, meta), face, (uuf, dict(meta)), sample_rate=SR)
 
 
+def reference_ms(speech: np.ndarray, sr: int) -> float:
+    """A machine-speed gauge to read the other figures by: SPTK's SWIPE' on the 4 s utterance
+    at its own 16 kHz, best of 3, in ms (about 38 ms on a quiet core of the development VM, 83 ms
+    when its host was busy; every figure here scales with it)."""
+    import pysptk
+
+    x = np.asarray(speech, np.float64)
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        pysptk.swipe(x, sr, int(0.005 * sr), min=60.0, max=400.0, otype="f0")
+        best = min(best, time.perf_counter() - t0)
+    return 1000.0 * best
+
+
 def cpu_seconds() -> float:
     own = resource.getrusage(resource.RUSAGE_SELF)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def timed_runs(wav: Path, bundle, out: Path, repeats: int) -> list[dict]:
+def timed_runs(wav: Path, bundle, out: Path, repeats: int, fps: float | None = None) -> list[dict]:
     rows = []
     for _ in range(repeats):
         c0, t0 = cpu_seconds(), time.perf_counter()
-        result = synthesize(wav, bundle, video=out, progress=False)
+        result = synthesize(wav, bundle, video=out, fps=fps, progress=False)
         row = dict(result.timings)
         row["wall"] = time.perf_counter() - t0
         row["cpu"] = cpu_seconds() - c0
@@ -111,53 +132,49 @@ def report(label: str, rows: list[dict], duration: float) -> None:
 
 
 def encoder_presets(bundle, duration: float, signal: np.ndarray, folder: Path) -> None:
-    """Encoding only, on frames decoded beforehand: write_video (veryfast) against ultrafast."""
-    import imageio_ffmpeg
-
+    """Encoding only, on frames decoded beforehand: the synthesis path (I420 frames, x264
+    ultrafast at constant QP 23, AAC) against RGB frames, no audio, and the corpus quality."""
     from talkinghead.synthesize import predict_codes
     from talkinghead.video import write_video
 
     codes = predict_codes(bundle, signal, SR)
     t0 = time.perf_counter()
-    frames = aam.decode(bundle.aam, codes)
-    decode = time.perf_counter() - t0
-    wav = folder / "enc.wav"
-    write_wav(wav, signal, SR)
-    print(f"\nencoding only ({len(frames)} frames 320x256 + AAC; decode alone took {decode:.3f} s)")
-    best = min(
-        _clock(lambda: write_video(folder / "a.mp4", iter(frames), FPS, audio=(signal, SR)))
-        for _ in range(3)
-    )
-    print(f"  write_video (libx264 veryfast crf 18 + AAC): {best:.3f} s")
-    for preset, audio in (("ultrafast", True), ("ultrafast", False), ("veryfast", False)):
-
-        def encode(preset=preset, audio=audio):
-            writer = imageio_ffmpeg.write_frames(
-                str(folder / "b.mp4"),
-                (320, 256),
-                fps=FPS,
-                codec="libx264",
-                pix_fmt_out="yuv420p",
-                macro_block_size=2,
-                audio_path=str(wav) if audio else None,
-                audio_codec="aac" if audio else None,
-                output_params=["-crf", "18", "-preset", preset, "-threads", "1"],
-                ffmpeg_log_level="error",
-            )
-            writer.send(None)
-            for frame in frames:
-                writer.send(frame)
-            writer.close()
-
-        best = min(_clock(encode) for _ in range(3))
-        what = "+ AAC" if audio else "no audio"
-        print(f"  libx264 {preset} crf 18 {what}: {best:.3f} s")
-
-
-def _clock(fn) -> float:
+    i420 = list(aam.iter_decode(bundle.aam, codes, pixel_format="yuv420p"))
+    decode_i420 = time.perf_counter() - t0
     t0 = time.perf_counter()
+    rgb = list(aam.iter_decode(bundle.aam, codes))
+    decode_rgb = time.perf_counter() - t0
+    print(
+        f"\ndecoding only, {len(i420)} frames 320x256: I420 {decode_i420:.3f} s "
+        f"({len(i420) / decode_i420:.0f} frames/s), RGB {decode_rgb:.3f} s "
+        f"({len(rgb) / decode_rgb:.0f} frames/s)"
+    )
+    print("encoding only (python + ffmpeg CPU seconds, best of 3):")
+    cases = (
+        ("I420, fast (x264 ultrafast qp 23) + AAC [synthesis]", i420, "fast", True),
+        ("I420, fast, no audio", i420, "fast", False),
+        ("RGB, fast + AAC (ffmpeg converts the colours)", rgb, "fast", True),
+        ("I420, high (x264 veryfast crf 18) + AAC [corpus, stimuli]", i420, "high", True),
+    )
+    for label, frames, quality, audio in cases:
+
+        def encode(frames=frames, quality=quality, audio=audio):
+            write_video(
+                folder / "enc.mp4",
+                iter(frames),
+                FPS,
+                audio=(signal, SR) if audio else None,
+                quality=quality,
+            )
+
+        best = min(_cpu_clock(encode) for _ in range(3))
+        print(f"  {label}: {best:.3f} s")
+
+
+def _cpu_clock(fn) -> float:
+    c0 = cpu_seconds()
     fn()
-    return time.perf_counter() - t0
+    return cpu_seconds() - c0
 
 
 _LONG = """
@@ -211,6 +228,9 @@ def main() -> None:
 
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
     speech, sr = load_audio(pysptk.util.example_audio_file())
+    print(
+        f"machine speed reference (SWIPE' on the 4 s utterance): {reference_ms(speech, sr):.1f} ms"
+    )
     signal = resample(speech, sr, SR)
     duration = signal.size / SR
     with tempfile.TemporaryDirectory() as scratch:
@@ -222,7 +242,7 @@ def main() -> None:
         print(f"utterance: {duration:.2f} s, {acoustic.n_frames_for(signal.size, SR, FPS)} frames")
         synthesize(wav, bundle, video=folder / "warm.mp4", progress=False)  # warm caches
         report(
-            "4 s utterance -> MP4 with sound",
+            f"4 s utterance -> MP4 with sound at {FPS:g} fps (the network's rate, the default)",
             timed_runs(wav, bundle, folder / "o.mp4", args.repeats),
             duration,
         )
@@ -230,10 +250,15 @@ def main() -> None:
             cpus = os.sched_getaffinity(0)
             os.sched_setaffinity(0, {min(cpus)})
             try:
-                rows = timed_runs(wav, bundle, folder / "p.mp4", args.repeats)
+                for fps in (FPS, 30.0):
+                    rows = timed_runs(wav, bundle, folder / "p.mp4", args.repeats, fps)
+                    report(
+                        f"same at {fps:g} fps, whole run (python + ffmpeg) pinned to one core",
+                        rows,
+                        duration,
+                    )
             finally:
                 os.sched_setaffinity(0, cpus)
-            report("same, whole run (python + ffmpeg) pinned to one core", rows, duration)
         encoder_presets(bundle, duration, signal, folder)
         if args.long_minutes > 0:
             long_run(bundle_dir, signal, args.long_minutes, folder)

@@ -125,6 +125,44 @@ def test_streaming_numpy_frames():
     np.testing.assert_allclose(np.concatenate(out), full, rtol=1e-5, atol=1e-6)
 
 
+def test_input_delay_reads_rows_late_offline_and_streamed(tmp_path):
+    """Frame i of a network with input delay d sees rows up to i - d (row 0 before the start),
+    the same whether run whole, streamed, padded in a batch or reloaded from a checkpoint."""
+    from talkinghead.training import NormStats, load_checkpoint, save_checkpoint
+
+    delayed = build_model("UUF", 5, 8, 3, dropout=0.0, seed=4, input_delay=2).eval()
+    plain = build_model("UUF", 5, 8, 3, dropout=0.0, seed=4).eval()
+    x = torch.randn(1, 25, 5)
+    shifted = torch.cat([x[:, :1], x[:, :1], x[:, :-2]], dim=1)
+    with torch.no_grad():
+        full = delayed(x)
+        torch.testing.assert_close(full, plain(shifted))
+        # the future never leaks: changing rows >= 10 leaves frames < 12 alone
+        x2 = x.clone()
+        x2[:, 10:] += 1.0
+        torch.testing.assert_close(delayed(x2)[:, :12], full[:, :12])
+        assert not torch.allclose(delayed(x2)[:, 12:], full[:, 12:])
+        # in a padded batch, the shorter sequence is delayed within its own length
+        batch = torch.cat([x, torch.cat([x[:, :15], torch.zeros(1, 10, 5)], dim=1)])
+        out = delayed(batch, torch.tensor([25, 15]))
+        torch.testing.assert_close(out[1:, :15], delayed(x[:, :15]))
+    state, pieces = None, []
+    for a, b in ((0, 1), (1, 4), (4, 25)):
+        y, state = delayed.stream(x[:, a:b], state)
+        pieces.append(y)
+    streamed = torch.cat(pieces, dim=1)
+    assert streamed.shape[1] == 27  # d outputs ahead of the rows fed
+    torch.testing.assert_close(streamed[:, :25], full, rtol=1e-5, atol=1e-6)
+    meta = {
+        "input_stats": NormStats(np.zeros(5), np.ones(5)),
+        "code_stats": NormStats(np.zeros(3), np.ones(3)),
+    }
+    save_checkpoint(tmp_path / "d.pt", delayed, meta)
+    assert load_checkpoint(tmp_path / "d.pt")[0].input_delay == 2
+    with pytest.raises(InputError, match="input_delay"):
+        build_model("UUF", 5, 8, 3, input_delay=-1)
+
+
 def test_streaming_refuses_bidirectional():
     model = build_model("BBF", 4, 6, 2).eval()
     with pytest.raises(InputError, match="bidirectional"):

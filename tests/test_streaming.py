@@ -166,3 +166,78 @@ def test_misuse_is_reported(bundle, tmp_path_factory):
         Streamer(no_causal)
     with pytest.raises(InputError, match="no frames"):
         latency_summary(Streamer(bundle), [], 160)
+
+
+def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, speech):
+    """Input delay d: frame i's code needs row i - d only, so it comes out d frame periods
+    earlier than the features' look-ahead, with the offline network's code (exact mode)."""
+    from talkinghead.models import build_model
+    from talkinghead.streaming import Streamer, algorithmic_latency_s
+    from talkinghead.synthesize import blockwise_features, run_network
+
+    _, meta = bundle.network_for(causal=True)
+    model = build_model("UUF", 40, 16, 16, dropout=0.0, seed=3, input_delay=2).eval()
+    part = speech[: 2 * SR]
+    n = acoustic.n_frames_for(part.size, SR, FPS)
+    rows = blockwise_features(part, SR, n, FPS, bundle.features)
+    offline = run_network(model, meta, rows)
+    chunk = SR // 100
+    for low in (False, True):
+        streamer = Streamer(model=model, meta=meta, sample_rate=SR, low_latency=low)
+        frames = _stream(streamer, part, [chunk] * (part.size // chunk + 1))
+        assert [f.index for f in frames] == list(range(n))
+        latency = algorithmic_latency_s(SR, FPS, SETTINGS, low_latency=low)
+        assert streamer.latency_s == pytest.approx(latency - 2 / FPS)
+        waits = np.array([f.available_s - f.time for f in frames])
+        assert waits[2:-8].max() <= streamer.latency_s + chunk / SR + 1e-9
+        used = np.stack([f.features for f in frames])  # frame i's code read row i - 2
+        np.testing.assert_allclose(used[2:, :39], rows[:-2, :39], rtol=0, atol=1e-4)
+        if not low:
+            np.testing.assert_allclose(
+                np.stack([f.code for f in frames]), offline, rtol=0, atol=1e-4
+            )
+    assert offline.std(axis=0).max() > 0.01
+
+
+def test_low_latency_mode_shares_f0_analyses(bundle, speech):
+    """SWIPE' costs about the same for any length, so one analysis serves several rows."""
+    from talkinghead.streaming import Streamer
+
+    part = speech[: 3 * SR]
+    chunk = SR // 100
+    streamer = Streamer(bundle, low_latency=True)
+    frames = _stream(streamer, part, [chunk] * (part.size // chunk + 1))
+    assert streamer.f0_analyses < len(frames) / 2
+    every_row = Streamer(bundle, low_latency=True, f0_lookahead_s=streamer.latency_s)
+    _stream(every_row, part, [chunk] * (part.size // chunk + 1))
+    assert every_row.f0_analyses > 2 * streamer.f0_analyses
+    with pytest.raises(InputError, match="f0_lookahead_s"):
+        Streamer(bundle, low_latency=True, f0_lookahead_s=0.5)
+
+
+def test_latency_counts_the_backlog_of_a_slow_chunk():
+    """One core fed in real time: a chunk that computes long delays the frames after it."""
+    from types import SimpleNamespace
+
+    from talkinghead.streaming import StreamFrame, latency_summary
+
+    def log(received_s, seconds, frames):
+        return {
+            "received_s": received_s,
+            "seconds": seconds,
+            "cpu_seconds": seconds,
+            "frames": frames,
+            "samples": 160,
+        }
+
+    streamer = SimpleNamespace(
+        chunk_log=[log(0.01, 0.050, 1), log(0.02, 0.001, 1), log(0.20, 0.001, 1)],
+        latency_s=0.0,
+        sample_rate=SR,
+        received_s=0.2,
+    )
+    frames = [StreamFrame(i, t, np.zeros(16), None, 0.0) for i, t in enumerate((0.0, 0.005, 0.15))]
+    summary = latency_summary(streamer, frames, 160)
+    # 60 ms; then 56 ms (waits for the first chunk's computing); then 51 ms (idle core)
+    assert summary.end_to_end_max_ms == pytest.approx(60.0)
+    assert summary.end_to_end_p50_ms == pytest.approx(56.0)

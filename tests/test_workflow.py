@@ -59,6 +59,10 @@ def test_table1_and_figures(tiny_run):
     assert six["corr"].between(-1, 1).all() and (six["corr_ci_low"] <= six["corr"]).all()
     assert (six["parameters"] > 0).all()
     assert {"ceiling"} <= set(table["input"]) and "UUF" in set(table["arch"])
+    # the causal network's streaming look-ahead: 83.3 ms of features less its 2-frame delay
+    lookahead = table.set_index("arch")["lookahead_ms"]
+    assert lookahead["UUF"] == pytest.approx(1000 * (4 / 60 + 1 / 60 - 2 / 60), abs=0.5)
+    assert six["lookahead_ms"].isna().all()
     assert set(six["paper_corr"].round(5)) >= {0.38857, 0.17053}
     findings = json.loads((tiny_run / R / "evaluate/findings.json").read_text())
     assert findings["corpus"] == "tiny" and "bbf_best_acoustic" in findings

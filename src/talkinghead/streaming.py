@@ -25,6 +25,12 @@ the largest SWIPE' window plus one F0 hop past the centre (133 ms at ``f0_min`` 
   buffer serves every row whose centre lies at least ``f0_lookahead_s`` (default 33 ms) before
   the end of the audio it saw, and the next analysis runs only when a row lies beyond that.
 
+A causal network trained with an input delay of ``d`` frames
+(:class:`talkinghead.models.SequenceRegressor`, the workflow's ``train.causal.input_delay``)
+reads row ``i - d`` for frame ``i``, so its frames come out ``d`` frame periods sooner (50 ms of
+look-ahead in the low-latency mode for the default ``d = 2``), still equal to the offline
+network's.
+
 The features of each emission are computed from a rolling buffer that starts on the grid the
 F0 analysis needs (:func:`talkinghead.synthesize.f0_alignment`) and holds just the history the
 next rows need, so memory and work per chunk stay bounded however long the stream runs.
@@ -129,8 +135,8 @@ class Streamer:
         if self.render and self.frame_size is None:
             self.frame_size = tuple(face.frame_size)
         self.low_latency = bool(low_latency)
-        lookahead_cap = self.ctx.rows / self.fps + self.ctx.n_win / 2 / self.sample_rate
-        if not 0.0 <= f0_lookahead_s <= lookahead_cap:
+        lookahead_cap = algorithmic_latency_s(self.sample_rate, self.fps, self.settings, True)
+        if not 0.0 <= f0_lookahead_s <= lookahead_cap + 1e-9:
             raise InputError(
                 f"Streamer: f0_lookahead_s={f0_lookahead_s!r} must be in [0, "
                 f"{lookahead_cap:.3f}] s (the look-ahead the deltas need)"

@@ -112,8 +112,9 @@ def write_video(
 
     ``.mp4`` gets H.264 (yuv420p, browser-playable) with AAC audio; ``.avi`` gets
     MJPEG with PCM audio, as SAVEE's clips carry. ``audio`` is ``(signal, sr)``.
-    ``quality="fast"`` trades size for speed (x264 ``ultrafast``, the fast AAC coder), for
-    synthesis on the command line; ``"high"`` is for the corpus and the stimuli.
+    ``quality="fast"`` trades size for speed (x264 ``ultrafast`` at constant QP 23, which skips
+    the rate control's look-ahead, and the fast AAC coder), for synthesis on the command line;
+    ``"high"`` (x264 ``veryfast`` CRF 18) is for the corpus and the stimuli.
     Encoding is single-threaded so that a rerun writes the same bytes.
     """
     path = Path(path)

@@ -130,7 +130,8 @@ def warp_planes(
     ``(C, h, w)`` uint8 (any strides: a view into a frame works). Returns ``out``."""
     if out.ndim != 3 or out.dtype != np.uint8 or out.shape[0] != len(planes):
         raise ValueError(
-            f"out must be uint8 (C, h, w) with C = {len(planes)}, got {out.dtype} {out.shape}"
+            f"out must be uint8 (C, h, w) with C = {len(planes)} channels, "
+            f"got {out.dtype} {out.shape}"
         )
     src = np.ascontiguousarray(planes)
     if src.ndim != 3:
