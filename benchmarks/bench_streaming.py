@@ -81,7 +81,8 @@ def main() -> None:
         )
         print(
             "  chunk render | computing per chunk, ms: wall mean/max, CPU mean/max |"
-            " audio in -> frame out, ms: wall p50/p95/max, CPU p50/p95/max | x real time |"
+            " audio in -> frame out, ms: wall p50/p95/max/max after start-up, CPU p50/p95/max |"
+            " x real time |"
             " max |code - offline| | F0 analyses"
         )
         for chunk_ms in (10, 20, 50):
@@ -102,7 +103,8 @@ def main() -> None:
                     f" {s.compute_mean_ms:6.1f} {s.compute_max_ms:6.1f}"
                     f" {s.compute_cpu_mean_ms:6.1f} {s.compute_cpu_max_ms:6.1f} |"
                     f" {s.end_to_end_p50_ms:6.1f} {s.end_to_end_p95_ms:6.1f}"
-                    f" {s.end_to_end_max_ms:6.1f}  {s.end_to_end_cpu_p50_ms:6.1f}"
+                    f" {s.end_to_end_max_ms:6.1f} {s.end_to_end_max_steady_ms:6.1f}"
+                    f"  {s.end_to_end_cpu_p50_ms:6.1f}"
                     f" {s.end_to_end_cpu_p95_ms:6.1f} {s.end_to_end_cpu_max_ms:6.1f} |"
                     f" {s.realtime_factor:5.1f}x | {diff:.1e} | {streamer_of[id(s)].f0_analyses}"
                 )

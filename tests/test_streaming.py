@@ -235,9 +235,11 @@ def test_latency_counts_the_backlog_of_a_slow_chunk():
         latency_s=0.0,
         sample_rate=SR,
         received_s=0.2,
+        model=SimpleNamespace(input_delay=1),
     )
     frames = [StreamFrame(i, t, np.zeros(16), None, 0.0) for i, t in enumerate((0.0, 0.005, 0.15))]
     summary = latency_summary(streamer, frames, 160)
     # 60 ms; then 56 ms (waits for the first chunk's computing); then 51 ms (idle core)
     assert summary.end_to_end_max_ms == pytest.approx(60.0)
     assert summary.end_to_end_p50_ms == pytest.approx(56.0)
+    assert summary.end_to_end_max_steady_ms == pytest.approx(56.0)  # frame 0: start-up

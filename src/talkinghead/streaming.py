@@ -302,11 +302,15 @@ class LatencySummary:
     end_to_end_p50_ms: float  # sound at a frame's centre -> frame out, per frame (wall compute)
     end_to_end_p95_ms: float
     end_to_end_max_ms: float
+    # the max over frames from index input_delay on: frames 0..d-1 of a network with input
+    # delay d all wait for the first feature row (83 ms), a start-up cost paid once per stream
+    end_to_end_max_steady_ms: float
     compute_cpu_mean_ms: float  # the same with CPU time: what a dedicated core would take
     compute_cpu_max_ms: float
     end_to_end_cpu_p50_ms: float
     end_to_end_cpu_p95_ms: float
     end_to_end_cpu_max_ms: float
+    end_to_end_cpu_max_steady_ms: float
     n_frames: int
     n_chunks: int
     realtime_factor: float  # audio seconds / computing seconds (wall)
@@ -318,7 +322,8 @@ class LatencySummary:
             f" ms, max {self.compute_max_ms:.2f} ms ({self.n_chunks} chunks)",
             f"audio in -> frame out: median {self.end_to_end_p50_ms:.1f} ms, 95th percentile "
             f"{self.end_to_end_p95_ms:.1f} ms, max {self.end_to_end_max_ms:.1f} ms "
-            f"({self.n_frames} frames)",
+            f"({self.end_to_end_max_steady_ms:.1f} ms after the start-up frames; "
+            f"{self.n_frames} frames)",
             f"with CPU time instead of wall time (a dedicated core): computing per chunk mean "
             f"{self.compute_cpu_mean_ms:.2f} ms, max {self.compute_cpu_max_ms:.2f} ms; audio in "
             f"-> frame out median {self.end_to_end_cpu_p50_ms:.1f} ms, 95th percentile "
@@ -339,6 +344,7 @@ def latency_summary(
     if not frames or not log:
         raise InputError("latency_summary: no frames were streamed")
     centres = np.array([f.time for f in frames])
+    steady = np.array([f.index for f in frames]) >= streamer.model.input_delay
     stats = {}
     for key, name in (("seconds", ""), ("cpu_seconds", "_cpu")):
         compute = np.array([c[key] for c in log])
@@ -352,6 +358,9 @@ def latency_summary(
         stats[f"end_to_end{name}_p50_ms"] = float(np.percentile(total, 50))
         stats[f"end_to_end{name}_p95_ms"] = float(np.percentile(total, 95))
         stats[f"end_to_end{name}_max_ms"] = float(total.max())
+        stats[f"end_to_end{name}_max_steady_ms"] = float(
+            total[steady].max() if steady.any() else total.max()
+        )
     busy = sum(c["seconds"] for c in log)
     return LatencySummary(
         algorithmic_ms=streamer.latency_s * 1000.0,
