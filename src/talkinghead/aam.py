@@ -606,17 +606,31 @@ def _orthonormal(columns: np.ndarray) -> np.ndarray:
     return q[:, keep]
 
 
-def _build_level(model: FaceModel, j: int) -> _Level:
-    from scipy import ndimage, sparse
-
+def _reference_texture(model: FaceModel, j: int):
+    """The texture model of scale ``j`` in its reference frame: ``(ref_points (68, 2), mask
+    (Hr, Wr) bool, pixels (N, 2) x, y of the mask, mean (N, C) float32 in [0, 1], components
+    (K, N, C), eigenvalues (K,))`` -- all the decoder needs, without the fitter's operators."""
     am = model.aam.appearance_models[j]
     template = am.mean()
     mask = template.mask.mask
     ref_points = template.landmarks["source"].points[:, ::-1].astype(float)
     ys, xs = np.nonzero(mask)
     pixels = np.stack([xs, ys], axis=1).astype(float)
+    n_channels, n_pix = template.pixels.shape[0], len(pixels)
+    mean = template.pixels[:, mask].T.astype(np.float32)  # (N, C)
+    k = am.n_active_components
+    components = am.components[:k].reshape(k, n_channels, n_pix).transpose(0, 2, 1)
+    eigenvalues = np.asarray(am.eigenvalues[:k], dtype=float)
+    return ref_points, mask, pixels, mean, components, eigenvalues
+
+
+def _build_level(model: FaceModel, j: int) -> _Level:
+    from scipy import ndimage, sparse
+
+    ref_points, mask, pixels, mean, components, eigenvalues = _reference_texture(model, j)
     tris = model.triangles
-    n_channels = template.pixels.shape[0]
+    n_pix, n_channels = mean.shape
+    k = len(eigenvalues)
 
     # the triangle of every reference pixel (the most-inside one) and its barycentrics
     r0 = ref_points[tris[:, 0]]
@@ -630,12 +644,6 @@ def _build_level(model: FaceModel, j: int) -> _Level:
     rows = np.arange(len(pixels))
     bary = np.stack([alpha[rows, best], beta_gamma[rows, best, 0], beta_gamma[rows, best, 1]], 1)
     vertices = tris[best]
-
-    mean = template.pixels[:, mask].T.astype(np.float32)  # (N, C)
-    n_pix = len(pixels)
-    k = am.n_active_components
-    components = am.components[:k].reshape(k, n_channels, n_pix).transpose(0, 2, 1)
-    eigenvalues = np.asarray(am.eigenvalues[:k], dtype=float)
 
     # octave of the frame pyramid whose resolution matches this reference frame
     face = apply_similarity(model.mean_pose, model.mean_shape)
@@ -1081,8 +1089,8 @@ def decode_landmarks(
 
 def _decoder_arrays(model: FaceModel, colour: str):
     """Texture model of the final scale on the whole reference grid, planar, 0..255 scale:
-    ``(final level, mean (D,), modes (K, D))`` float32. ``colour="rgb"``: three planes of the
-    reference grid ``(Hr, Wr)``; ``"yuv"`` (BT.601 limited range,
+    ``(ref_points (68, 2), (Hr, Wr), mean (D,), modes (K, D))``, float32. ``colour="rgb"``:
+    three planes of the reference grid ``(Hr, Wr)``; ``"yuv"`` (BT.601 limited range,
     :data:`talkinghead.video.RGB_TO_YUV`): the Y plane, then U and V at half resolution
     ``(Hr // 2, Wr // 2)`` (2x2 means), as the I420 frames they are drawn into. Pixels outside
     the face mask take their nearest face pixel's value, so bilinear samples at the mask's edge
@@ -1093,16 +1101,16 @@ def _decoder_arrays(model: FaceModel, colour: str):
 
         from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
 
-        final = model.levels()[-1]
-        height, width = final.ref_size
+        ref_points, mask, pixels, mean, components, eigenvalues = _reference_texture(model, -1)
+        height, width = mask.shape
         index = np.full((height, width), -1, np.int64)
-        px = final.pixels.astype(int)
+        px = pixels.astype(int)
         index[px[:, 1], px[:, 0]] = np.arange(len(px))
         _, nearest = ndimage.distance_transform_edt(index < 0, return_indices=True)
         fill = index[nearest[0], nearest[1]].ravel()
         # mean and modes as (1 + K, H, W, 3) images on the 0..255 scale
-        scale = np.sqrt(final.eigenvalues)[:, None, None] * 255.0
-        images = np.concatenate([final.mean[None] * 255.0, final.components * scale])
+        scale = np.sqrt(eigenvalues)[:, None, None] * 255.0
+        images = np.concatenate([mean[None] * 255.0, components * scale])
         images = images[:, fill].astype(np.float64).reshape(-1, height, width, 3)
         if colour == "rgb":
             planes = [images[..., c] for c in range(3)]
@@ -1114,7 +1122,7 @@ def _decoder_arrays(model: FaceModel, colour: str):
             planes = [yuv[..., 0], blocks[..., 1], blocks[..., 2]]
         flat = np.concatenate([p.reshape(len(images), -1) for p in planes], axis=1)
         flat = np.ascontiguousarray(flat, dtype=np.float32)
-        model._cache[key] = (final, flat[0], flat[1:])
+        model._cache[key] = (ref_points, (height, width), flat[0], flat[1:])
     return model._cache[key]
 
 
@@ -1159,18 +1167,18 @@ def iter_decode(
     codes = _check_codes(model, codes)
     size = tuple(int(v) for v in (frame_size if frame_size is not None else model.frame_size))
     shapes = decode_landmarks(model, codes, frame_size=size, placement=placement)
-    back = _background(model, background, size)
     yuv = pixel_format == "yuv420p"
-    if yuv:
+    height, width = size
+    if yuv and (height % 2 or width % 2):
+        raise InputError(f"yuv420p needs an even frame size, got {width}x{height}")
+    key = ("background", size, pixel_format, str(background))
+    if key not in model._cache:  # (the streaming mode decodes a few frames a call)
         from talkinghead.video import rgb_to_yuv420
 
-        height, width = size
-        if height % 2 or width % 2:
-            raise InputError(f"yuv420p needs an even frame size, got {width}x{height}")
-        back = rgb_to_yuv420(back)
-    final, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
-    ref_h, ref_w = final.ref_size
-    ref_points = final.ref_points
+        back = _background(model, background, size)
+        model._cache[key] = rgb_to_yuv420(back) if yuv else back
+    back = model._cache[key]
+    ref_points, (ref_h, ref_w), mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
     tris = model.triangles
     weights = codes[:, model.n_shape :].astype(np.float32)
     if yuv:
