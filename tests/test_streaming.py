@@ -213,6 +213,12 @@ def test_low_latency_mode_shares_f0_analyses(bundle, speech):
     assert every_row.f0_analyses > 2 * streamer.f0_analyses
     with pytest.raises(InputError, match="f0_lookahead_s"):
         Streamer(bundle, low_latency=True, f0_lookahead_s=0.5)
+    from talkinghead.models import build_model
+
+    _, meta = bundle.network_for(causal=True)
+    late = build_model("UUF", 40, 16, 16, input_delay=5)
+    with pytest.raises(InputError, match="input delay of 5"):
+        Streamer(model=late, meta=meta, sample_rate=SR)
 
 
 def test_latency_counts_the_backlog_of_a_slow_chunk():

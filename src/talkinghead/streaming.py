@@ -142,10 +142,15 @@ class Streamer:
                 f"{lookahead_cap:.3f}] s (the look-ahead the deltas need)"
             )
         self.f0_lookahead_s = float(f0_lookahead_s)
+        if model.input_delay > self.ctx.rows:  # else frames past the audio's end could come out
+            raise InputError(
+                f"Streamer: the network's input delay of {model.input_delay} frames exceeds the "
+                f"{self.ctx.rows} frames of look-ahead the features have"
+            )
         self.latency_s = algorithmic_latency_s(
             self.sample_rate, self.fps, self.settings, self.low_latency, model.input_delay
         )
-        if self.render:  # the decoder builds its tables on first use (about a second): now
+        if self.render:  # the decoder builds its tables on first use (a few 100 ms): now
             blank = np.zeros((1, face.n_code), np.float32)
             next(aam_module.iter_decode(face, blank, frame_size=self.frame_size))
         self.reset()
