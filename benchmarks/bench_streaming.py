@@ -44,11 +44,10 @@ from bench_synthesize import (  # noqa: E402
     FPS,
     SETTINGS,
     SR,
+    load_utterance,
     make_bundle,
-    reference_ms,
 )
 
-from talkinghead.audio import load_audio, resample  # noqa: E402
 from talkinghead.streaming import (  # noqa: E402
     Streamer,
     algorithmic_latency_s,
@@ -62,14 +61,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2, help="runs per setting (best kept)")
     args = parser.parse_args()
-    import pysptk
-
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
-    speech, sr = load_audio(pysptk.util.example_audio_file())
-    print(
-        f"machine speed reference (SWIPE' on the 4 s utterance): {reference_ms(speech, sr):.1f} ms"
-    )
-    signal = resample(speech, sr, SR)
+    signal = load_utterance()
     with tempfile.TemporaryDirectory() as scratch:
         bundle = load_bundle(make_bundle(Path(scratch) / "model", signal))
     offline = predict_codes(bundle, signal, SR, causal=True)

@@ -99,6 +99,18 @@ def reference_ms(speech: np.ndarray, sr: int) -> float:
     return 1000.0 * best
 
 
+def load_utterance() -> np.ndarray:
+    """Print the machine's state and speed reference; return the utterance at :data:`SR`."""
+    import pysptk
+
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
+    speech, sr = load_audio(pysptk.util.example_audio_file())
+    print(
+        f"machine speed reference (SWIPE' on the 4 s utterance): {reference_ms(speech, sr):.1f} ms"
+    )
+    return resample(speech, sr, SR)
+
+
 def cpu_seconds() -> float:
     own = resource.getrusage(resource.RUSAGE_SELF)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -224,14 +236,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--long-minutes", type=float, default=10.0, help="0 skips the long run")
     args = parser.parse_args()
-    import pysptk
-
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
-    speech, sr = load_audio(pysptk.util.example_audio_file())
-    print(
-        f"machine speed reference (SWIPE' on the 4 s utterance): {reference_ms(speech, sr):.1f} ms"
-    )
-    signal = resample(speech, sr, SR)
+    signal = load_utterance()
     duration = signal.size / SR
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)

@@ -230,20 +230,20 @@ class Streamer:
         anew when the latest saw less than ``f0_lookahead_s`` past the last row's centre."""
         centres = (np.arange(first, last + 1) + 0.5) / self.fps
         if self._f0 is None or centres[-1] > self._f0[3] - self.f0_lookahead_s:
-            s = self.settings
-            track, period = acoustic.f0_track(
-                self._buf,
-                self.sample_rate,
-                method=s.get("f0_method", "swipe"),
-                f0_min=float(s.get("f0_min", 60.0)),
-                f0_max=float(s.get("f0_max", 400.0)),
-            )
+            names = {"f0_method": "method", "f0_min": "f0_min", "f0_max": "f0_max"}
+            given = {arg: self.settings[key] for key, arg in names.items() if key in self.settings}
+            track, period = acoustic.f0_track(self._buf, self.sample_rate, **given)
             start = self._buf_start / self.sample_rate
             self._f0 = (track, period, start, self.received_s)
             self.f0_analyses += 1
         track, period, start, _ = self._f0
-        mode = self.settings.get("f0_mode", "raw")
-        return acoustic.f0_at(track, period, centres - start, mode, self.settings.get("f0_min", 60))
+        return acoustic.f0_at(
+            track,
+            period,
+            centres - start,
+            self.settings.get("f0_mode", "raw"),
+            self.settings.get("f0_min", 60.0),
+        )
 
     def _emit(self, last: int, final: bool, total: int | None = None) -> list[StreamFrame]:
         first = self._next
