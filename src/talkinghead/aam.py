@@ -66,7 +66,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from talkinghead import detection
+from talkinghead import detection, plate
 from talkinghead.errors import InputError
 from talkinghead.landmarks import N_POINTS, interocular_distance
 from talkinghead.warp import warp_planes, warp_triangles
@@ -315,6 +315,8 @@ class FaceModel:
     fail_threshold: float  # fit error above which a frame counts as lost
     variance: dict  # fraction of variance kept: {"shape": ..., "appearance": ...}
     info: dict = field(default_factory=dict)  # build facts: n_frames, detector rate, errors
+    plate: np.ndarray | None = None  # (H, W, 3) uint8: the training frame nearest the mean
+    plate_shape: np.ndarray | None = None  # (68, 2) (x, y): its landmarks
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ---- shape model (final scale), in (x, y) ----
@@ -489,6 +491,7 @@ def build_aam(
     poses = pose_of_landmarks(model, shapes)
     model.mean_pose = poses.mean(axis=0)
     model.background = _mean_background(frames, shapes)
+    model.plate, model.plate_shape = _plate_frame(model, frames, shapes)
     model.box_to_shape, det_info = _learn_box_to_shape(
         model, frames, shapes, detector_frames, detector
     )
@@ -542,6 +545,13 @@ def _mean_background(frames, shapes) -> np.ndarray:
     if holes.any() and not holes.all():
         mean = cv2.inpaint(mean, holes, 5, cv2.INPAINT_TELEA)
     return mean
+
+
+def _plate_frame(model: FaceModel, frames, shapes) -> tuple[np.ndarray, np.ndarray]:
+    """The plate: the training frame ``(H, W, 3)`` uint8 whose shape lies nearest the mean shape
+    at the mean pose (picked from the shapes alone, then that one frame read), and its shape."""
+    index = plate.plate_index(shapes, apply_similarity(model.mean_pose, model.mean_shape))
+    return np.array(frames[index], dtype=np.uint8), np.array(shapes[index], dtype=float)
 
 
 def _learn_box_to_shape(model, frames, shapes, n_frames, detector):
@@ -1047,27 +1057,6 @@ def _check_codes(model: FaceModel, codes: np.ndarray) -> np.ndarray:
     return codes
 
 
-def _placement(model: FaceModel, placement, n: int, frame_size: tuple[int, int]) -> np.ndarray:
-    """Poses ``(F, 4)`` in a frame of ``frame_size`` for ``placement``."""
-    if isinstance(placement, str):
-        if placement != "mean":
-            raise InputError(f"placement must be 'mean' or poses (F, 4), got {placement!r}")
-        height, width = model.frame_size
-        new_h, new_w = frame_size
-        k = min(new_h / height, new_w / width)
-        a, b, tx, ty = model.mean_pose
-        pose = np.array(
-            [k * a, k * b, k * tx + (new_w - k * width) / 2, k * ty + (new_h - k * height) / 2]
-        )
-        return np.tile(pose, (n, 1))
-    poses = np.asarray(placement, dtype=float)
-    if poses.shape == (4,):
-        return np.tile(poses, (n, 1))
-    if poses.shape != (n, 4):
-        raise InputError(f"placement poses must be (4,) or ({n}, 4), got {poses.shape}")
-    return poses
-
-
 def decode_landmarks(
     model: FaceModel,
     codes: np.ndarray,
@@ -1127,7 +1116,7 @@ def _decoder_arrays(model: FaceModel, colour: str):
 
 
 def _background(model: FaceModel, background, size: tuple[int, int]) -> np.ndarray:
-    """The ``(H, W, 3)`` uint8 frame the face is drawn on."""
+    """The ``(H, W, 3)`` uint8 frame the ``"mask"`` renderer draws the face on."""
     if isinstance(background, str):
         if background != "mean":
             raise InputError(f"background must be 'mean' or an RGB triple, got {background!r}")
@@ -1144,34 +1133,252 @@ def _background(model: FaceModel, background, size: tuple[int, int]) -> np.ndarr
 
 
 PIXEL_FORMATS = ("rgb24", "yuv420p")
+#: ``"plate"``: the face blended into the warped plate (the default); ``"mask"``: the face pasted
+#: on the mean background of the training frames (the earlier renderer, kept for comparison).
+RENDERERS = ("plate", "mask")
+#: Width of the feathered band inside the face's hull, as a fraction of the face's RMS radius
+#: (about 6 pixels for the default corpus's faces); the colour offset fades out over
+#: :data:`OFFSET_FADE` times that.
+FEATHER = 0.15
+OFFSET_FADE = 3.0
 
 
-def iter_decode(
-    model: FaceModel,
-    codes: np.ndarray,
-    *,
-    frame_size: tuple[int, int] | None = None,
-    placement: str | np.ndarray = "mean",
-    background: str | Sequence[int] = "mean",
-    pixel_format: str = "rgb24",
-) -> Iterator[np.ndarray]:
-    """Yield one frame per code, lazily (see :func:`decode`).
+def _frame_fit(model: FaceModel, size: tuple[int, int]) -> np.ndarray:
+    """Similarity ``(4,)`` from the training frames' pixels into a frame of ``size``: scaled to
+    fit and centred, as ``placement="mean"`` places the face."""
+    height, width = model.frame_size
+    new_h, new_w = size
+    k = min(new_h / height, new_w / width)
+    return np.array([k, 0.0, (new_w - k * width) / 2, (new_h - k * height) / 2])
 
-    ``pixel_format="rgb24"``: ``(H, W, 3)`` uint8 RGB. ``"yuv420p"`` (even H and W): planar
-    I420 ``(H * 3 // 2, W)`` uint8 -- the Y plane, then U and V at half resolution -- in BT.601
-    limited range, what an H.264 encoder takes without a colour conversion of its own; the face
-    is drawn straight into the three planes (chroma sampled at the centres of 2x2 blocks).
-    """
-    if pixel_format not in PIXEL_FORMATS:
-        raise InputError(f"pixel_format must be one of {PIXEL_FORMATS}, got {pixel_format!r}")
-    codes = _check_codes(model, codes)
-    size = tuple(int(v) for v in (frame_size if frame_size is not None else model.frame_size))
-    shapes = decode_landmarks(model, codes, frame_size=size, placement=placement)
-    yuv = pixel_format == "yuv420p"
+
+def _placement(model: FaceModel, placement, n: int, frame_size: tuple[int, int]) -> np.ndarray:
+    """Poses ``(F, 4)`` in a frame of ``frame_size`` for ``placement``."""
+    if isinstance(placement, str):
+        if placement != "mean":
+            raise InputError(f"placement must be 'mean' or poses (F, 4), got {placement!r}")
+        k, _, ox, oy = _frame_fit(model, frame_size)
+        a, b, tx, ty = model.mean_pose
+        return np.tile([k * a, k * b, k * tx + ox, k * ty + oy], (n, 1))
+    poses = np.asarray(placement, dtype=float)
+    if poses.shape == (4,):
+        return np.tile(poses, (n, 1))
+    if poses.shape != (n, 4):
+        raise InputError(f"placement poses must be (4,) or ({n}, 4), got {poses.shape}")
+    return poses
+
+
+@dataclass
+class _Group:
+    """One resolution of the plate renderer's output (RGB; or the Y plane; or U and V at half
+    resolution): the planes it draws and how to place points in them."""
+
+    n_planes: int  # output planes C
+    half: bool  # chroma at half resolution: points (p - 0.5) / 2
+    plate: np.ndarray  # (C, h, w) uint8 the plate in these planes
+    ref_points: np.ndarray  # (68, 2) the reference shape on this group's reference grid
+    feather: np.ndarray  # (2, Hg, Wg) float32 alpha and beta on the reference grid
+    band: np.ndarray  # (N,) flat indices of the band pixels on the reference grid
+    band_map: np.ndarray  # (N, 68) their barycentric weights: positions = band_map @ shape
+
+
+def _group_points(group: _Group, points: np.ndarray) -> np.ndarray:
+    return (points - 0.5) / 2.0 if group.half else points
+
+
+def _band_of(alpha: np.ndarray, ref_points: np.ndarray, triangles: np.ndarray, n_max=400):
+    """Up to ``n_max`` band pixels (0 < alpha < 1) of a reference grid, evenly picked: flat
+    indices and the ``(N, 68)`` map from a shape to their positions (barycentric weights in
+    their reference triangles)."""
+    ys, xs = np.nonzero((alpha > 0.02) & (alpha < 0.98))
+    pick = np.linspace(0, len(ys) - 1, min(n_max, len(ys))).round().astype(int)
+    ys, xs = ys[pick], xs[pick]
+    pixels = np.stack([xs, ys], axis=1).astype(float)
+    r0 = ref_points[triangles[:, 0]]
+    edges = np.stack([ref_points[triangles[:, 1]] - r0, ref_points[triangles[:, 2]] - r0], -1)
+    beta_gamma = np.einsum("tij,ntj->nti", np.linalg.inv(edges), pixels[:, None] - r0[None])
+    first = 1.0 - beta_gamma.sum(axis=-1)
+    best = np.argmax(np.minimum(first, beta_gamma.min(axis=-1)), axis=1)
+    rows = np.arange(len(pixels))
+    weights = np.stack([first[rows, best], beta_gamma[rows, best, 0], beta_gamma[rows, best, 1]], 1)
+    band_map = np.zeros((len(pixels), N_POINTS))
+    np.add.at(band_map, (rows[:, None], triangles[best]), weights)
+    return ys * alpha.shape[1] + xs, band_map
+
+
+def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
+    """Everything the plate renderer needs for frames of ``size`` that does not change per
+    frame: the plate in the output planes, its extended points and their triangulation, the
+    anchor offsets and the feather planes, per group (cached on the model)."""
+    key = ("plate", size, yuv)
+    if key in model._cache:
+        return model._cache[key]
+    from scipy import ndimage
+
+    from talkinghead.video import rgb_to_yuv420
+
     height, width = size
-    if yuv and (height % 2 or width % 2):
-        raise InputError(f"yuv420p needs an even frame size, got {width}x{height}")
-    key = ("background", size, pixel_format, str(background))
+    fit = _frame_fit(model, size)
+    image = model.plate
+    if image.shape[:2] != size:
+        matrix = np.array([[fit[0], 0.0, fit[2]], [0.0, fit[0], fit[3]]])
+        image = cv2.warpAffine(
+            image, matrix, (width, height), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+        )
+    plate_shape = apply_similarity(fit, model.plate_shape)
+    offsets = plate.anchor_offsets(model.mean_shape)
+    anchors = plate.anchor_points(plate_shape, model.mean_shape, offsets)
+    keep = plate.inside_frame(anchors, size)
+    offsets = offsets[keep]
+    following = np.concatenate([plate_shape, plate.band_points(plate_shape)])
+    points = np.concatenate([following, anchors[keep], plate.border_points(size)])
+    triangles = plate.extended_triangles(points)
+    ref_points, mask, _, _, _, _ = _reference_texture(model, -1)
+    face = apply_similarity(model.mean_pose, model.mean_shape)
+    scale = _radius(face) / _radius(ref_points)  # frame pixels per reference pixel
+    band_px = FEATHER * _radius(face)
+    inside = ndimage.distance_transform_edt(mask) - 0.5  # reference pixels inside the hull
+    inside = np.where(mask, inside * scale, -1.0)  # frame pixels
+    alpha = plate.feather(inside, band_px)
+    beta = 1.0 - plate.feather(inside, OFFSET_FADE * band_px)
+    full = np.stack([alpha, beta]).astype(np.float32)
+    tris = model.triangles
+    if yuv:
+        frame = rgb_to_yuv420(image)
+        h2, w2 = full.shape[1] // 2, full.shape[2] // 2
+        half = full[:, : 2 * h2, : 2 * w2].reshape(2, h2, 2, w2, 2).mean(axis=(2, 4))
+        ref_half = (ref_points - 0.5) / 2.0
+        chroma = frame[height:].reshape(2, height // 2, width // 2)
+        groups = [
+            _Group(
+                1,
+                False,
+                frame[:height][None],
+                ref_points,
+                full,
+                *_band_of(full[0], ref_points, tris),
+            ),
+            _Group(
+                2,
+                True,
+                chroma,
+                ref_half,
+                half.astype(np.float32),
+                *_band_of(half[0], ref_half, tris),
+            ),
+        ]
+    else:
+        groups = [
+            _Group(
+                3,
+                False,
+                np.ascontiguousarray(np.moveaxis(image, -1, 0)),
+                ref_points,
+                full,
+                *_band_of(full[0], ref_points, tris),
+            ),
+        ]
+    # triangles of anchors and border only move with the pose: drawn once per pose; triangles
+    # of face and band points at least a band deep inside the face lie under it: drawn unmoved
+    n_follow = len(following)
+    static = np.all(triangles >= n_follow, axis=1)
+    depth = plate.hull_depth(following, plate_shape)
+    depth = np.where(triangles < n_follow, depth[np.minimum(triangles, n_follow - 1)], -1.0)
+    hidden = depth.min(axis=1) >= band_px
+    scene = {
+        "points": points,
+        "n_follow": n_follow,  # points that follow the shape: the 68, then the band points
+        "offsets": offsets,
+        "static": triangles[static],
+        "hidden": triangles[hidden],
+        "moving": triangles[~static & ~hidden],
+        "groups": groups,
+        "base": None,  # (anchors, frame with the static and hidden triangles drawn)
+    }
+    model._cache[key] = scene
+    return scene
+
+
+def _group_view(frame: np.ndarray, group: _Group, size: tuple[int, int]) -> np.ndarray:
+    """The ``(C, h, w)`` planes of ``group`` in an output frame (a view)."""
+    if group.n_planes == 3:  # RGB (H, W, 3)
+        return np.moveaxis(frame, -1, 0)
+    height, width = size
+    if not group.half:
+        return frame[:height][None]
+    return frame[height:].reshape(2, height // 2, width // 2)
+
+
+def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -> np.ndarray:
+    """The plate warped over the triangles without a face point (anchors and border only) --
+    the same for every frame whose anchors stay put (the mean placement): cached."""
+    cached = scene["base"]
+    if cached is not None and np.allclose(cached[0], anchors, rtol=0.0, atol=1e-6):
+        return cached[1]
+    height, width = size
+    frame = np.zeros((height * 3 // 2, width) if yuv else (height, width, 3), np.uint8)
+    src = scene["points"]
+    dst = src.copy()
+    start = scene["n_follow"]
+    dst[start : start + len(anchors)] = anchors
+    for group in scene["groups"]:
+        at, out = _group_points(group, src), _group_view(frame, group, size)
+        warp_planes(group.plate, at, _group_points(group, dst), scene["static"], out)
+        warp_planes(group.plate, at, at, scene["hidden"], out)
+    scene["base"] = (anchors.copy(), frame)
+    return frame
+
+
+def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
+    """Frames of the plate renderer (see :func:`iter_decode`)."""
+    scene = _plate_scene(model, size, yuv)
+    _, _, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
+    # per group: a buffer of its texture planes then its feather planes, its slice of the
+    # texture model, and that model's mean over the band (linear in the code)
+    work, start = [], 0
+    for group in scene["groups"]:
+        n_grid = group.feather[0].size
+        stop = start + group.n_planes * n_grid
+        buffer = np.concatenate([np.zeros(stop - start, np.float32), group.feather.ravel()])
+        part = (np.ascontiguousarray(mean[start:stop]), np.ascontiguousarray(modes[:, start:stop]))
+        band = (np.arange(group.n_planes)[:, None] * n_grid + group.band).ravel()
+        n_band = len(group.band)
+        band_model = [
+            m[..., band].reshape(*m.shape[:-1], group.n_planes, n_band).mean(-1) for m in part
+        ]
+        src = _group_points(group, scene["points"])
+        work.append((group, buffer, buffer[: stop - start], part, band_model, src))
+        start = stop
+    weights = codes[:, model.n_shape :].astype(np.float32)
+    dst = scene["points"].copy()
+    n_follow = scene["n_follow"]
+    inner = plate.band_points(shapes)
+    all_anchors = plate.anchor_points(shapes, model.mean_shape, scene["offsets"])
+    tris = model.triangles
+    for i in range(len(codes)):
+        anchors = all_anchors[i]
+        frame = _plate_base(model, scene, anchors, size, yuv).copy()
+        dst[:N_POINTS] = shapes[i]
+        dst[N_POINTS:n_follow] = inner[i]
+        dst[n_follow : n_follow + len(anchors)] = anchors
+        for group, buffer, texture, (part_mean, part_modes), (band_mean, band_modes), src in work:
+            out = _group_view(frame, group, size)
+            np.dot(weights[i], part_modes, out=texture)
+            texture += part_mean
+            warp_planes(group.plate, src, _group_points(group, dst), scene["moving"], out)
+            # the colour offset that brings the face to the warped plate on the band
+            shape = _group_points(group, shapes[i])
+            at = group.band_map @ shape
+            offset = plate.band_mean(out, at) - (band_mean + weights[i] @ band_modes)
+            planes = buffer.reshape(-1, *group.feather.shape[1:])
+            warp_planes(planes, group.ref_points, shape, tris, out, blend=True, offsets=offset)
+        yield frame
+
+
+def _iter_mask(model, codes, shapes, size, yuv, background) -> Iterator[np.ndarray]:
+    """Frames of the ``"mask"`` renderer (see :func:`iter_decode`)."""
+    height, width = size
+    key = ("background", size, yuv, str(background))
     if key not in model._cache:  # (the streaming mode decodes a few frames a call)
         from talkinghead.video import rgb_to_yuv420
 
@@ -1205,6 +1412,47 @@ def iter_decode(
         yield frame
 
 
+def iter_decode(
+    model: FaceModel,
+    codes: np.ndarray,
+    *,
+    frame_size: tuple[int, int] | None = None,
+    placement: str | np.ndarray = "mean",
+    background: str | Sequence[int] = "mean",
+    pixel_format: str = "rgb24",
+    renderer: str = "plate",
+) -> Iterator[np.ndarray]:
+    """Yield one frame per code, lazily (see :func:`decode`).
+
+    ``pixel_format="rgb24"``: ``(H, W, 3)`` uint8 RGB. ``"yuv420p"`` (even H and W): planar
+    I420 ``(H * 3 // 2, W)`` uint8 -- the Y plane, then U and V at half resolution -- in BT.601
+    limited range, what an H.264 encoder takes without a colour conversion of its own; the face
+    is drawn straight into the three planes (chroma sampled at the centres of 2x2 blocks).
+    """
+    if pixel_format not in PIXEL_FORMATS:
+        raise InputError(f"pixel_format must be one of {PIXEL_FORMATS}, got {pixel_format!r}")
+    if renderer not in RENDERERS:
+        raise InputError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
+    if renderer == "plate":
+        if not (isinstance(background, str) and background == "mean"):
+            raise InputError(
+                f"background={background!r} needs renderer='mask' (the plate "
+                "renderer draws the whole frame)"
+            )
+        if model.plate is None or model.plate_shape is None:
+            raise InputError("this AAM has no plate (built by an older version): rebuild it")
+    codes = _check_codes(model, codes)
+    size = tuple(int(v) for v in (frame_size if frame_size is not None else model.frame_size))
+    shapes = decode_landmarks(model, codes, frame_size=size, placement=placement)
+    yuv = pixel_format == "yuv420p"
+    if yuv and (size[0] % 2 or size[1] % 2):
+        raise InputError(f"yuv420p needs an even frame size, got {size[1]}x{size[0]}")
+    if renderer == "mask":
+        yield from _iter_mask(model, codes, shapes, size, yuv, background)
+    else:
+        yield from _iter_plate(model, codes, shapes, size, yuv)
+
+
 def decode(
     model: FaceModel,
     codes: np.ndarray,
@@ -1212,6 +1460,7 @@ def decode(
     frame_size: tuple[int, int] | None = None,
     placement: str | np.ndarray = "mean",
     background: str | Sequence[int] = "mean",
+    renderer: str = "plate",
 ) -> np.ndarray:
     """Decode codes ``(F, 16)`` into RGB frames ``(F, H, W, 3)`` uint8.
 
@@ -1219,11 +1468,20 @@ def decode(
     ``frame_size`` ``(H, W)`` (default: the training frames' size) with
     ``placement``: ``"mean"`` (the mean pose of the training frames, scaled if the
     frame size differs) or poses ``(4,)`` / ``(F, 4)`` from the model mean shape to
-    the frame (e.g. ``encode_clip(...)["poses"]``). ``background``: ``"mean"``
-    (the training frames' mean outside the face) or an RGB colour.
+    the frame (e.g. ``encode_clip(...)["poses"]``). ``renderer="plate"`` (default): the whole
+    frame from the plate, warped with the face's shape and pose, the face blended in without a
+    seam (:mod:`talkinghead.plate`); ``"mask"``: the face on a ``background``: ``"mean"`` (the
+    training frames' mean outside the face) or an RGB colour.
     """
     frames = list(
-        iter_decode(model, codes, frame_size=frame_size, placement=placement, background=background)
+        iter_decode(
+            model,
+            codes,
+            frame_size=frame_size,
+            placement=placement,
+            background=background,
+            renderer=renderer,
+        )
     )
     size = frame_size if frame_size is not None else model.frame_size
     return np.stack(frames) if frames else np.zeros((0, *size, 3), np.uint8)
@@ -1237,6 +1495,8 @@ _SAVED_FIELDS = (
     "frame_size",
     "mean_pose",
     "background",
+    "plate",
+    "plate_shape",
     "box_to_shape",
     "fail_threshold",
     "variance",
@@ -1327,7 +1587,12 @@ def plot_modes(model: FaceModel, path: str | os.PathLike | None = None, n_std: f
             codes[3 * c, offset + c] = -n_std
             codes[3 * c + 2, offset + c] = n_std
         images = decode(
-            model, codes, frame_size=(side, side), placement=pose, background=(255,) * 3
+            model,
+            codes,
+            frame_size=(side, side),
+            placement=pose,
+            background=(255,) * 3,
+            renderer="mask",
         )
         for c in range(count):
             for r in range(3):

@@ -27,9 +27,19 @@ import numpy as np
 _EPS = 1e-4  # pixels: coverage tolerance at triangle edges, so shared edges leave no gaps
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=True, inline="always")
+def _bilinear(src, c, iv, iu, jv, ju, fu, fv):
+    p00, p01 = np.float32(src[c, iv, iu]), np.float32(src[c, iv, ju])
+    p10, p11 = np.float32(src[c, jv, iu]), np.float32(src[c, jv, ju])
+    top = p00 + (p01 - p00) * fu
+    return top + (p10 + (p11 - p10) * fu - top) * fv
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
-def _warp_kernel(src, src_points, dst_points, triangles, out):
-    """``src`` (C, hs, ws) uint8/float32 into ``out`` (C, h, w) uint8 (any strides), in place."""
+def _warp_kernel(src, src_points, dst_points, triangles, out, blend, offsets):
+    """``src`` (C, hs, ws) uint8/float32 into ``out`` (C, h, w) uint8 (any strides), in place.
+    ``blend``: ``src`` has two more planes, alpha and beta; the warped value plus ``offsets[c]``
+    x beta is mixed into what ``out`` holds with weight alpha."""
     n_channels, h, w = out.shape
     hs, ws = src.shape[1], src.shape[2]
     u_max, v_max = ws - 1.0, hs - 1.0
@@ -89,11 +99,17 @@ def _warp_kernel(src, src_points, dst_points, triangles, out):
                 iu, iv = min(int(u), iu_max), min(int(v), iv_max)
                 fu, fv = np.float32(u - iu), np.float32(v - iv)
                 ju, jv = iu + step_u, iv + step_v
+                if blend:
+                    alpha = _bilinear(src, n_channels, iv, iu, jv, ju, fu, fv)
+                    beta = _bilinear(src, n_channels + 1, iv, iu, jv, ju, fu, fv)
+                    for c in range(n_channels):
+                        face = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + offsets[c] * beta
+                        old = np.float32(out[c, y, x])
+                        value = old + (face - old) * alpha + np.float32(0.5)
+                        out[c, y, x] = min(max(value, np.float32(0.0)), np.float32(255.0))
+                    continue
                 for c in range(n_channels):
-                    p00, p01 = np.float32(src[c, iv, iu]), np.float32(src[c, iv, ju])
-                    p10, p11 = np.float32(src[c, jv, iu]), np.float32(src[c, jv, ju])
-                    top = p00 + (p01 - p00) * fu
-                    value = top + (p10 + (p11 - p10) * fu - top) * fv + np.float32(0.5)
+                    value = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + np.float32(0.5)
                     out[c, y, x] = min(max(value, np.float32(0.0)), np.float32(255.0))
 
 
@@ -125,24 +141,35 @@ def warp_planes(
     dst_points: np.ndarray,
     triangles: np.ndarray,
     out: np.ndarray,
+    *,
+    blend: bool = False,
+    offsets: np.ndarray | None = None,
 ) -> np.ndarray:
     """:func:`warp_triangles` on channel planes: ``planes`` ``(C, hs, ws)`` into ``out``
-    ``(C, h, w)`` uint8 (any strides: a view into a frame works). Returns ``out``."""
-    if out.ndim != 3 or out.dtype != np.uint8 or out.shape[0] != len(planes):
+    ``(C, h, w)`` uint8 (any strides: a view into a frame works). Returns ``out``.
+
+    ``blend=True``: ``planes`` holds ``C + 2`` planes, the last two alpha and beta (0..1); each
+    covered pixel becomes ``out + alpha (value + offsets[c] beta - out)``, a feathered paste with
+    a colour offset ``offsets`` ``(C,)`` (0..255 scale; default zeros) weighted by beta."""
+    n_out = len(planes) - (2 if blend else 0)
+    if out.ndim != 3 or out.dtype != np.uint8 or out.shape[0] != n_out:
         raise ValueError(
-            f"out must be uint8 (C, h, w) with C = {len(planes)} channels, "
-            f"got {out.dtype} {out.shape}"
+            f"out must be uint8 (C, h, w) with C = {n_out} channels, got {out.dtype} {out.shape}"
         )
     src = np.ascontiguousarray(planes)
     if src.ndim != 3:
         raise ValueError(f"planes must be (C, hs, ws), got shape {src.shape}")
-    if src.dtype not in (np.uint8, np.float32):
+    if src.dtype not in (np.uint8, np.float32) or (blend and src.dtype != np.float32):
         src = src.astype(np.float32)
+    if offsets is not None and np.shape(offsets) != (n_out,):
+        raise ValueError(f"offsets must be ({n_out},), got {np.shape(offsets)}")
     _warp_kernel(
         src,
         np.ascontiguousarray(src_points, dtype=np.float64),
         np.ascontiguousarray(dst_points, dtype=np.float64),
         np.ascontiguousarray(triangles, dtype=np.int64),
         out,
+        bool(blend),
+        np.zeros(n_out, np.float32) if offsets is None else np.asarray(offsets, np.float32),
     )
     return out
