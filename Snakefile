@@ -28,6 +28,7 @@ wildcard_constraints:
 include: "workflow/rules/corpus.smk"
 include: "workflow/rules/landmarks.smk"
 include: "workflow/rules/aam.smk"
+include: "workflow/rules/render.smk"
 include: "workflow/rules/features.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"

@@ -1329,6 +1329,18 @@ def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -
     return frame
 
 
+def _extended_points(model: FaceModel, scene: dict, shapes: np.ndarray) -> np.ndarray:
+    """The plate mesh's points ``(F, P, 2)`` for decoded shapes ``(F, 68, 2)``: the shape, its
+    band points, its anchors, then the fixed border points."""
+    out = np.repeat(scene["points"][None], len(shapes), axis=0)
+    n_follow, n_anchors = scene["n_follow"], len(scene["offsets"])
+    out[:, :N_POINTS] = shapes
+    out[:, N_POINTS:n_follow] = plate.band_points(shapes)
+    anchors = plate.anchor_points(shapes, model.mean_shape, scene["offsets"])
+    out[:, n_follow : n_follow + n_anchors] = anchors
+    return out
+
+
 def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     """Frames of the plate renderer (see :func:`iter_decode`)."""
     scene = _plate_scene(model, size, yuv)
@@ -1350,17 +1362,14 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
         work.append((group, buffer, buffer[: stop - start], part, band_model, src))
         start = stop
     weights = codes[:, model.n_shape :].astype(np.float32)
-    dst = scene["points"].copy()
-    n_follow = scene["n_follow"]
-    inner = plate.band_points(shapes)
-    all_anchors = plate.anchor_points(shapes, model.mean_shape, scene["offsets"])
+    anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
     tris = model.triangles
+    chunk = 256  # frames whose mesh points are placed at once (long inputs stay lazy)
     for i in range(len(codes)):
-        anchors = all_anchors[i]
-        frame = _plate_base(model, scene, anchors, size, yuv).copy()
-        dst[:N_POINTS] = shapes[i]
-        dst[N_POINTS:n_follow] = inner[i]
-        dst[n_follow : n_follow + len(anchors)] = anchors
+        if i % chunk == 0:
+            extended = _extended_points(model, scene, shapes[i : i + chunk])
+        dst = extended[i % chunk]
+        frame = _plate_base(model, scene, dst[anchors], size, yuv).copy()
         for group, buffer, texture, (part_mean, part_modes), (band_mean, band_modes), src in work:
             out = _group_view(frame, group, size)
             np.dot(weights[i], part_modes, out=texture)

@@ -104,15 +104,17 @@ def anchor_points(shapes: np.ndarray, reference: np.ndarray, offsets: np.ndarray
     return np.stack([x, y], axis=-1) + t_mean
 
 
-#: Band points: the jaw and brow points moved this fraction of the way to the face's centroid,
-#: a ring just inside the hull (deeper than the feathered band) that follows the 68 points.
+#: Band points: the jaw and outer brow points moved this fraction of the way to the face's
+#: centroid, a ring just inside the hull (deeper than the feathered band) that follows the 68
+#: points. (The inner brow ends are left out: moved in, they would crowd the nose's top.)
 BAND_INSET = 0.18
-HULL_POINTS = np.arange(27)  # jaw 0-16 and brows 17-26: the outline of the 68-point face
+HULL_POINTS = np.r_[0:20, 24:27]
 
 
 def band_points(shapes: np.ndarray) -> np.ndarray:
-    """Points ``(..., 27, 2)`` just inside the face's outline: each jaw and brow point of
-    ``shapes`` ``(..., 68, 2)`` moved :data:`BAND_INSET` of the way to the shape's centroid. The
+    """Points ``(..., 23, 2)`` just inside the face's outline: each jaw and outer brow point
+    (:data:`HULL_POINTS`) of ``shapes`` ``(..., 68, 2)`` moved :data:`BAND_INSET` of the way to
+    the shape's centroid. The
     plate's triangles between them and the outline hold the feathered band; those further in
     lie under the face."""
     shapes = np.asarray(shapes, dtype=float)
@@ -122,11 +124,11 @@ def band_points(shapes: np.ndarray) -> np.ndarray:
 
 def border_points(size: tuple[int, int], per_side: int = BORDER_PER_SIDE) -> np.ndarray:
     """Fixed points ``(4 per_side, 2)`` on the border of a frame of ``size`` ``(H, W)``, at the
-    outer edges of the edge pixels (``-0.5`` and ``W - 0.5``), so their triangles cover every
-    pixel centre."""
+    centres of the edge pixels (``0`` and ``W - 1``): the outermost rows and columns lie on the
+    mesh's fixed edges, so they never move."""
     height, width = size
-    xs = np.linspace(-0.5, width - 0.5, per_side + 1)
-    ys = np.linspace(-0.5, height - 0.5, per_side + 1)
+    xs = np.linspace(0.0, width - 1.0, per_side + 1)
+    ys = np.linspace(0.0, height - 1.0, per_side + 1)
     top = np.stack([xs[:-1], np.full(per_side, ys[0])], 1)
     right = np.stack([np.full(per_side, xs[-1]), ys[:-1]], 1)
     bottom = np.stack([xs[:0:-1], np.full(per_side, ys[-1])], 1)

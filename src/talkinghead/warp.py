@@ -81,16 +81,26 @@ def _warp_kernel(src, src_points, dst_points, triangles, out, blend, offsets):
             else:
                 bound[1, n_right, 0], bound[1, n_right, 1] = xa - c1 * ya, c1
                 n_right += 1
-        y_lo = max(int(math.ceil(min(y0, y1, y2) - _EPS)), 0)
-        y_hi = min(int(math.floor(max(y0, y1, y2) + _EPS)), h - 1)
+        # blending: half-open spans (top and left edges in, bottom and right out), so a pixel on
+        # an edge shared by two triangles is mixed in once, not twice
+        if blend:
+            y_lo = max(int(math.ceil(min(y0, y1, y2))), 0)
+            y_hi = min(int(math.ceil(max(y0, y1, y2))) - 1, h - 1)
+        else:
+            y_lo = max(int(math.ceil(min(y0, y1, y2) - _EPS)), 0)
+            y_hi = min(int(math.floor(max(y0, y1, y2) + _EPS)), h - 1)
         for y in range(y_lo, y_hi + 1):
             left, right = -1e30, 1e30
             for k in range(n_left):
                 left = max(left, bound[0, k, 0] + bound[0, k, 1] * y)
             for k in range(n_right):
                 right = min(right, bound[1, k, 0] + bound[1, k, 1] * y)
-            x_lo = max(int(math.ceil(left - _EPS)), 0)
-            x_hi = min(int(math.floor(right + _EPS)), w - 1)
+            if blend:
+                x_lo = max(int(math.ceil(left)), 0)
+                x_hi = min(int(math.ceil(right)) - 1, w - 1)
+            else:
+                x_lo = max(int(math.ceil(left - _EPS)), 0)
+                x_hi = min(int(math.floor(right + _EPS)), w - 1)
             u_row, v_row = uy * y + uc, vy * y + vc
             for x in range(x_lo, x_hi + 1):
                 # bilinear sample of the source at (u, v), clamped to its border
@@ -150,7 +160,9 @@ def warp_planes(
 
     ``blend=True``: ``planes`` holds ``C + 2`` planes, the last two alpha and beta (0..1); each
     covered pixel becomes ``out + alpha (value + offsets[c] beta - out)``, a feathered paste with
-    a colour offset ``offsets`` ``(C,)`` (0..255 scale; default zeros) weighted by beta."""
+    a colour offset ``offsets`` ``(C,)`` (0..255 scale; default zeros) weighted by beta. Spans
+    are half-open then (a pixel centre on a bottom or right edge of the mesh is left out), so
+    every pixel is mixed in once."""
     n_out = len(planes) - (2 if blend else 0)
     if out.ndim != 3 or out.dtype != np.uint8 or out.shape[0] != n_out:
         raise ValueError(

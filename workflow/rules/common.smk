@@ -97,6 +97,7 @@ def all_targets():
     for extra in (
         "LANDMARK_TARGETS",
         "AAM_TARGETS",
+        "RENDER_TARGETS",
         "FEATURE_TARGETS",
         "TRAIN_TARGETS",
         "EVAL_TARGETS",
