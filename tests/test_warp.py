@@ -61,22 +61,21 @@ def test_planes_and_interleaved_agree_and_bad_shapes_are_refused():
         warp_planes(np.moveaxis(image, -1, 0), SQUARE, dst, FAN, np.zeros((2, 64, 64), np.uint8))
 
 
-def test_blend_mixes_the_warped_value_in_by_alpha_with_a_beta_weighted_offset():
+def test_blend_mixes_the_warped_value_in_by_alpha_with_a_fading_offset():
     value = np.full((1, 64, 64), 200.0, np.float32)
     alpha = np.tile(np.linspace(0.0, 1.0, 64, dtype=np.float32), (64, 1))[None]
-    beta = np.full((1, 64, 64), 0.5, np.float32)
     out = np.full((1, 64, 64), 40, np.uint8)
     warp_planes(
-        np.concatenate([value, alpha, beta]), SQUARE, SQUARE, FAN, out, blend=True, offsets=[-20.0]
+        np.concatenate([value, alpha]), SQUARE, SQUARE, FAN, out, blend=True, offsets=[-20.0]
     )
-    # inside the square: 40 + alpha (200 - 20 x 0.5 - 40), once also on the shared diagonals
+    # inside the square: 40 + alpha (200 - 20 (1 - alpha) - 40), once also on the diagonals
     # (spans are half-open: the square's bottom and right edges stay out); outside untouched
-    expected = np.round(40 + alpha[0] * 150.0)
+    expected = np.round(40 + alpha[0] * (160.0 - 20.0 * (1 - alpha[0])))
     assert np.abs(out[0, 10:50, 10:50].astype(float) - expected[10:50, 10:50]).max() <= 1
     assert np.all(out[0, :10] == 40) and np.all(out[0, :, 50:] == 40) and np.all(out[0, 50] == 40)
     with pytest.raises(ValueError, match="offsets"):
         warp_planes(
-            np.concatenate([value, alpha, beta]),
+            np.concatenate([value, alpha]),
             SQUARE,
             SQUARE,
             FAN,

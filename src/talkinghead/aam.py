@@ -1137,10 +1137,8 @@ PIXEL_FORMATS = ("rgb24", "yuv420p")
 #: on the mean background of the training frames (the earlier renderer, kept for comparison).
 RENDERERS = ("plate", "mask")
 #: Width of the feathered band inside the face's hull, as a fraction of the face's RMS radius
-#: (about 6 pixels for the default corpus's faces); the colour offset fades out over
-#: :data:`OFFSET_FADE` times that.
-FEATHER = 0.15
-OFFSET_FADE = 3.0
+#: (about 5 pixels for the default corpus's faces).
+FEATHER = 0.1
 
 
 def _frame_fit(model: FaceModel, size: tuple[int, int]) -> np.ndarray:
@@ -1177,7 +1175,7 @@ class _Group:
     half: bool  # chroma at half resolution: points (p - 0.5) / 2
     plate: np.ndarray  # (C, h, w) uint8 the plate in these planes
     ref_points: np.ndarray  # (68, 2) the reference shape on this group's reference grid
-    feather: np.ndarray  # (2, Hg, Wg) float32 alpha and beta on the reference grid
+    feather: np.ndarray  # (1, Hg, Wg) float32 alpha on the reference grid
     band: np.ndarray  # (N,) flat indices of the band pixels on the reference grid
     band_map: np.ndarray  # (N, 68) their barycentric weights: positions = band_map @ shape
 
@@ -1234,19 +1232,17 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
     points = np.concatenate([following, anchors[keep], plate.border_points(size)])
     triangles = plate.extended_triangles(points)
     ref_points, mask, _, _, _, _ = _reference_texture(model, -1)
-    face = apply_similarity(model.mean_pose, model.mean_shape)
+    face = apply_similarity(fit, apply_similarity(model.mean_pose, model.mean_shape))
     scale = _radius(face) / _radius(ref_points)  # frame pixels per reference pixel
     band_px = FEATHER * _radius(face)
     inside = ndimage.distance_transform_edt(mask) - 0.5  # reference pixels inside the hull
     inside = np.where(mask, inside * scale, -1.0)  # frame pixels
-    alpha = plate.feather(inside, band_px)
-    beta = 1.0 - plate.feather(inside, OFFSET_FADE * band_px)
-    full = np.stack([alpha, beta]).astype(np.float32)
+    full = plate.feather(inside, band_px)[None].astype(np.float32)
     tris = model.triangles
     if yuv:
         frame = rgb_to_yuv420(image)
         h2, w2 = full.shape[1] // 2, full.shape[2] // 2
-        half = full[:, : 2 * h2, : 2 * w2].reshape(2, h2, 2, w2, 2).mean(axis=(2, 4))
+        half = full[:, : 2 * h2, : 2 * w2].reshape(1, h2, 2, w2, 2).mean(axis=(2, 4))
         ref_half = (ref_points - 0.5) / 2.0
         chroma = frame[height:].reshape(2, height // 2, width // 2)
         groups = [

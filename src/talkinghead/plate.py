@@ -18,9 +18,9 @@ pose while the border stays still. The anchors are never encoded: the code stays
 
 No seam: the face is blended into the warped plate with a feathered alpha that rises smoothly
 from 0 on the face's hull to 1 a few pixels inside it (:func:`feather`, a smoothstep of the
-distance from the hull), and the face's colour is matched to the plate there by a per-channel
-offset measured on that band (:func:`band_mean`), applied in full at the hull and fading out
-towards the middle of the face (so the appearance code keeps the face's own colour). Mouth
+distance from the hull), and the face's colour is matched to the plate there: a per-channel
+offset measured on that band (:func:`band_mean`), applied in full at the hull and fading out as
+alpha reaches 1, so the face's own colour (the appearance code's) holds inside the band. Mouth
 interior and teeth come from the appearance model as before.
 """
 

@@ -102,16 +102,19 @@ def seam_gradient(frame: np.ndarray, shape: np.ndarray, width: float = SEAM_BAND
 
 def frame_scores(real: np.ndarray, decoded: np.ndarray, shape: np.ndarray) -> dict[str, float]:
     """All the measures for one decoded frame against its real frame, the face at ``shape``:
-    ``psnr``, ``psnr_outside``, ``ssim``, ``ssim_outside`` (outside the 68-point hull),
-    ``seam`` and ``seam_real`` (band gradient of the decoded and of the real frame)."""
+    ``psnr``, ``psnr_outside``, ``psnr_inside``, ``ssim``, ``ssim_outside``, ``ssim_inside``
+    (outside and inside the 68-point hull), ``seam`` and ``seam_real`` (band gradient of the
+    decoded and of the real frame)."""
     _check_pair(real, decoded)
-    outside = ~hull_mask(shape, np.shape(real)[:2])
+    inside = hull_mask(shape, np.shape(real)[:2])
     local = ssim_map(real, decoded)
     return {
         "psnr": psnr(real, decoded),
-        "psnr_outside": psnr(real, decoded, outside),
+        "psnr_outside": psnr(real, decoded, ~inside),
+        "psnr_inside": psnr(real, decoded, inside),
         "ssim": float(local.mean()),
-        "ssim_outside": float(local[outside].mean()),
+        "ssim_outside": float(local[~inside].mean()),
+        "ssim_inside": float(local[inside].mean()),
         "seam": seam_gradient(decoded, shape),
         "seam_real": seam_gradient(real, shape),
     }

@@ -38,8 +38,8 @@ def _bilinear(src, c, iv, iu, jv, ju, fu, fv):
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
 def _warp_kernel(src, src_points, dst_points, triangles, out, blend, offsets):
     """``src`` (C, hs, ws) uint8/float32 into ``out`` (C, h, w) uint8 (any strides), in place.
-    ``blend``: ``src`` has two more planes, alpha and beta; the warped value plus ``offsets[c]``
-    x beta is mixed into what ``out`` holds with weight alpha."""
+    ``blend``: ``src`` has one more plane, alpha; the warped value plus ``offsets[c]`` x
+    (1 - alpha) is mixed into what ``out`` holds with weight alpha."""
     n_channels, h, w = out.shape
     hs, ws = src.shape[1], src.shape[2]
     u_max, v_max = ws - 1.0, hs - 1.0
@@ -111,7 +111,7 @@ def _warp_kernel(src, src_points, dst_points, triangles, out, blend, offsets):
                 ju, jv = iu + step_u, iv + step_v
                 if blend:
                     alpha = _bilinear(src, n_channels, iv, iu, jv, ju, fu, fv)
-                    beta = _bilinear(src, n_channels + 1, iv, iu, jv, ju, fu, fv)
+                    beta = np.float32(1.0) - alpha
                     for c in range(n_channels):
                         face = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + offsets[c] * beta
                         old = np.float32(out[c, y, x])
@@ -158,12 +158,13 @@ def warp_planes(
     """:func:`warp_triangles` on channel planes: ``planes`` ``(C, hs, ws)`` into ``out``
     ``(C, h, w)`` uint8 (any strides: a view into a frame works). Returns ``out``.
 
-    ``blend=True``: ``planes`` holds ``C + 2`` planes, the last two alpha and beta (0..1); each
-    covered pixel becomes ``out + alpha (value + offsets[c] beta - out)``, a feathered paste with
-    a colour offset ``offsets`` ``(C,)`` (0..255 scale; default zeros) weighted by beta. Spans
+    ``blend=True``: ``planes`` holds ``C + 1`` planes, the last alpha (0..1); each covered pixel
+    becomes ``out + alpha (value + offsets[c] (1 - alpha) - out)``: a feathered paste whose
+    colour offset ``offsets`` ``(C,)`` (0..255 scale; default zeros) is applied in full where the
+    paste starts and fades out as alpha reaches 1. Spans
     are half-open then (a pixel centre on a bottom or right edge of the mesh is left out), so
     every pixel is mixed in once."""
-    n_out = len(planes) - (2 if blend else 0)
+    n_out = len(planes) - (1 if blend else 0)
     if out.ndim != 3 or out.dtype != np.uint8 or out.shape[0] != n_out:
         raise ValueError(
             f"out must be uint8 (C, h, w) with C = {n_out} channels, got {out.dtype} {out.shape}"
