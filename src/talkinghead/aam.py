@@ -1309,7 +1309,7 @@ def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -
     """The plate warped over the triangles without a face point (anchors and border only) --
     the same for every frame whose anchors stay put (the mean placement): cached."""
     cached = scene["base"]
-    if cached is not None and np.allclose(cached[0], anchors, rtol=0.0, atol=1e-6):
+    if cached is not None and np.abs(cached[0] - anchors).max() <= 1e-6:
         return cached[1]
     height, width = size
     frame = np.zeros((height * 3 // 2, width) if yuv else (height, width, 3), np.uint8)
@@ -1368,8 +1368,7 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
         frame = _plate_base(model, scene, dst[anchors], size, yuv).copy()
         for group, buffer, texture, (part_mean, part_modes), (band_mean, band_modes), src in work:
             out = _group_view(frame, group, size)
-            np.dot(weights[i], part_modes, out=texture)
-            texture += part_mean
+            texture[:] = part_mean + weights[i] @ part_modes  # (np.dot(out=) is slow here)
             warp_planes(group.plate, src, _group_points(group, dst), scene["moving"], out)
             # the colour offset that brings the face to the warped plate on the band
             shape = _group_points(group, shapes[i])

@@ -178,7 +178,7 @@ def band_mean(planes: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Mean ``(C,)`` of ``planes`` ``(C, h, w)`` at the pixels nearest ``points`` ``(N, 2)``
     (x, y; clamped to the planes): the plate's colour on the band along the face's hull, which
     the face's own mean there is matched to."""
-    at = np.rint(points)
-    cols = np.clip(at[:, 0].astype(np.int64), 0, planes.shape[2] - 1)
-    rows = np.clip(at[:, 1].astype(np.int64), 0, planes.shape[1] - 1)
-    return planes[:, rows, cols].mean(axis=1, dtype=np.float32)
+    _, height, width = planes.shape
+    x = np.clip(np.rint(points[:, 0]), 0, width - 1).astype(np.intp)
+    y = np.clip(np.rint(points[:, 1]), 0, height - 1).astype(np.intp)
+    return planes[:, y, x].mean(axis=1, dtype=np.float32)
