@@ -43,9 +43,13 @@ Choices, with the reasons:
   face the model cannot explain, see :class:`FitResult`) exceeds a threshold
   learned at build time (3 x the 99th percentile on the training frames, within
   [0.5, 0.9]), a landmark leaves the frame or a shape weight is implausible.
-- **Decoding** rasterises the triangles of the decoded shape once per frame and
-  samples the reference-frame texture with ``cv2.remap``, placed with the mean
-  pose of the training frames over the mean background of the training frames.
+- **Decoding** draws the decoded face (the reference-frame texture warped piecewise
+  affinely onto the decoded shape, :mod:`talkinghead.warp`), placed with the mean pose of
+  the training frames or given poses, into the whole frame: by default onto the *plate*,
+  the training frame nearest the mean shape and pose, warped along with the face by anchor
+  points outside the 68 and blended with a feathered, colour-matched edge
+  (:mod:`talkinghead.plate`); ``renderer="mask"`` pastes the face on the mean background
+  of the training frames instead (the earlier decoder, kept for comparison).
 
 A shape is a ``(68, 2)`` array of ``(x, y)`` 0-based pixels (as in
 :mod:`talkinghead.landmarks`); menpo's point clouds are ``(y, x)``, converted at the
@@ -1221,7 +1225,7 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
     if image.shape[:2] != size:
         matrix = np.array([[fit[0], 0.0, fit[2]], [0.0, fit[0], fit[3]]])
         image = cv2.warpAffine(
-            image, matrix, (width, height), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+            image, matrix, (width, height), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
         )
     plate_shape = apply_similarity(fit, model.plate_shape)
     offsets = plate.anchor_offsets(model.mean_shape)

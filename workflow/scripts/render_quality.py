@@ -10,24 +10,30 @@ from talkinghead import frames as frame_store
 from talkinghead import render_quality as rq
 from talkinghead.runlog import rule_log
 
-LABELS = {"mask": "earlier: face on the mean background", "plate": "plate, feathered face"}
+# the earlier renderer first, then the new one (the table's rows, the figure's columns)
+LABELS = {"mask": "earlier: face on the mean background", "plate": "new: plate, feathered face"}
 
 with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
-    scores = {name: [] for name in aam.RENDERERS}
-    shown = {"real frame": [], **{LABELS[name]: [] for name in aam.RENDERERS}}
+    scores = {name: [] for name in LABELS}
+    shown = {"real frame": [], **{LABELS[name]: [] for name in LABELS}}
     titles = []
     for code_path, frame_path in zip(snakemake.input.codes, snakemake.input.frames, strict=True):
         clip = ex.clip_of(code_path)
         with np.load(code_path) as fit:
             ok = np.array([not s.startswith("failed") for s in fit["status"]])
             codes, poses = fit["codes"][ok], fit["poses"][ok]
+        if not ok.any():
+            log.warning("%s: every fit failed; left out", clip)
+            continue
         # THE REAL FRAMES of the clip: the one place they are read (swap at the frame-store change)
         real = frame_store.load_paired(frame_path).images[ok]
         shapes = aam.decode_landmarks(model, codes, placement=poses)
-        pick = set(np.linspace(0, len(codes) - 1, 3).round().astype(int).tolist())
-        pick = sorted(pick) if clip == ex.clip_of(snakemake.input.codes[0]) else []
-        for name in aam.RENDERERS:
+        # the figure: three frames spread over the first clip
+        pick = (
+            sorted(set(np.linspace(0, len(codes) - 1, 3).round().astype(int))) if not titles else []
+        )
+        for name in LABELS:
             decoded = aam.decode(model, codes, placement=poses, renderer=name)
             table = pd.DataFrame(rq.clip_scores(real, decoded, shapes))
             scores[name].append(table.assign(clip=clip))
@@ -36,7 +42,7 @@ with rule_log(snakemake) as log:
         titles += [f"clip {clip}, frame {i}" for i in pick]
         log.info("%s: %d frames compared (%d failed fits left out)", clip, ok.sum(), (~ok).sum())
     rows = []
-    for name in aam.RENDERERS:
+    for name in LABELS:
         table = pd.concat(scores[name])
         means = table.drop(columns="clip").mean()
         rows.append(
