@@ -1285,7 +1285,13 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
     depth = plate.hull_depth(following, plate_shape)
     depth = np.where(triangles < n_follow, depth[np.minimum(triangles, n_follow - 1)], -1.0)
     hidden = depth.min(axis=1) >= band_px
+    # the face's own triangles where alpha is 1 throughout (vertices a band and the bilinear and
+    # chroma footprint deep) are pasted plainly, the others blended
+    face_depth = plate.hull_depth(ref_points, ref_points)[tris].min(axis=1) * scale
+    solid = face_depth >= band_px + 3.0 * scale
     scene = {
+        "solid": tris[solid],
+        "edge": tris[~solid],
         "points": points,
         "n_follow": n_follow,  # points that follow the shape: the 68, then the band points
         "offsets": offsets,
@@ -1363,7 +1369,7 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
         start = stop
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
-    tris = model.triangles
+    solid, edge = scene["solid"], scene["edge"]
     chunk = 256  # frames whose mesh points are placed at once (long inputs stay lazy)
     for i in range(len(codes)):
         if i % chunk == 0:
@@ -1379,7 +1385,8 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
             at = group.band_map @ shape
             offset = plate.band_mean(out, at) - (band_mean + weights[i] @ band_modes)
             planes = buffer.reshape(-1, *group.feather.shape[1:])
-            warp_planes(planes, group.ref_points, shape, tris, out, blend=True, offsets=offset)
+            warp_planes(planes[:-1], group.ref_points, shape, solid, out)
+            warp_planes(planes, group.ref_points, shape, edge, out, blend=True, offsets=offset)
         yield frame
 
 
