@@ -1316,7 +1316,8 @@ def _group_view(frame: np.ndarray, group: _Group, size: tuple[int, int]) -> np.n
 
 
 def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -> np.ndarray:
-    """The plate warped over the triangles without a face point (anchors and border only) --
+    """The plate warped over the triangles without a face point (anchors and border only), and
+    unmoved under the face (the triangles deep inside it, covered by the face in every frame) --
     the same for every frame whose anchors stay put (the mean placement): cached."""
     cached = scene["base"]
     if cached is not None and np.abs(cached[0] - anchors).max() <= 1e-6:
@@ -1329,8 +1330,10 @@ def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -
     dst[start : start + len(anchors)] = anchors
     for group in scene["groups"]:
         at, out = _group_points(group, src), _group_view(frame, group, size)
-        warp_planes(group.plate, at, _group_points(group, dst), scene["static"], out)
+        # under the face first (unmoved), then the static part over it, should the face have
+        # moved far from the plate's
         warp_planes(group.plate, at, at, scene["hidden"], out)
+        warp_planes(group.plate, at, _group_points(group, dst), scene["static"], out)
     scene["base"] = (anchors.copy(), frame)
     return frame
 
