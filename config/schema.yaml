@@ -31,6 +31,13 @@ properties:
         type: string
         default: PhoneLabels
         description: Folder under root holding <spk>/<emo><nn>.lab (or .TextGrid) phone labels.
+      av_tolerance_frames:
+        type: integer
+        minimum: 0
+        default: 1
+        description: >-
+          Video frames by which a clip's audio and video durations may differ at ingest
+          (more is taken for a truncated or mismatched file).
     required: [name, kind, root, speaker]
   synthetic:
     type: object
@@ -42,7 +49,7 @@ properties:
       fps: {type: number, exclusiveMinimum: 0, default: 60}
       width: {type: integer, minimum: 64, default: 320}
       height: {type: integer, minimum: 64, default: 256}
-      sample_rate: {type: integer, minimum: 8000, default: 44100}
+      sample_rate: {type: integer, minimum: 8000, maximum: 192000, default: 44100}
       annotated_frames_per_clip: {type: integer, minimum: 0, default: 50}
       annotator_noise_px: {type: number, minimum: 0, default: 0.7}
       sentences:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import pickle
 
 import numpy as np
@@ -155,30 +156,65 @@ def test_frames_without_a_face_are_flagged_not_dropped(model, clip):
 
 def test_save_load_round_trip_and_bad_files(model, clip, tmp_path):
     frames, _ = clip
-    path = tmp_path / "aam.pkl"
+    path = tmp_path / "model.npz"
     aam.save_model(model, path)
     loaded = aam.load_model(path)
+    assert loaded.aam is None  # data only: no menpofit object comes back
     codes = aam.encode_clip(model, frames[:3])["codes"]
-    np.testing.assert_allclose(aam.encode_clip(loaded, frames[:3])["codes"], codes, atol=1e-4)
+    np.testing.assert_array_equal(aam.encode_clip(loaded, frames[:3])["codes"], codes)
     np.testing.assert_array_equal(aam.decode(loaded, codes), aam.decode(model, codes))
-    assert loaded.variance == model.variance
+    assert loaded.variance == model.variance and loaded.info == model.info
+    aam.save_model(loaded, tmp_path / "again.npz")  # same bytes on a rewrite
+    assert (tmp_path / "again.npz").read_bytes() == path.read_bytes()
+    with pytest.raises(InputError, match="menpofit AAM"):
+        aam.stock_fitter(loaded)
 
     with pytest.raises(InputError, match="no such"):
-        aam.load_model(tmp_path / "missing.pkl")
-    broken = tmp_path / "broken.pkl"
+        aam.load_model(tmp_path / "missing.npz")
+    broken = tmp_path / "broken.npz"
     broken.write_bytes(path.read_bytes()[:1000])
-    with pytest.raises(InputError, match="not a readable"):
+    with pytest.raises(InputError, match="broken.npz: not a readable"):
         aam.load_model(broken)
-    other = tmp_path / "other.pkl"
-    other.write_bytes(pickle.dumps({"something": 1}))
-    with pytest.raises(InputError, match="not a talkinghead-aam"):
+    other = tmp_path / "other.npz"
+    np.savez(other, something=np.ones(3))
+    with pytest.raises(InputError, match="not a readable"):
         aam.load_model(other)
-    old = tmp_path / "old.pkl"
-    payload = pickle.loads(path.read_bytes())
-    payload["version"] = aam.FORMAT_VERSION + 1
-    old.write_bytes(pickle.dumps(payload))
-    with pytest.raises(InputError, match="format version"):
-        aam.load_model(old)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    header = json.loads(str(arrays["__header__"]))
+    for name, change, message in [
+        ("old", {"version": aam.FORMAT_VERSION + 1}, "format version"),
+        ("foreign", {"format": "x"}, "not a talkinghead-aam"),
+    ]:
+        np.savez(
+            tmp_path / f"{name}.npz", **{**arrays, "__header__": json.dumps({**header, **change})}
+        )
+        with pytest.raises(InputError, match=message):
+            aam.load_model(tmp_path / f"{name}.npz")
+    np.savez(tmp_path / "lacks.npz", **{k: v for k, v in arrays.items() if k != "background"})
+    with pytest.raises(InputError, match="lacks background"):
+        aam.load_model(tmp_path / "lacks.npz")
+    np.savez(tmp_path / "wrong.npz", **{**arrays, "triangles": arrays["triangles"] + 100})
+    with pytest.raises(InputError, match="inconsistent.*triangles"):
+        aam.load_model(tmp_path / "wrong.npz")
+
+
+class _Payload:
+    def __reduce__(self):
+        return (open, (str(_Payload.marker), "w"))
+
+
+def test_loading_a_crafted_pickle_runs_nothing(tmp_path):
+    """A file made to run code when unpickled is refused without running it."""
+    _Payload.marker = tmp_path / "ran"
+    evil = tmp_path / "model.npz"
+    np.savez(evil, __header__=np.array([_Payload()], dtype=object))
+    pickled = tmp_path / "model.pkl"
+    pickled.write_bytes(pickle.dumps(_Payload()))
+    for path in (evil, pickled):
+        with pytest.raises(InputError, match="not a readable"):
+            aam.load_model(path)
+    assert not _Payload.marker.exists()
 
 
 def test_detector_finds_the_face_and_maps_it_to_a_start(model, data):

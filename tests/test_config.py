@@ -43,3 +43,63 @@ def test_wrong_values_are_rejected(section, key, value, message):
     config[section][key] = value
     with pytest.raises(WorkflowError, match=message):
         validate(config, SCHEMA)
+
+
+def merged(**changes):
+    """The default config with the tiny one over it, then ``section.key=value`` changes."""
+    config = load("config.yaml")
+    update_config(config, load("tiny.yaml"))
+    for dotted, value in changes.items():
+        section, key = dotted.split("__")
+        config[section][key] = value
+    return config
+
+
+TRAIN6 = [f"a{i}" for i in range(1, 7)]
+
+
+@pytest.mark.parametrize(
+    "changes, train, message",
+    [
+        ({"acoustic__f0_min": 400.0, "acoustic__f0_max": 60.0}, TRAIN6, "acoustic.f0_min"),
+        ({"acoustic__f0_max": 9000.0}, TRAIN6, "acoustic.f0_max .* Nyquist"),
+        ({"aam__max_iters": [20, 12, 5]}, TRAIN6, "aam.max_iters: 3 iteration counts for 2"),
+        ({"aam__scales": [1.0, 0.5]}, TRAIN6, "aam.scales"),
+        ({"aam__max_training_frames": 5}, TRAIN6, "aam.max_training_frames"),
+        ({"synthetic__annotated_frames_per_clip": 1}, TRAIN6, "annotated_frames_per_clip"),
+        ({}, ["a1"], "leave 1 training clip"),
+    ],
+)
+def test_cross_field_problems_name_the_key(changes, train, message):
+    from talkinghead.configcheck import check_config
+    from talkinghead.errors import InputError
+
+    config = merged(**changes)
+    validate(config, SCHEMA)  # each value is fine on its own
+    with pytest.raises(InputError, match=message):
+        check_config(config, train)
+
+
+def test_cuda_without_cuda_is_named(monkeypatch):
+    import torch
+
+    from talkinghead.configcheck import check_config
+    from talkinghead.errors import InputError
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(InputError, match="train.device: 'cuda'"):
+        check_config(merged(train__device="cuda"), TRAIN6)
+    check_config(merged(), TRAIN6)  # the shipped settings pass
+
+
+def test_dry_run_fails_with_the_key_named(tmp_path):
+    from .conftest import run_snakemake
+
+    config = merged(acoustic__f0_min=500.0)
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, "-n", configfile=cfg, timeout=300)
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    assert "acoustic.f0_min (500 Hz) must be below acoustic.f0_max" in text, text[-2000:]
+    assert "Traceback" not in text

@@ -69,6 +69,12 @@ def test_corrupt_pts_file(tmp_path):
     path.write_text("version: 1\nn_points: 68\n{\n1 2\nthree 4\n}\n")
     with pytest.raises(InputError, match="00000.pts: not a .pts file"):
         lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
+    path.write_bytes(bytes(range(256)) * 4)  # binary
+    with pytest.raises(InputError, match=r"00000.pts: not a .pts file \(binary"):
+        lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
+    path.write_text("version: 1\nn_points: sixty-eight\n{\n1 2\n}\n")
+    with pytest.raises(InputError, match="00000.pts: n_points 'sixty-eight' is not a whole"):
+        lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
 
 
 def test_selection_is_seeded_and_distinct():

@@ -2,6 +2,7 @@
 
 from collections import Counter
 
+import numpy as np
 import pytest
 
 from talkinghead import savee
@@ -42,7 +43,11 @@ def test_discover_and_manifest(tiny_savee):
     clips = savee.discover_clips(tiny_savee, "DC")
     assert [c.clip_id for c in clips][:3] == ["a1", "a2", "d1"]
     assert all(c.audio is not None and c.audio.name.endswith(".wav") for c in clips)
-    table = savee.build_manifest(tiny_savee, "DC", split_seed=0, n_val=2, n_test=2)
+    with pytest.raises(InputError, match=r"n01.wav: the audio lasts 0.200 s.*2.0 frames apart"):
+        savee.build_manifest(tiny_savee, "DC", split_seed=0, n_val=2, n_test=2)
+    table = savee.build_manifest(
+        tiny_savee, "DC", split_seed=0, n_val=2, n_test=2, tolerance_frames=2
+    )
     assert list(table.columns) == savee.MANIFEST_COLUMNS
     assert len(table) == 16 and Counter(table["split"]) == {"train": 12, "val": 2, "test": 2}
     row = table.set_index("clip").loc["n1"]
@@ -86,3 +91,50 @@ def test_corrupt_clip_is_named(tmp_path):
     bad.write_bytes(b"RIFF this is not a video")
     with pytest.raises(InputError, match="a2.avi: cannot read video"):
         savee.build_manifest(root, "DC", split_seed=0, n_val=0, n_test=1)
+
+
+def _clip(tmp_path, **kw):
+    root = tmp_path / "savee"
+    write_tiny_clip(root, "DC", "a1", n_frames=24)
+    write_tiny_clip(root, "DC", "a2", n_frames=24, **kw)
+    return root
+
+
+def _manifest(root):
+    return savee.build_manifest(root, "DC", split_seed=0, n_val=0, n_test=1)
+
+
+def test_truncated_and_damaged_media_are_named(tmp_path):
+    root = _clip(tmp_path)
+    wav = root / "AudioData" / "DC" / "a02.wav"
+    wav.write_bytes(wav.read_bytes()[: wav.stat().st_size // 2])
+    with pytest.raises(InputError, match="a02.wav: truncated"):
+        _manifest(root)
+    root = _clip(tmp_path / "2")
+    avi = root / "AudioVisualClip" / "DC" / "a2.avi"
+    data = bytearray(avi.read_bytes())
+    rng = np.random.default_rng(0)
+    for i in rng.integers(len(data) // 4, 3 * len(data) // 4, 20):
+        data[i] ^= 0xFF
+    avi.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="a2.avi: the video does not decode completely"):
+        _manifest(root)
+    root = _clip(tmp_path / "3")
+    avi = root / "AudioVisualClip" / "DC" / "a2.avi"
+    avi.write_bytes(avi.read_bytes()[: avi.stat().st_size // 2])
+    with pytest.raises(InputError, match="a2.avi"):
+        _manifest(root)
+
+
+def test_one_sample_rate_per_corpus(tmp_path):
+    root = _clip(tmp_path, sr=16000)
+    with pytest.raises(InputError, match=r"mixes sample rates.*a02.wav \(16000 Hz\)"):
+        _manifest(root)
+
+
+def test_missing_wav_falls_back_to_the_clip_audio(tmp_path):
+    root = _clip(tmp_path)
+    (root / "AudioData" / "DC" / "a02.wav").unlink()
+    table = _manifest(root).set_index("clip")
+    assert table.loc["a2", "audio"] == "" and table.loc["a2", "n_frames"] == 24
+    assert savee.corpus_rates(table) == (44100, 60.0)

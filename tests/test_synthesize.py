@@ -193,8 +193,8 @@ def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
     with pytest.raises(InputError, match="network.pt: no such file"):
         load_bundle(broken)
     other = _copy_bundle(built["bundle"], tmp_path / "other")
-    (other / "aam.pkl").write_bytes(b"\x80\x04junk")
-    with pytest.raises(InputError, match="aam.pkl"):
+    (other / "aam.npz").write_bytes(b"\x80\x04junk")
+    with pytest.raises(InputError, match="aam.npz"):
         load_bundle(other)
 
 

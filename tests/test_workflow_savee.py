@@ -12,6 +12,7 @@ from .conftest import REPO, run_snakemake
 def test_savee_tree_to_paired_frames(tiny_savee, tmp_path):
     config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
     config["corpus"].update(name="dc", root=str(tiny_savee), transcripts="")
+    config["corpus"]["av_tolerance_frames"] = 2  # the n clips: audio 2 frames short
     config["split"] = {"seed": 0, "n_val": 2, "n_test": 2}
     cfg = tmp_path / "dc.yaml"
     cfg.write_text(yaml.safe_dump(config))

@@ -39,9 +39,13 @@ def resample(signal: np.ndarray, sr_in: int, sr_out: int) -> np.ndarray:
     return resample_poly(signal, sr_out // g, sr_in // g).astype(np.float32)
 
 
-def _decode_with_ffmpeg(path: Path, sr: int | None) -> tuple[np.ndarray, int]:
+def _decode_with_ffmpeg(
+    path: Path, sr: int | None, max_duration_s: float | None = None
+) -> tuple[np.ndarray, int]:
     rate = sr or 44100
     cmd = [ffmpeg_exe(), "-v", "error", "-nostdin", "-i", str(path), "-vn", "-ac", "1"]
+    if max_duration_s is not None:  # decode one second more than allowed: enough to tell
+        cmd += ["-t", f"{max_duration_s + 1.0:.3f}"]
     cmd += ["-ar", str(rate), "-f", "f32le", "-"]
     proc = subprocess.run(cmd, capture_output=True)
     if proc.returncode != 0:
@@ -57,13 +61,55 @@ def _decode_with_ffmpeg(path: Path, sr: int | None) -> tuple[np.ndarray, int]:
     return signal, rate
 
 
-def load_audio(path: str | os.PathLike, sr: int | None = None) -> tuple[np.ndarray, int]:
+def wav_header_frames(path: str | os.PathLike) -> tuple[int, int] | None:
+    """``(frames the header declares, frames the file holds)`` of a RIFF WAV file, read from
+    its ``fmt `` and ``data`` chunk headers (no decoding); ``None`` for other files and for
+    WAVs written as a stream (data size 0 or unknown)."""
+    import struct
+
+    path = Path(path)
+    size = path.stat().st_size
+    with path.open("rb") as f:
+        head = f.read(12)
+        if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+            return None
+        block = None
+        while True:
+            chunk = f.read(8)
+            if len(chunk) < 8:
+                return None
+            name, length = chunk[:4], struct.unpack("<I", chunk[4:])[0]
+            if name == b"fmt ":
+                fmt = f.read(length)
+                if len(fmt) < 14:
+                    return None
+                block = struct.unpack("<H", fmt[12:14])[0]
+                f.seek(length % 2, 1)
+            elif name == b"data":
+                if not block or length in (0, 0xFFFFFFFF):
+                    return None
+                return length // block, max(0, size - f.tell()) // block
+            else:
+                f.seek(length + length % 2, 1)
+
+
+def load_audio(
+    path: str | os.PathLike,
+    sr: int | None = None,
+    *,
+    max_duration_s: float | None = None,
+    allow_truncated: bool = False,
+) -> tuple[np.ndarray, int]:
     """Read speech as mono float32 in [-1, 1].
 
     Parameters
     ----------
     path : any file soundfile or ffmpeg can decode (WAV, FLAC, MP3, a video's audio).
     sr : target rate in Hz; ``None`` keeps the file's own rate.
+    max_duration_s : refuse a longer recording, from its header before decoding where it has
+        one (WAV, FLAC), else after decoding at most one second more.
+    allow_truncated : accept a WAV or FLAC file whose data stop before the length its header
+        declares (a warning); by default that is an error.
 
     Returns
     -------
@@ -74,10 +120,35 @@ def load_audio(path: str | os.PathLike, sr: int | None = None) -> tuple[np.ndarr
     if not path.is_file():
         raise InputError(f"{path}: audio file not found")
     try:
-        data, rate = sf.read(str(path), dtype="float32", always_2d=False)
-        signal = to_mono(data)
+        info = sf.info(str(path))
     except (sf.LibsndfileError, RuntimeError, TypeError):
-        signal, rate = _decode_with_ffmpeg(path, sr)
+        info = None
+    if info is not None:
+        declared = info.frames
+        counts = wav_header_frames(path) if info.format == "WAV" else None
+        if counts is not None:
+            declared = max(declared, counts[0])
+        _check_header(path, info.samplerate, declared, max_duration_s)
+        try:
+            data, rate = sf.read(str(path), dtype="float32", always_2d=False)
+        except (sf.LibsndfileError, RuntimeError) as exc:
+            raise InputError(f"{path}: cannot read audio ({exc})") from exc
+        signal = to_mono(data)
+        held = counts[1] if counts is not None else signal.size
+        if min(held, signal.size) < declared:
+            message = (
+                f"{path}: truncated: the header declares {declared / info.samplerate:.3f} s, "
+                f"the file holds {min(held, signal.size) / info.samplerate:.3f} s"
+            )
+            if not allow_truncated:
+                raise InputError(message + " (a damaged or incomplete file)")
+            import warnings
+
+            warnings.warn(message, stacklevel=2)
+    else:
+        signal, rate = _decode_with_ffmpeg(path, sr, max_duration_s)
+        if max_duration_s is not None and signal.size / rate > max_duration_s:
+            raise InputError(f"{path}: longer than the limit of {max_duration_s:g} s")
     if signal.size == 0:
         raise InputError(f"{path}: the audio is empty")
     if sr is not None and rate != sr:
@@ -85,10 +156,26 @@ def load_audio(path: str | os.PathLike, sr: int | None = None) -> tuple[np.ndarr
     return signal, int(rate)
 
 
+#: Sample rates a recording may have, in Hz.
+MIN_SAMPLE_RATE, MAX_SAMPLE_RATE = 8000, 192000
+
+
+def _check_header(path: Path, rate: int, frames: int, max_duration_s: float | None) -> None:
+    if not MIN_SAMPLE_RATE <= rate <= MAX_SAMPLE_RATE:
+        raise InputError(
+            f"{path}: sample rate {rate} Hz outside the {MIN_SAMPLE_RATE}..{MAX_SAMPLE_RATE} Hz "
+            "this program reads"
+        )
+    if max_duration_s is not None and frames / rate > max_duration_s:
+        raise InputError(
+            f"{path}: {frames / rate:.1f} s of audio (from its header) exceeds the limit of "
+            f"{max_duration_s:g} s"
+        )
+
+
 def write_wav(path: str | os.PathLike, signal: np.ndarray, sr: int) -> None:
     """Write mono float audio as 16-bit PCM WAV, atomically (temporary name, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.wav")
-    sf.write(str(tmp), np.clip(signal, -1.0, 1.0), int(sr), subtype="PCM_16")
-    os.replace(tmp, path)
+    from talkinghead.io import atomic_output
+
+    with atomic_output(path, "audio file") as tmp:
+        sf.write(str(tmp), np.clip(signal, -1.0, 1.0), int(sr), subtype="PCM_16")

@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -23,6 +25,7 @@ EXIT_OK = 0
 EXIT_ERROR = 1  # anything unexpected (a bug): one line, no traceback
 EXIT_BAD_INPUT = 2  # bad input file, option or model (also argparse's usage errors)
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # SIGTERM
 
 DESCRIPTION = """\
 Speech-driven talking heads with expression and intonation: turn any recording (WAV, FLAC,
@@ -39,7 +42,7 @@ examples:
   (`talkinghead synthesize --help`, `talkinghead stream --help`: all options)
 
 model:
-  --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.pkl). The
+  --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.npz). The
   default is ${{TALKINGHEAD_MODEL}} if set, else results/synthetic/model in the current folder;
   make it with `make reproduce` or `snakemake --cores 2 results/synthetic/model/model.json`.
 
@@ -50,6 +53,12 @@ exit status:
   {EXIT_BAD_INPUT}    bad input: a missing, unreadable or empty file, a file with no audio, a bad
        option value, or a model bundle that is missing, corrupt or of an incompatible version
   {EXIT_INTERRUPTED}  interrupted (Ctrl-C)
+  {EXIT_TERMINATED}  terminated (SIGTERM)
+  On any error or interruption no output is left behind: outputs appear together at the end.
+
+limits: recordings of 8 kHz to 192 kHz, at most --max-duration seconds (default 3600), with
+  finite sample values within +-64; a WAV or FLAC file shorter than its header declares
+  (truncated) is refused unless --allow-truncated.
 
 A silent recording is not an error: it gives the face the network predicts for silence.
 """
@@ -117,6 +126,19 @@ def _common_outputs(p: argparse.ArgumentParser) -> None:
         "face or a 3D rig",
     )
     p.add_argument("--no-video", action="store_true", help="write no video (only the tables)")
+    p.add_argument(
+        "--max-duration",
+        type=float,
+        default=3600.0,
+        metavar="SECONDS",
+        help="refuse longer recordings (default 3600 s; checked from the header before decoding)",
+    )
+    p.add_argument(
+        "--allow-truncated",
+        action="store_true",
+        help="synthesize a WAV/FLAC file that ends before its header says, with a warning "
+        "(default: refuse it as damaged)",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
 
 
@@ -183,6 +205,9 @@ def _say(args, text: str) -> None:
 
 
 def _check_outputs(args, parser) -> None:
+    """Options, the input and every output path, before any work."""
+    from talkinghead.synthesize import check_outputs
+
     if args.no_video and args.output:
         parser.error("--no-video and -o/--output contradict each other")
     if not args.no_video and not args.output:
@@ -195,8 +220,18 @@ def _check_outputs(args, parser) -> None:
         value = getattr(args, name)
         if value and Path(value).suffix.lower() not in (".csv", ".npz"):
             raise InputError(f"{value}: the {name} file must be .csv or .npz")
+    if not 0 < args.max_duration <= 24 * 3600:
+        raise InputError(f"--max-duration {args.max_duration:g}: expected 0 < seconds <= 86400")
     if not Path(args.input).is_file():
         raise InputError(f"{args.input}: no such file")
+    check_outputs(_outputs(args))
+
+
+def _outputs(args) -> dict:
+    """name -> path of every file the command writes."""
+    named = {"video": args.output, "codes": args.codes, "landmarks": args.landmarks}
+    named["latency"] = getattr(args, "latency_json", None)
+    return {k: Path(v) for k, v in named.items() if v}
 
 
 def _run_synthesize(args, parser) -> int:
@@ -218,6 +253,8 @@ def _run_synthesize(args, parser) -> int:
         landmarks_path=args.landmarks,
         causal=args.causal,
         progress=False if args.quiet else None,
+        max_duration_s=args.max_duration,
+        allow_truncated=args.allow_truncated,
     )
     seconds = time.perf_counter() - t0
     wrote = ", ".join(str(p) for p in result.outputs.values())
@@ -237,6 +274,7 @@ def _run_stream(args, parser) -> int:
     from talkinghead.streaming import Streamer, latency_summary, stream_signal
     from talkinghead.synthesize import (
         Progress,
+        all_or_nothing,
         code_names,
         load_bundle,
         load_speech,
@@ -251,61 +289,65 @@ def _run_stream(args, parser) -> int:
         raise InputError(f"--chunk-ms {args.chunk_ms:g}: expected 1..1000 milliseconds")
     bundle = load_bundle(args.model)
     model, _ = bundle.network_for(causal=True)  # clear error if the bundle has none
-    signal = load_speech(args.input, bundle.sample_rate)
+    speech = load_speech(
+        args.input,
+        bundle.sample_rate,
+        max_duration_s=args.max_duration,
+        allow_truncated=args.allow_truncated,
+    )
     render = not args.no_video
     streamer = Streamer(bundle, render=render, frame_size=size, low_latency=args.low_latency)
     size = streamer.frame_size or size or tuple(bundle.aam.frame_size)
     chunk = max(1, int(round(args.chunk_ms / 1000 * streamer.sample_rate)))
     bar = Progress(
         "streaming",
-        max(1, int(np.ceil(signal.size / streamer.sample_rate * streamer.fps))),
+        max(1, int(np.ceil(speech.size / streamer.sample_rate * streamer.fps))),
         enabled=False if args.quiet else None,
     )
     frames = []  # StreamFrames without their images (codes are small)
 
     def images():
-        for frame in stream_signal(streamer, signal, chunk):
+        for frame in stream_signal(streamer, speech, chunk):
             image, frame.image = frame.image, None
             frames.append(frame)
             bar.update(len(frames))
             if image is not None:
                 yield image
 
-    outputs = []
-    if render:
-        from talkinghead.video import write_video
-
-        write_video(
-            args.output,
-            images(),
-            streamer.fps,
-            audio=(signal, streamer.sample_rate),
-            quality="fast",
-        )
-        outputs.append(args.output)
-    else:
-        for _ in images():
-            pass
-    bar.close()
-    codes = np.stack([f.code for f in frames])
-    if args.codes:
-        outputs.append(write_codes(args.codes, codes, streamer.fps, code_names(bundle.aam)))
-    if args.landmarks:
-        shapes = aam.decode_landmarks(bundle.aam, codes, frame_size=size)
-        outputs.append(write_landmarks(args.landmarks, shapes, streamer.fps, size))
-    summary = latency_summary(streamer, frames, chunk)
+    wanted = _outputs(args)
     mode = "low-latency" if args.low_latency else "exact"
+    with all_or_nothing(wanted) as tmp:  # the outputs appear together, or none does
+        if render:
+            from talkinghead.video import write_video
+
+            write_video(
+                tmp["video"],
+                images(),
+                streamer.fps,
+                audio=(speech, streamer.sample_rate),
+                quality="fast",
+            )
+        else:
+            for _ in images():
+                pass
+        bar.close()
+        codes = np.stack([f.code for f in frames])
+        if args.codes:
+            write_codes(tmp["codes"], codes, streamer.fps, code_names(bundle.aam))
+        if args.landmarks:
+            shapes = aam.decode_landmarks(bundle.aam, codes, frame_size=size)
+            write_landmarks(tmp["landmarks"], shapes, streamer.fps, size)
+        summary = latency_summary(streamer, frames, chunk)
+        if args.latency_json:
+            from dataclasses import asdict
+
+            record = {"mode": mode, "network": model.arch, **asdict(summary)}
+            tmp["latency"].write_text(json.dumps(record, indent=1))
     if not args.quiet:
         print(f"streaming ({mode} mode, network {model.arch}):")
         for line in summary.lines():
             print(f"  {line}")
-    if args.latency_json:
-        from dataclasses import asdict
-
-        record = {"mode": mode, "network": model.arch, **asdict(summary)}
-        Path(args.latency_json).write_text(json.dumps(record, indent=1))
-        outputs.append(args.latency_json)
-    _say(args, "wrote " + ", ".join(str(p) for p in outputs))
+    _say(args, "wrote " + ", ".join(str(p) for p in wanted.values()))
     return EXIT_OK
 
 
@@ -327,8 +369,13 @@ def _main(argv: list[str] | None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     run = {"synthesize": _run_synthesize, "stream": _run_stream}[args.command]
+    previous = _on_sigterm()
     try:
+        numba_cache_fallback()
         return run(args, parser.commands[args.command])
+    except _Terminated:
+        print("talkinghead: terminated (SIGTERM); no output was written", file=sys.stderr)
+        return EXIT_TERMINATED
     except InputError as exc:
         print(f"talkinghead: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -337,7 +384,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"talkinghead: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("talkinghead: interrupted", file=sys.stderr)
+        print("talkinghead: interrupted; no output was written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as exc:  # a bug: one line unless debugging
         if os.environ.get("TALKINGHEAD_DEBUG"):
@@ -349,6 +396,57 @@ def _main(argv: list[str] | None) -> int:
             file=sys.stderr,
         )
         return EXIT_ERROR
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class _Terminated(BaseException):
+    """Raised by the SIGTERM handler, so that outputs are cleaned up as on Ctrl-C."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated()
+
+
+def _on_sigterm():
+    """Make SIGTERM raise :class:`_Terminated` (main thread only); returns the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def _writable_dir(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (or in the folder that would hold it)."""
+    import tempfile
+
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(probe)
+    return True
+
+
+def numba_cache_fallback() -> None:
+    """numba caches the compiled drawing kernel next to the package, else in the user's cache
+    folder; when neither can be written (a read-only install and home folder) it would stop
+    with "cannot cache function". Then cache in a temporary folder instead
+    (``NUMBA_CACHE_DIR``). Must run before numba is imported."""
+    if os.environ.get("NUMBA_CACHE_DIR") or "numba" in sys.modules:
+        return
+    import tempfile
+
+    here = Path(__file__).resolve().parent / "__pycache__"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    user = Path(xdg) if xdg else Path.home() / ".cache"
+    if _writable_dir(here) or _writable_dir(user / "numba"):
+        return
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    os.environ["NUMBA_CACHE_DIR"] = str(Path(tempfile.gettempdir()) / f"talkinghead-numba-{uid}")
 
 
 if __name__ == "__main__":

@@ -29,20 +29,18 @@ INNER_LIP = np.arange(60, 68)
 def write_pts(path: str | os.PathLike, points: np.ndarray) -> None:
     """Write a ``(n, 2)`` array of 0-based ``(x, y)`` pixels as a 1-based ``.pts`` file.
 
-    The file is written to a temporary name and renamed, so a crash never
-    leaves a half-written annotation behind.
+    The file is written all or nothing (:func:`talkinghead.io.write_text_atomic`), so a
+    crash never leaves a half-written annotation behind.
     """
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2:
         raise InputError(f"{path}: landmarks must be (n, 2), got {points.shape}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    from talkinghead.io import write_text_atomic
+
     lines = ["version: 1", f"n_points: {len(points)}", "{"]
     lines += [f"{x + 1:.3f} {y + 1:.3f}" for x, y in points]
     lines.append("}")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, "\n".join(lines) + "\n", "landmark file")
 
 
 def read_pts(path: str | os.PathLike) -> np.ndarray:
@@ -52,6 +50,8 @@ def read_pts(path: str | os.PathLike) -> np.ndarray:
         text = path.read_text()
     except OSError as exc:
         raise InputError(f"{path}: cannot read landmark file ({exc.strerror})") from exc
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a .pts file (binary data, not text)") from None
     try:
         body = text[text.index("{") + 1 : text.rindex("}")]
         values = [float(v) for v in body.split()]
@@ -62,7 +62,10 @@ def read_pts(path: str | os.PathLike) -> np.ndarray:
     points = np.array(values, dtype=float).reshape(-1, 2) - 1.0
     declared = [ln for ln in text.splitlines() if ln.strip().startswith("n_points")]
     if declared:
-        n = int(declared[0].split(":")[1])
+        value = declared[0].split(":", 1)[1].strip() if ":" in declared[0] else ""
+        if not value.isdigit():
+            raise InputError(f"{path}: n_points {value!r} is not a whole number")
+        n = int(value)
         if n != len(points):
             raise InputError(f"{path}: header says {n} points, file holds {len(points)}")
     return points

@@ -188,14 +188,42 @@ MANIFEST_COLUMNS = [
 ]
 
 
-def build_manifest(root: str | os.PathLike, speaker: str, split_seed: int, n_val: int, n_test: int):
+def check_decodes(path: str | os.PathLike, stream: str = "v") -> None:
+    """Decode every frame of the file's first video (``"v"``) or audio (``"a"``) stream with
+    ffmpeg, discarding the output; any decoding error (flipped bytes, a cut-off last frame)
+    raises :class:`InputError` naming the file and ffmpeg's first complaint."""
+    import subprocess
+
+    from talkinghead.audio import ffmpeg_exe
+
+    cmd = [ffmpeg_exe(), "-nostdin", "-v", "error", "-i", str(path), "-map", f"0:{stream}:0"]
+    proc = subprocess.run(cmd + ["-f", "null", "-"], capture_output=True)
+    complaints = proc.stderr.decode(errors="replace").strip().splitlines()
+    if proc.returncode != 0 or complaints:
+        kind = "video" if stream == "v" else "audio"
+        first = complaints[0] if complaints else f"ffmpeg exit status {proc.returncode}"
+        raise InputError(f"{path}: the {kind} does not decode completely (damaged: {first})")
+
+
+def build_manifest(
+    root: str | os.PathLike,
+    speaker: str,
+    split_seed: int,
+    n_val: int,
+    n_test: int,
+    tolerance_frames: int = 1,
+):
     """One row per clip (see :data:`MANIFEST_COLUMNS`), with the fixed-seed split.
 
-    Frame rate, size and sample rate are read from each file, never assumed.
-    ``n_frames`` is the number of paired frames (the shorter of video and audio).
+    Frame rate, size and sample rate are read from each file, never assumed. Every clip's
+    video and audio must decode completely (:func:`check_decodes`, and a WAV must hold all
+    the samples its header declares), their durations must agree within ``tolerance_frames``
+    video frames, and all clips must share one sample rate and one frame rate; the first
+    problem raises :class:`InputError` naming the file. A clip without a separate ``.wav``
+    takes its own audio track. ``n_frames`` is the number of paired frames (the shorter of
+    video and audio).
     """
     import pandas as pd
-    import soundfile as sf
 
     from talkinghead.audio import load_audio
     from talkinghead.frames import n_audio_frames
@@ -206,16 +234,20 @@ def build_manifest(root: str | os.PathLike, speaker: str, split_seed: int, n_val
     rows = []
     for clip in clips:
         info = probe_video(clip.video)
-        if clip.audio is not None:
-            try:
-                snd = sf.info(str(clip.audio))
-            except (sf.LibsndfileError, RuntimeError) as exc:
-                raise InputError(f"{clip.audio}: cannot read audio ({exc})") from exc
-            n_samples, sr = snd.frames, snd.samplerate
-        else:
-            signal, sr = load_audio(clip.video)
-            n_samples = len(signal)
+        check_decodes(clip.video, "v")
+        source = clip.audio if clip.audio is not None else clip.video
+        if clip.audio is None:
+            check_decodes(clip.video, "a")
+        signal, sr = load_audio(source)
+        n_samples = len(signal)
         n_aud = n_audio_frames(n_samples, sr, info["fps"])
+        gap = abs(info["n_frames"] / info["fps"] - n_samples / sr) * info["fps"]
+        if gap > tolerance_frames:
+            raise InputError(
+                f"{source}: the audio lasts {n_samples / sr:.3f} s, the video {clip.video.name} "
+                f"{info['n_frames'] / info['fps']:.3f} s ({gap:.1f} frames apart, more than "
+                f"corpus.av_tolerance_frames = {tolerance_frames}); a truncated or mismatched file"
+            )
         rows.append(
             {
                 "clip": clip.clip_id,
@@ -236,7 +268,31 @@ def build_manifest(root: str | os.PathLike, speaker: str, split_seed: int, n_val
                 "audio": str(clip.audio) if clip.audio is not None else "",
             }
         )
-    return pd.DataFrame(rows, columns=MANIFEST_COLUMNS)
+    table = pd.DataFrame(rows, columns=MANIFEST_COLUMNS)
+    corpus_rates(table)
+    return table
+
+
+def corpus_rates(table) -> tuple[int, float]:
+    """``(sample_rate, fps)`` shared by every clip of a manifest; :class:`InputError` naming
+    the clips that differ from the rest when a corpus mixes rates."""
+    out = []
+    for column, unit in (("sample_rate", "Hz"), ("fps", "fps")):
+        counts = table[column].value_counts()
+        if len(counts) == 0:
+            raise InputError("the manifest holds no clips")
+        if len(counts) > 1:
+            odd = table[table[column] != counts.index[0]]
+            files = ", ".join(
+                f"{r.audio or r.video} ({getattr(r, column):g} {unit})"
+                for r in odd.head(3).itertuples()
+            )
+            raise InputError(
+                f"the corpus mixes {column.replace('_', ' ')}s: most clips have "
+                f"{counts.index[0]:g} {unit}, but {files}; convert them to one rate"
+            )
+        out.append(counts.index[0])
+    return int(out[0]), float(out[1])
 
 
 def read_manifest(path: str | os.PathLike):

@@ -113,10 +113,12 @@ class Streamer:
         low_latency: bool = False,
         f0_lookahead_s: float = 0.033,
     ):
+        fps = None
         if bundle is not None:
             model, meta = bundle.network_for(causal=True)
             face = face or bundle.aam
             sample_rate = sample_rate or bundle.sample_rate
+            fps = bundle.fps
         if model is None or meta is None:
             raise InputError("Streamer: give a bundle, or a causal model and its meta")
         if not model.causal:
@@ -127,7 +129,7 @@ class Streamer:
             raise InputError("Streamer: render=True needs an AAM (face)")
         self.model, self.meta, self.face = model.eval(), meta, face
         self.sample_rate = int(sample_rate or _sample_rate({}, meta))
-        self.fps = float(meta.get("fps") or 60.0)
+        self.fps = float(fps or meta.get("fps") or 60.0)
         self.settings = feature_settings(meta)
         self.ctx = FeatureContext(self.sample_rate, self.fps, self.settings)
         self.render = bool(render)

@@ -17,20 +17,22 @@ Pipeline, for a recording of any length, rate and channel count:
    frames are streamed to ffmpeg (:func:`talkinghead.video.write_video`) with the input audio,
    so no more than one frame is held at a time.
 
-Model bundle. A folder (``results/<corpus>/model/`` in the workflow) holding
+Model bundle. A folder (``results/<corpus>/model/`` in the workflow) of data only -- nothing in
+it can run code when loaded -- holding
 
 ============== =============================================================================
-``model.json`` ``{"format": "talkinghead-model-bundle", "version": 1, "network": "network.pt",
-               "causal": "causal.pt" | null, "aam": "aam.pkl", "corpus": ..., "network_name": ...,
-               "corr": ..., "sample_rate": 44100 (optional)}``
-``network.pt`` the acoustic network (a :func:`talkinghead.training.save_checkpoint` file)
+``model.json`` ``{"format": "talkinghead-model-bundle", "version": 2, "network": "network.pt",
+               "causal": "causal.pt" | null, "aam": "aam.npz", "sha256": {file: hex digest},
+               "sample_rate": Hz, "fps": frames/s, "corpus": ..., "network_name": ...,
+               "corr": ...}``; sample rate and frame rate are the training corpus's
+``network.pt`` the acoustic network (a :func:`talkinghead.training.save_checkpoint` file,
+               read with ``torch.load(weights_only=True)``)
 ``causal.pt``  the causal acoustic network (layout of U/F layers), optional
-``aam.pkl``    the AAM (:func:`talkinghead.aam.save_model`)
+``aam.npz``    the AAM (:func:`talkinghead.aam.save_model`: arrays and a JSON header)
 ============== =============================================================================
 
-The sample rate the networks expect is read from ``model.json`` ``sample_rate``, else from the
-network checkpoint's ``meta["features"]["sample_rate"]`` or ``meta["sample_rate"]``, else it is
-:data:`DEFAULT_SAMPLE_RATE` (44.1 kHz, the rate of SAVEE and of the synthetic corpus).
+:func:`load_bundle` validates every manifest field by type and range and checks each file's
+SHA-256 before reading it, so a damaged or swapped file is one error naming it.
 
 Exactness of the blocked features. MFCC and energy of a frame depend only on the samples of
 its window and Δ/Δ² on the 4 frames either side, so blocks reproduce the whole-signal values
@@ -45,12 +47,15 @@ whole-signal F0 for the default settings (measured: swipe, 60-400 Hz; tested). O
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -59,14 +64,17 @@ import torch
 
 from talkinghead import aam as aam_module
 from talkinghead import acoustic
-from talkinghead.audio import load_audio, to_mono
+from talkinghead.audio import MAX_SAMPLE_RATE, MIN_SAMPLE_RATE, load_audio, to_mono
 from talkinghead.errors import InputError
+from talkinghead.io import atomic_output, check_writable, write_text_atomic
 from talkinghead.models import SequenceRegressor
 from talkinghead.training import load_checkpoint, save_checkpoint
 
 BUNDLE_FORMAT = "talkinghead-model-bundle"
-BUNDLE_VERSION = 1
+BUNDLE_VERSION = 2
 BUNDLE_MANIFEST = "model.json"
+#: The files of a bundle, by manifest key.
+BUNDLE_FILES = {"network": "network.pt", "causal": "causal.pt", "aam": "aam.npz"}
 
 #: Environment variable naming the default bundle folder of the command line.
 MODEL_ENV = "TALKINGHEAD_MODEL"
@@ -74,6 +82,10 @@ MODEL_ENV = "TALKINGHEAD_MODEL"
 DEFAULT_MODEL_DIR = Path("results") / "synthetic" / "model"
 #: Sample rate assumed when neither the bundle nor the checkpoint records one.
 DEFAULT_SAMPLE_RATE = 44100
+#: Input limits: the longest recording synthesized by default (the CLI's --max-duration), s,
+#: and the largest sample magnitude a float recording may hold (+36 dB over full scale).
+MAX_DURATION_S = 3600.0
+MAX_ABS_SAMPLE = 64.0
 #: Feature rows computed per block by :func:`blockwise_features` (20 s at 60 fps).
 BLOCK_FRAMES = 1200
 #: Extra samples of context (seconds) around what the F0 analysis needs, for the resampler.
@@ -114,9 +126,8 @@ class Bundle:
 
     @property
     def fps(self) -> float:
-        """Frame rate (frames/s) the networks were trained at."""
-        meta = self.network_meta
-        return float(meta.get("fps") or (meta.get("features") or {}).get("fps") or 60.0)
+        """Frame rate (frames/s) the networks were trained at (the corpus's, from model.json)."""
+        return float(self.manifest["fps"])
 
     @property
     def sample_rate(self) -> int:
@@ -161,6 +172,16 @@ def _sample_rate(manifest: dict, meta: dict) -> int:
     return DEFAULT_SAMPLE_RATE
 
 
+def check_sample_rate(sr, what: str = "sample rate") -> int:
+    """``sr`` as an int if it is a whole number of Hz in
+    [:data:`MIN_SAMPLE_RATE`, :data:`MAX_SAMPLE_RATE`], else :class:`InputError`."""
+    if isinstance(sr, bool) or not isinstance(sr, int | np.integer | float) or sr != int(sr):
+        raise InputError(f"{what} {sr!r}: expected a whole number of Hz")
+    if not MIN_SAMPLE_RATE <= int(sr) <= MAX_SAMPLE_RATE:
+        raise InputError(f"{what} {int(sr)} Hz: outside {MIN_SAMPLE_RATE}..{MAX_SAMPLE_RATE} Hz")
+    return int(sr)
+
+
 def feature_settings(meta: dict) -> dict:
     """Acoustic feature settings of a network checkpoint's meta (its ``features`` dict)."""
     features = meta.get("features") or {}
@@ -184,10 +205,87 @@ def _check_network(model: SequenceRegressor, meta: dict, where: str, causal: boo
         raise InputError(f"{where}: the causal network has layout {model.arch!r} (B layer)")
 
 
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes (read in 1 MiB pieces)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_manifest(manifest, where: Path) -> dict:
+    """Validate every field of a ``model.json`` by type and range; :class:`InputError` naming
+    the field otherwise. Returns the manifest."""
+    if not isinstance(manifest, dict) or manifest.get("format") != BUNDLE_FORMAT:
+        raise InputError(f"model {where}: not a {BUNDLE_FORMAT} manifest")
+    if manifest.get("version") != BUNDLE_VERSION:
+        raise InputError(
+            f"model {where}: bundle version {manifest.get('version')!r}, this version of "
+            f"talkinghead reads version {BUNDLE_VERSION}; export the model again"
+        )
+
+    def bad(key, expected):
+        raise InputError(f"model {where}: '{key}' is {manifest.get(key)!r}, expected {expected}")
+
+    names = []
+    for key, optional in (("network", False), ("aam", False), ("causal", True)):
+        value = manifest.get(key)
+        if value is None and optional:
+            continue
+        if not isinstance(value, str) or not value or Path(value).name != value:
+            bad(key, "the name of a file in the bundle folder")
+        names.append(value)
+    digests = manifest.get("sha256")
+    if not isinstance(digests, dict):
+        bad("sha256", "a dict of file name -> SHA-256")
+    for name in names:
+        value = digests.get(name)
+        if not isinstance(value, str) or len(value) != 64 or set(value) - set("0123456789abcdef"):
+            raise InputError(f"model {where}: 'sha256' has no valid SHA-256 for {name}")
+    try:
+        check_sample_rate(manifest.get("sample_rate"))
+    except InputError:
+        bad("sample_rate", f"a whole number of Hz in {MIN_SAMPLE_RATE}..{MAX_SAMPLE_RATE}")
+    fps = manifest.get("fps")
+    if not _is_number(fps) or not 0 < fps <= 240:
+        bad("fps", "a frame rate in (0, 240]")
+    for key in ("corpus", "network_name", "chosen_on"):
+        if key in manifest and not isinstance(manifest[key], str):
+            bad(key, "a string")
+    corr = manifest.get("corr")
+    if corr is not None and (not _is_number(corr) or not -1 <= corr <= 1):
+        bad("corr", "null or a correlation in [-1, 1]")
+    scores = manifest.get("validation_corr", {})
+    if not isinstance(scores, dict) or not all(
+        _is_number(v) and -1 <= v <= 1 for v in scores.values()
+    ):
+        bad("validation_corr", "a dict of network name -> correlation in [-1, 1]")
+    return manifest
+
+
+def _checked_file(folder: Path, manifest: dict, key: str) -> Path:
+    """The bundle file ``manifest[key]``, its SHA-256 checked against the manifest."""
+    path = folder / manifest[key]
+    if not path.is_file():
+        raise InputError(f"model {folder}: {path}: no such file (named by model.json '{key}')")
+    if file_sha256(path) != manifest["sha256"][manifest[key]]:
+        raise InputError(
+            f"model {folder}: {path} is damaged or was replaced (its SHA-256 differs from "
+            "model.json's); export the model again"
+        )
+    return path
+
+
 def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
     """Read and validate a model bundle folder (or its ``model.json``); default
-    :func:`default_model_dir`. A missing, corrupt or incompatible bundle or file raises
-    :class:`InputError` naming the path."""
+    :func:`default_model_dir`. Every file's SHA-256 is checked against the manifest and no
+    file can run code (checkpoints: ``weights_only``; the AAM: arrays only). A missing,
+    damaged or incompatible bundle or file raises :class:`InputError` naming the path."""
     path = Path(path) if path is not None else default_model_dir()
     folder = path.parent if path.name == BUNDLE_MANIFEST and path.is_file() else path
     manifest_path = folder / BUNDLE_MANIFEST
@@ -201,21 +299,12 @@ def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
         manifest = json.loads(manifest_path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"model {manifest_path}: unreadable or corrupt ({exc})") from exc
-    if not isinstance(manifest, dict) or manifest.get("format") != BUNDLE_FORMAT:
-        raise InputError(f"model {manifest_path}: not a {BUNDLE_FORMAT} manifest")
-    if manifest.get("version") != BUNDLE_VERSION:
-        raise InputError(
-            f"model {manifest_path}: bundle version {manifest.get('version')!r}, this version of "
-            f"talkinghead reads version {BUNDLE_VERSION}; export the model again"
-        )
-    for key in ("network", "aam"):
-        if not isinstance(manifest.get(key), str) or not manifest[key]:
-            raise InputError(f"model {manifest_path}: '{key}' must name a file in the bundle")
-    network, network_meta = load_checkpoint(folder / manifest["network"])
+    _check_manifest(manifest, manifest_path)
+    network, network_meta = load_checkpoint(_checked_file(folder, manifest, "network"))
     _check_network(network, network_meta, str(folder / manifest["network"]), causal=False)
     causal = causal_meta = None
     if manifest.get("causal"):
-        causal, causal_meta = load_checkpoint(folder / manifest["causal"])
+        causal, causal_meta = load_checkpoint(_checked_file(folder, manifest, "causal"))
         _check_network(causal, causal_meta, str(folder / manifest["causal"]), causal=True)
         if feature_settings(causal_meta) != feature_settings(network_meta) or causal_meta.get(
             "fps", 60.0
@@ -223,7 +312,7 @@ def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
             raise InputError(
                 f"model {folder}: the two networks use different feature settings or frame rates"
             )
-    face = aam_module.load_model(folder / manifest["aam"])
+    face = aam_module.load_model(_checked_file(folder, manifest, "aam"))
     if face.n_code != network.n_out:
         raise InputError(
             f"model {folder}: the AAM has {face.n_code}-dim codes, the network predicts "
@@ -244,34 +333,66 @@ def write_bundle(
     **info,
 ) -> Path:
     """Write a bundle folder from in-memory models (tests, benchmarks): checkpoints, AAM and
-    ``model.json``; ``info`` adds manifest keys (``corpus``, ``network_name``, ``corr``,
-    ``sample_rate``). Returns the folder."""
+    ``model.json`` (:func:`write_bundle_manifest`); ``info`` adds manifest keys (``corpus``,
+    ``network_name``, ``corr``, ``sample_rate``, ``fps``; the last two default to the network
+    meta's, else 44.1 kHz and 60 fps). Returns the folder."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(folder / "network.pt", *network)
+    save_checkpoint(folder / BUNDLE_FILES["network"], *network)
     if causal is not None:
-        save_checkpoint(folder / "causal.pt", *causal)
-    aam_module.save_model(face, folder / "aam.pkl")
+        save_checkpoint(folder / BUNDLE_FILES["causal"], *causal)
+    aam_module.save_model(face, folder / BUNDLE_FILES["aam"])
+    info.setdefault("fps", float(network[1].get("fps") or 60.0))
+    info.setdefault("sample_rate", _sample_rate({}, network[1]))
     write_bundle_manifest(folder, causal is not None, **info)
     return folder
 
 
+def export_bundle(
+    folder: str | os.PathLike,
+    network: str | os.PathLike,
+    aam: str | os.PathLike,
+    causal: str | os.PathLike | None = None,
+    *,
+    sample_rate: int,
+    fps: float,
+    **info,
+) -> Path:
+    """The workflow's export: copy a network checkpoint, the AAM model file and (optionally)
+    the causal checkpoint into ``folder`` (each all or nothing), then write ``model.json``
+    with the corpus's ``sample_rate`` and ``fps`` and ``info``; the bundle is loaded back as a
+    check. Returns the manifest's path."""
+    folder = Path(folder)
+    sources = {"network": network, "aam": aam, **({"causal": causal} if causal else {})}
+    for key, source in sources.items():
+        with atomic_output(folder / BUNDLE_FILES[key], "model file") as tmp:
+            shutil.copyfile(source, tmp)
+    path = write_bundle_manifest(
+        folder, causal is not None, sample_rate=sample_rate, fps=fps, **info
+    )
+    load_bundle(folder)
+    return path
+
+
 def write_bundle_manifest(folder: str | os.PathLike, has_causal: bool, **info) -> Path:
-    """Write ``model.json`` for a folder holding ``network.pt``, ``aam.pkl`` (and, with
-    ``has_causal``, ``causal.pt``); ``info`` adds manifest keys. Returns the manifest's path."""
+    """Write ``model.json`` for a folder holding ``network.pt``, ``aam.npz`` (and, with
+    ``has_causal``, ``causal.pt``), with each file's SHA-256; ``info`` adds manifest keys and
+    must give ``sample_rate`` and ``fps``. The manifest is validated before it is written.
+    Returns its path."""
+    folder = Path(folder)
+    files = {k: v for k, v in BUNDLE_FILES.items() if has_causal or k != "causal"}
     manifest = {
         "format": BUNDLE_FORMAT,
         "version": BUNDLE_VERSION,
-        "network": "network.pt",
-        "causal": "causal.pt" if has_causal else None,
-        "aam": "aam.pkl",
+        **{key: files.get(key) for key in BUNDLE_FILES},
+        "sha256": {name: file_sha256(folder / name) for name in files.values()},
         "corpus": "",
         "network_name": "",
         "corr": None,
         **info,
     }
-    path = Path(folder) / BUNDLE_MANIFEST
-    path.write_text(json.dumps(manifest, indent=1))
+    path = folder / BUNDLE_MANIFEST
+    _check_manifest(json.loads(json.dumps(manifest)), path)
+    write_text_atomic(path, json.dumps(manifest, indent=1))
     return path
 
 
@@ -493,11 +614,6 @@ def _check_table_path(path: Path, what: str) -> str:
     return suffix
 
 
-def _atomic_target(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(path.name + ".part" + path.suffix)
-
-
 def write_codes(
     path: str | os.PathLike,
     codes: np.ndarray,
@@ -513,17 +629,16 @@ def write_codes(
         n_shape=codes.shape[1] // 2, n_app=codes.shape[1] - codes.shape[1] // 2
     )
     times = frame_times(len(codes), fps)
-    tmp = _atomic_target(path)
-    if suffix == ".npz":
-        with open(tmp, "wb") as f:
-            np.savez(f, codes=codes, times=times, fps=np.float64(fps), names=np.array(names))
-    else:
-        with open(tmp, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(["frame", "time", *names])
-            for i, row in enumerate(codes):
-                writer.writerow([i, f"{times[i]:.6f}", *(f"{v:.6g}" for v in row)])
-    os.replace(tmp, path)
+    with atomic_output(path, "codes file") as tmp:
+        if suffix == ".npz":
+            with open(tmp, "wb") as f:
+                np.savez(f, codes=codes, times=times, fps=np.float64(fps), names=np.array(names))
+        else:
+            with open(tmp, "w", newline="") as f:
+                writer = csv.writer(f)
+                writer.writerow(["frame", "time", *names])
+                for i, row in enumerate(codes):
+                    writer.writerow([i, f"{times[i]:.6f}", *(f"{v:.6g}" for v in row)])
     return path
 
 
@@ -537,24 +652,24 @@ def write_landmarks(
     suffix = _check_table_path(path, "landmarks")
     landmarks = np.asarray(landmarks, np.float32)
     times = frame_times(len(landmarks), fps)
-    tmp = _atomic_target(path)
-    if suffix == ".npz":
-        with open(tmp, "wb") as f:
-            np.savez(
-                f,
-                landmarks=landmarks,
-                times=times,
-                fps=np.float64(fps),
-                frame_size=np.array(frame_size, np.int64),
-            )
-    else:
-        header = ["frame", "time"] + [f"{c}{k}" for k in range(landmarks.shape[1]) for c in "xy"]
-        with open(tmp, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(header)
-            for i, pts in enumerate(landmarks):
-                writer.writerow([i, f"{times[i]:.6f}", *(f"{v:.3f}" for v in pts.ravel())])
-    os.replace(tmp, path)
+    with atomic_output(path, "landmarks file") as tmp:
+        if suffix == ".npz":
+            with open(tmp, "wb") as f:
+                np.savez(
+                    f,
+                    landmarks=landmarks,
+                    times=times,
+                    fps=np.float64(fps),
+                    frame_size=np.array(frame_size, np.int64),
+                )
+        else:
+            header = ["frame", "time"]
+            header += [f"{c}{k}" for k in range(landmarks.shape[1]) for c in "xy"]
+            with open(tmp, "w", newline="") as f:
+                writer = csv.writer(f)
+                writer.writerow(header)
+                for i, pts in enumerate(landmarks):
+                    writer.writerow([i, f"{times[i]:.6f}", *(f"{v:.3f}" for v in pts.ravel())])
     return path
 
 
@@ -664,18 +779,48 @@ def _streams_without_audio(path: str | os.PathLike) -> bool:
     return "Stream #" in text and "Audio:" not in text
 
 
-def load_speech(path: str | os.PathLike, sr: int) -> np.ndarray:
+def check_signal(signal: np.ndarray, sr: int, where: str, max_duration_s: float | None) -> None:
+    """Refuse audio that cannot be speech: NaN or infinite samples, magnitudes above
+    :data:`MAX_ABS_SAMPLE`, more than ``max_duration_s`` seconds, a rate outside the limits."""
+    check_sample_rate(sr, f"{where}: sample rate")
+    if max_duration_s is not None and signal.size / sr > max_duration_s:
+        raise InputError(
+            f"{where}: {signal.size / sr:.1f} s of audio exceeds the limit of {max_duration_s:g} s"
+        )
+    if not np.all(np.isfinite(signal)):
+        raise InputError(f"{where}: the audio holds NaN or infinite samples")
+    peak = float(np.max(np.abs(signal))) if signal.size else 0.0
+    if peak > MAX_ABS_SAMPLE:
+        raise InputError(
+            f"{where}: sample values up to {peak:.3g}, far outside [-1, 1] (limit "
+            f"{MAX_ABS_SAMPLE:g}); not a recording"
+        )
+
+
+def load_speech(
+    path: str | os.PathLike,
+    sr: int,
+    *,
+    max_duration_s: float | None = MAX_DURATION_S,
+    allow_truncated: bool = False,
+) -> np.ndarray:
     """Mono float32 speech of any readable file at ``sr`` Hz; no audio / silence-only files are
-    fine, an empty or unreadable one raises :class:`InputError`."""
+    fine, an empty, unreadable, truncated (unless ``allow_truncated``), too long or
+    non-finite one raises :class:`InputError` (:func:`check_signal`)."""
     try:
-        signal, _ = load_audio(path, sr=sr)
+        signal, native = load_audio(
+            path, max_duration_s=max_duration_s, allow_truncated=allow_truncated
+        )
     except InputError as exc:
         if _streams_without_audio(path):
             raise InputError(f"{path}: the file has no audio track (only video)") from exc
         raise
     signal = to_mono(signal)
-    if not np.all(np.isfinite(signal)):
-        raise InputError(f"{path}: the audio holds NaN or infinite samples")
+    check_signal(signal, native, str(path), max_duration_s)
+    if native != sr:
+        from talkinghead.audio import resample
+
+        signal = resample(signal, native, sr)
     return signal
 
 
@@ -691,6 +836,8 @@ def synthesize(
     causal: bool = False,
     progress: bool | None = None,
     stream=None,
+    max_duration_s: float | None = MAX_DURATION_S,
+    allow_truncated: bool = False,
 ) -> SynthesisResult:
     """Turn a recording (a file, or ``(signal, sr)``) into codes and, if asked, an MP4/AVI
     talking head with the input's sound, a code table and a landmark table.
@@ -698,20 +845,33 @@ def synthesize(
     ``fps``: output frame rate (default: the network's; others resample the codes in time).
     ``frame_size``: ``(H, W)`` of the video and landmarks (default: the AAM's training size).
     ``progress``: draw progress bars on ``stream`` (stderr); ``None``: only on a terminal.
+    ``max_duration_s``: refuse longer recordings (:func:`check_signal`); ``allow_truncated``:
+    accept a WAV/FLAC shorter than its header says (:func:`talkinghead.audio.load_audio`).
+    The outputs are checked writable before any work; every output is
+    written all or nothing (:func:`talkinghead.io.atomic_output`): a failure leaves none.
     """
     timings: dict = {}
     t0 = time.perf_counter()
+    wanted = {"video": video, "codes": codes_path, "landmarks": landmarks_path}
+    wanted = {k: Path(v) for k, v in wanted.items() if v is not None}
+    check_outputs(wanted)
     if isinstance(audio, tuple):
         signal, sr = audio
         signal = to_mono(np.asarray(signal, np.float32))
         if signal.size == 0:
             raise InputError("the audio is empty")
+        check_signal(signal, sr, "the audio", max_duration_s)
         if sr != bundle.sample_rate:
             from talkinghead.audio import resample
 
             signal = resample(signal, int(sr), bundle.sample_rate)
     else:
-        signal = load_speech(audio, bundle.sample_rate)
+        signal = load_speech(
+            audio,
+            bundle.sample_rate,
+            max_duration_s=max_duration_s,
+            allow_truncated=allow_truncated,
+        )
     sr = bundle.sample_rate
     timings["load"] = time.perf_counter() - t0
     out_fps = float(fps) if fps is not None else bundle.fps
@@ -725,31 +885,62 @@ def synthesize(
     n_out = max(1, acoustic.n_frames_for(signal.size, sr, out_fps))
     codes = resample_codes(codes, bundle.fps, out_fps, n_out)
     result = SynthesisResult(codes, out_fps, size, signal.size / sr, timings=timings)
-    if codes_path is not None:
-        result.outputs["codes"] = write_codes(codes_path, codes, out_fps, code_names(bundle.aam))
-    if landmarks_path is not None:
-        shapes = aam_module.decode_landmarks(bundle.aam, codes, frame_size=size)
-        result.outputs["landmarks"] = write_landmarks(landmarks_path, shapes, out_fps, size)
-    if video is not None:
-        from talkinghead.video import write_video
+    with all_or_nothing(wanted) as tmp:  # the outputs appear together, or none does
+        if "codes" in tmp:
+            write_codes(tmp["codes"], codes, out_fps, code_names(bundle.aam))
+        if "landmarks" in tmp:
+            shapes = aam_module.decode_landmarks(bundle.aam, codes, frame_size=size)
+            write_landmarks(tmp["landmarks"], shapes, out_fps, size)
+        if "video" in tmp:
+            from talkinghead.video import write_video
 
-        spent = [0.0]
-        bar = Progress("video", n_out, stream, progress)
-        # straight into the encoder's pixel format when it can take it: no colour conversion
-        even = size[0] % 2 == 0 and size[1] % 2 == 0
-        pixel_format = "yuv420p" if even and Path(video).suffix.lower() == ".mp4" else "rgb24"
-        frames = aam_module.iter_decode(
-            bundle.aam, codes, frame_size=size, pixel_format=pixel_format
-        )
-        t1 = time.perf_counter()
-        result.outputs["video"] = write_video(
-            video, _timed(frames, spent, bar), out_fps, audio=(signal, sr), quality="fast"
-        )
-        bar.close()
-        timings["decode"] = spent[0]
-        timings["encode"] = time.perf_counter() - t1 - spent[0]
+            spent = [0.0]
+            bar = Progress("video", n_out, stream, progress)
+            # straight into the encoder's pixel format when it can take it: no colour conversion
+            even = size[0] % 2 == 0 and size[1] % 2 == 0
+            mp4 = wanted["video"].suffix.lower() == ".mp4"
+            pixel_format = "yuv420p" if even and mp4 else "rgb24"
+            frames = aam_module.iter_decode(
+                bundle.aam, codes, frame_size=size, pixel_format=pixel_format
+            )
+            t1 = time.perf_counter()
+            write_video(
+                tmp["video"],
+                _timed(frames, spent, bar),
+                out_fps,
+                audio=(signal, sr),
+                quality="fast",
+            )
+            bar.close()
+            timings["decode"] = spent[0]
+            timings["encode"] = time.perf_counter() - t1 - spent[0]
+    result.outputs.update(wanted)
     timings["total"] = time.perf_counter() - t0
     return result
+
+
+def check_outputs(paths: dict) -> None:
+    """Before any work: every output (name -> path) can be written, and no two are the same
+    file; :class:`InputError` naming the first that cannot."""
+    seen: dict = {}
+    for name, path in paths.items():
+        check_writable(path, f"{name} file")
+        key = os.path.abspath(path)
+        if key in seen:
+            raise InputError(f"{path}: given as both the {seen[key]} and the {name} file")
+        seen[key] = name
+
+
+@contextmanager
+def all_or_nothing(paths: dict):
+    """Yield name -> temporary path for each output (name -> path); when the block ends
+    without an error all are renamed into place, else all are removed
+    (:func:`talkinghead.io.atomic_output`)."""
+    with ExitStack() as stack:
+        yield {
+            name: stack.enter_context(atomic_output(path, f"{name} file"))
+            for name, path in paths.items()
+        }
 
 
 def iter_chunks(signal: np.ndarray, chunk: int) -> Iterator[np.ndarray]:

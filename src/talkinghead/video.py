@@ -19,6 +19,7 @@ import numpy as np
 
 from talkinghead.audio import write_wav
 from talkinghead.errors import InputError
+from talkinghead.io import atomic_output
 
 # BT.601, limited range (Y 16..235, U/V 16..240): what ffmpeg converts RGB to for yuv420p
 RGB_TO_YUV = (
@@ -118,7 +119,6 @@ def write_video(
     Encoding is single-threaded so that a rerun writes the same bytes.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     iterator = iter(frames)
     try:
         first = np.asarray(next(iterator))
@@ -145,8 +145,7 @@ def write_video(
         params += ["-fflags", "+bitexact", "-movflags", "+faststart"]
     else:
         raise InputError(f"{path}: unsupported video extension {suffix!r} (use .mp4 or .avi)")
-    tmp = path.with_name(path.name + ".part" + suffix)
-    with tempfile.TemporaryDirectory() as scratch:
+    with atomic_output(path, "video") as tmp, tempfile.TemporaryDirectory() as scratch:
         audio_path = None
         if audio is not None:
             audio_path = os.path.join(scratch, "audio.wav")
@@ -171,5 +170,4 @@ def write_video(
                 writer.send(np.ascontiguousarray(frame, dtype=np.uint8))
         finally:
             writer.close()
-    os.replace(tmp, path)
     return path

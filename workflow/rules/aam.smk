@@ -7,7 +7,7 @@ rule build_aam:
         annotations=f"{RESULTS}/landmarks/annotations.npz",
         frames=frames_of(TRAIN_CLIPS),
     output:
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         variance=report(
             f"{RESULTS}/aam/variance.tsv",
             caption="../report/aam_variance.rst",
@@ -36,7 +36,7 @@ rule build_aam:
 
 rule encode_clip:
     input:
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         frames=f"{RESULTS}/frames/{{clip}}.npz",
     output:
         f"{RESULTS}/codes/{{clip}}.npz",
@@ -59,7 +59,7 @@ rule encode_clip:
 rule aam_summary:
     input:
         unpack(truth_inputs),
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS),
         example=frames_of(TEST_CLIPS[:1]),
     output:

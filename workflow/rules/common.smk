@@ -31,10 +31,21 @@ def corpus_clip_ids():
         raise WorkflowError(f"corpus: {exc}") from None
 
 
+def checked_split(clips):
+    """The fixed-seed split, after the config's cross-field checks (named key on failure)."""
+    from talkinghead.configcheck import check_config
+
+    split = config["split"]
+    try:
+        found = savee.split_clips(clips, split["seed"], split["n_val"], split["n_test"])
+        check_config(config, [c for c in clips if found[c] == "train"])
+    except savee.InputError as exc:
+        raise WorkflowError(f"config: {exc}") from None
+    return found
+
+
 CLIPS = corpus_clip_ids()
-SPLIT = savee.split_clips(
-    CLIPS, config["split"]["seed"], config["split"]["n_val"], config["split"]["n_test"]
-)
+SPLIT = checked_split(CLIPS)
 TRAIN_CLIPS = [c for c in CLIPS if SPLIT[c] == "train"]
 VAL_CLIPS = [c for c in CLIPS if SPLIT[c] == "val"]
 TEST_CLIPS = [c for c in CLIPS if SPLIT[c] == "test"]

@@ -112,7 +112,7 @@ rule feature_stats:
 rule alignment_check:
     input:
         audio=[
-            audio_path(c)
+            audio_path(c) or video_path(c)
             for c in sorted(CLIPS)[: config["phonetic"]["alignment_check_clips"]]
         ],
         transcripts=f"{ROOT}/transcripts.tsv",

@@ -15,7 +15,7 @@ wildcard_constraints:
 
 rule render_stimulus:
     input:
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         codes=lambda wc: METHOD_CODES[wc.method].format(clip=wc.clip),
         frames=f"{RESULTS}/frames/{{clip}}.npz",
     output:
@@ -43,7 +43,7 @@ rule render_stimulus:
 
 rule frame_strips:
     input:
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         frames=frames_of(TEST_CLIPS[: config["evaluate"]["n_strip_clips"]]),
         proposed=METHOD_CODES["proposed"],
         phoneme=METHOD_CODES["phoneme"],
@@ -146,7 +146,7 @@ rule analyse_answers:
 
 rule objective:
     input:
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TRAIN_CLIPS + TEST_CLIPS),
         features=expand(f"{RESULTS}/features/acoustic/{{clip}}.npy", clip=TEST_CLIPS),
         proposed=METHOD_CODES["proposed"],

@@ -11,11 +11,13 @@ rule export_model:
         predictions=expand(f"{RESULTS}/predictions/{{net}}.npz", net=ACOUSTIC_NETS),
         causal=expand(f"{RESULTS}/train/{{net}}.pt", net=CAUSAL_NETS[:1]),
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TRAIN_CLIPS + VAL_CLIPS),
-        aam=f"{RESULTS}/aam/model.pkl",
+        aam=f"{RESULTS}/aam/model.npz",
+        manifest=f"{RESULTS}/manifest.tsv",
     output:
         bundle=f"{RESULTS}/model/model.json",
         network=f"{RESULTS}/model/network.pt",
-        aam=f"{RESULTS}/model/aam.pkl",
+        aam=f"{RESULTS}/model/aam.npz",
+        causal=f"{RESULTS}/model/causal.pt" if CAUSAL_NETS else [],
     log:
         f"{LOGS}/export_model.log",
     benchmark:
@@ -39,7 +41,7 @@ rule synthesize:
         audio=f"{SYNTH_IN}/{{name}}.wav",
         bundle=f"{RESULTS}/model/model.json",
         network=f"{RESULTS}/model/network.pt",
-        aam=f"{RESULTS}/model/aam.pkl",
+        aam=f"{RESULTS}/model/aam.npz",
     output:
         video=f"{RESULTS}/synthesized/{{name}}.mp4",
         codes=f"{RESULTS}/synthesized/{{name}}_codes.csv",
@@ -64,7 +66,7 @@ rule synthesize_demo:
     input:
         bundle=f"{RESULTS}/model/model.json",
         network=f"{RESULTS}/model/network.pt",
-        aam=f"{RESULTS}/model/aam.pkl",
+        aam=f"{RESULTS}/model/aam.npz",
     output:
         video=report(
             f"{RESULTS}/synthesized/demo_arctic_a0007.mp4",

@@ -1,15 +1,16 @@
 """The model bundle for synthesis: the acoustic network best on the validation clips, the
-causal network, and the AAM, with a manifest the command line reads."""
+causal network, and the AAM, with a manifest the command line reads (sample rate and frame
+rate: the corpus's own, from its manifest)."""
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
+from talkinghead import savee
 from talkinghead.runlog import rule_log
-from talkinghead.synthesize import write_bundle_manifest
+from talkinghead.synthesize import export_bundle
 from talkinghead.training import fit_stats
 
 with rule_log(snakemake) as log:
@@ -23,21 +24,20 @@ with rule_log(snakemake) as log:
             predicted = {c: data[c] for c in val}
         scores[name] = ev.score_clips(predicted, codes, val, stats.mean, stats.std)["corr"].mean()
     best = max(scores, key=scores.get)
-    out = Path(snakemake.output.bundle).parent
-    shutil.copyfile(
-        snakemake.input.networks[snakemake.params.networks.index(best)], snakemake.output.network
-    )
-    shutil.copyfile(snakemake.input.aam, snakemake.output.aam)
-    if snakemake.input.causal:
-        shutil.copyfile(snakemake.input.causal[0], out / "causal.pt")
-    write_bundle_manifest(
-        out,
-        bool(snakemake.input.causal),
+    sample_rate, fps = savee.corpus_rates(savee.read_manifest(snakemake.input.manifest))
+    export_bundle(
+        Path(snakemake.output.bundle).parent,
+        snakemake.input.networks[snakemake.params.networks.index(best)],
+        snakemake.input.aam,
+        snakemake.input.causal[0] if snakemake.input.causal else None,
+        sample_rate=sample_rate,
+        fps=fps,
         corpus=snakemake.params.corpus,
-        sample_rate=getattr(snakemake.params, "sample_rate", 44100),
         network_name=best,
         corr=float(scores[best]),
         chosen_on="validation clips (CORR)",
         validation_corr={k: float(v) for k, v in scores.items()},
     )
-    log.info("bundle: %s (validation CORR %.3f)", best, scores[best])
+    log.info(
+        "bundle: %s (validation CORR %.3f), %d Hz, %g fps", best, scores[best], sample_rate, fps
+    )

@@ -11,6 +11,7 @@ with rule_log(snakemake) as log:
         split["seed"],
         split["n_val"],
         split["n_test"],
+        tolerance_frames=snakemake.config["corpus"].get("av_tolerance_frames", 1),
     )
     table.to_csv(snakemake.output.manifest, sep="\t", index=False)
     table[["clip", "emotion", "split"]].assign(seed=split["seed"]).to_csv(

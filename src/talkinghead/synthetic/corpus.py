@@ -11,13 +11,11 @@ come from ``(seed, speaker, clip id)``.
 from __future__ import annotations
 
 import hashlib
-import io
 import os
 import re
 import shutil
 import tempfile
 import time
-import zipfile
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
@@ -278,16 +276,9 @@ def write_transcripts(root: str | os.PathLike, plan: list[ClipPlan]) -> Path:
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """An ``.npz`` with fixed zip time stamps (same bytes on a rerun), written atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name, value in arrays.items():
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.asarray(value), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            zf.writestr(info, buffer.getvalue())
-    os.replace(tmp, path)
+    from talkinghead.io import write_npz as _write_npz
+
+    _write_npz(path, arrays)
 
 
 def write_htk_lab(path: Path, names: tuple[str, ...], starts: np.ndarray, ends: np.ndarray) -> None:

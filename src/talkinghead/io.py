@@ -1,0 +1,125 @@
+"""Writing files all or nothing, and checking before any work that they can be written.
+
+:func:`atomic_output` is the one way the library writes a result file: the data go to a
+temporary file with a unique name in the destination's own folder (so two runs writing the
+same path never share a temporary file, and the final rename stays on one file system), which
+is renamed over the destination only when writing succeeded. On any failure -- an exception,
+Ctrl-C (``KeyboardInterrupt``), or ``SystemExit`` (the command line turns SIGTERM into one) --
+the temporary file is removed, as are the folders it created, and the destination is left as
+it was.
+
+:func:`check_writable` tells before the computing starts whether an output can be written: one
+:class:`~talkinghead.errors.InputError` line naming the path (a parent that is a file, a folder
+that cannot be written, a path that is a folder).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from talkinghead.errors import InputError
+
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
+
+def _existing_ancestor(path: Path) -> tuple[Path, list[Path]]:
+    """The nearest existing ancestor of ``path`` and the missing folders below it (top first)."""
+    missing = []
+    parent = path.parent
+    while not parent.exists():
+        if parent == parent.parent:
+            break
+        missing.append(parent)
+        parent = parent.parent
+    return parent, missing[::-1]
+
+
+def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
+    """Check that ``path`` can be written (its missing folders created): raise
+    :class:`InputError` naming it otherwise. Leaves nothing behind. Returns the path."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{what} {path}: is a folder")
+    base, _ = _existing_ancestor(path)
+    if not base.is_dir():
+        raise InputError(f"{what} {path}: {base} is a file, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=base, prefix=".talkinghead-probe-")
+    except OSError as exc:
+        raise InputError(f"{what} {path}: cannot write in {base} ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
+@contextmanager
+def atomic_output(path: str | os.PathLike, what: str = "output") -> Iterator[Path]:
+    """Context manager yielding a unique temporary path (same folder, same extension) to write
+    ``path``'s contents to; on success it replaces ``path``, on any failure it is removed
+    (with the folders this call created)."""
+    path = Path(path)
+    base, missing = _existing_ancestor(path)
+    if not base.is_dir():
+        raise InputError(f"{what} {path}: {base} is a file, not a folder")
+    created = []
+    try:
+        for folder in missing:
+            folder.mkdir()
+            created.append(folder)
+        fd, name = tempfile.mkstemp(
+            dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}"
+        )
+    except OSError as exc:
+        _remove_folders(created)
+        raise InputError(f"{what} {path}: cannot write ({exc.strerror})") from None
+    os.close(fd)
+    tmp = Path(name)
+    os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private; give it a normal file's mode
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        _remove_folders(created)
+        raise
+
+
+def _remove_folders(folders: list[Path]) -> None:
+    for folder in reversed(folders):
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
+
+
+def write_text_atomic(path: str | os.PathLike, text: str, what: str = "output") -> Path:
+    """Write ``text`` to ``path`` all or nothing (:func:`atomic_output`). Returns the path."""
+    with atomic_output(path, what) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def write_npz(path: str | os.PathLike, arrays: dict, compress: bool = True) -> Path:
+    """Write ``arrays`` (name -> array) as an ``.npz`` that :func:`numpy.load` reads with
+    ``allow_pickle=False`` (object arrays are refused), with fixed zip time stamps (the same
+    bytes on a rerun), all or nothing. Returns the path."""
+    import io as _io
+    import zipfile
+
+    import numpy as np
+
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with atomic_output(path) as tmp:
+        with zipfile.ZipFile(tmp, "w", compression=method, allowZip64=True) as zf:
+            for name, value in arrays.items():
+                buffer = _io.BytesIO()
+                np.lib.format.write_array(buffer, np.asarray(value), allow_pickle=False)
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = method
+                zf.writestr(info, buffer.getvalue())
+    return Path(path)
