@@ -339,3 +339,114 @@ def test_parse_size():
     for bad in ("320", "321x256", "axb", "8x8"):
         with pytest.raises(InputError):
             parse_size(bad)
+
+
+# ---------------------------------------------------------------------------- export, checks
+
+
+def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
+    """The workflow's export (export_bundle + corpus_rates) of networks trained on 16 kHz
+    features: the bundle says 16 kHz and synthesis gives the network's codes on 16 kHz
+    features (a bundle that claimed 44.1 kHz would resample the input and miss them)."""
+    import pandas as pd
+
+    from talkinghead import savee
+    from talkinghead.audio import load_audio, write_wav
+    from talkinghead.synthesize import (
+        export_bundle,
+        load_bundle,
+        run_network,
+        synthesize,
+    )
+    from talkinghead.training import load_checkpoint
+
+    source = load_bundle(built["bundle"])
+    manifest = pd.DataFrame({"sample_rate": [SR] * 3, "fps": [FPS] * 3, "audio": "", "video": ""})
+    sample_rate, fps = savee.corpus_rates(manifest)
+    assert (sample_rate, fps) == (16000, 60.0)
+    export_bundle(
+        tmp_path / "model",
+        source.path / "network.pt",
+        source.path / "aam.npz",
+        source.path / "causal.pt",
+        sample_rate=sample_rate,
+        fps=fps,
+        corpus="test",
+    )
+    bundle = load_bundle(tmp_path / "model")
+    assert bundle.sample_rate == 16000 and bundle.fps == 60.0
+    signal, sr = arctic
+    assert sr == 16000
+    wav = tmp_path / "speech.wav"
+    write_wav(wav, signal, sr)
+    result = synthesize(wav, bundle, progress=False)
+    model, meta = load_checkpoint(tmp_path / "model" / "network.pt")
+    speech, _ = load_audio(wav)
+    n = acoustic.n_frames_for(speech.size, SR, FPS)
+    feats = acoustic.acoustic_features(speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    np.testing.assert_allclose(result.codes, run_network(model, meta, feats), atol=1e-4)
+    mixed = manifest.assign(sample_rate=[SR, SR, 44100])
+    with pytest.raises(InputError, match="mixes sample rates"):
+        savee.corpus_rates(mixed)
+
+
+def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
+    from talkinghead.synthesize import load_bundle
+
+    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    manifest = json.loads((folder / "model.json").read_text())
+    for name in ("network.pt", "causal.pt", "aam.npz"):
+        good = (folder / name).read_bytes()
+        damaged = bytearray(good)
+        damaged[len(good) // 2] ^= 0x01  # one flipped bit
+        (folder / name).write_bytes(bytes(damaged))
+        with pytest.raises(InputError, match=f"{name} is damaged"):
+            load_bundle(folder)
+        (folder / name).write_bytes(good)
+    load_bundle(folder)
+    for key, value, message in [
+        ("sample_rate", 10**9, "'sample_rate' is 1000000000"),
+        ("sample_rate", "44100", "'sample_rate' is '44100'"),
+        ("fps", "fast", "'fps' is 'fast'"),
+        ("fps", 0, "'fps' is 0"),
+        ("corr", 5, "'corr' is 5"),
+        ("network", "../network.pt", "'network' is '../network.pt'"),
+        ("aam", 7, "'aam' is 7"),
+        ("sha256", None, "'sha256' is None"),
+        ("sha256", {"network.pt": "00"}, "no valid SHA-256 for network.pt"),
+    ]:
+        (folder / "model.json").write_text(json.dumps({**manifest, key: value}))
+        with pytest.raises(InputError, match=message):
+            load_bundle(folder)
+
+
+def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch):
+    """A failure while the video is written leaves neither the video nor the tables, nor any
+    temporary file; an unwritable output is refused before any work."""
+    import talkinghead.video as video
+    from talkinghead.synthesize import synthesize
+
+    signal = speechlike(np.random.default_rng(1), 0.5)
+
+    def broken(path, frames, *args, **kwargs):
+        next(iter(frames))
+        open(path, "wb").write(b"partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(video, "write_video", broken)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        synthesize(
+            (signal, SR),
+            bundle,
+            video=out / "head.mp4",
+            codes_path=out / "codes.csv",
+            landmarks_path=out / "lm.npz",
+            progress=False,
+        )
+    assert not out.exists()  # nor the folder it made
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="is a file, not a folder"):
+        synthesize((signal, SR), bundle, codes_path=tmp_path / "file" / "c.csv")
+    with pytest.raises(InputError, match="both the codes and the landmarks"):
+        synthesize((signal, SR), bundle, codes_path=out / "x.csv", landmarks_path=out / "x.csv")

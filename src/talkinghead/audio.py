@@ -18,6 +18,10 @@ from scipy.signal import resample_poly
 from talkinghead.errors import InputError
 
 
+class TruncatedAudioWarning(UserWarning):
+    """A recording ends before its header says and was read anyway (``allow_truncated``)."""
+
+
 def ffmpeg_exe() -> str:
     """Path of the ffmpeg binary that ships inside ``imageio-ffmpeg``."""
     import imageio_ffmpeg
@@ -144,7 +148,7 @@ def load_audio(
                 raise InputError(message + " (a damaged or incomplete file)")
             import warnings
 
-            warnings.warn(message, stacklevel=2)
+            warnings.warn(message, TruncatedAudioWarning, stacklevel=2)
     else:
         signal, rate = _decode_with_ffmpeg(path, sr, max_duration_s)
         if max_duration_s is not None and signal.size / rate > max_duration_s:

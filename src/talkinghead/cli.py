@@ -16,6 +16,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from talkinghead import __version__
@@ -372,7 +373,9 @@ def _main(argv: list[str] | None) -> int:
     previous = _on_sigterm()
     try:
         numba_cache_fallback()
-        return run(args, parser.commands[args.command])
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return run(args, parser.commands[args.command])
     except _Terminated:
         print("talkinghead: terminated (SIGTERM); no output was written", file=sys.stderr)
         return EXIT_TERMINATED
@@ -399,6 +402,16 @@ def _main(argv: list[str] | None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Our warnings (an input read despite a defect) as one line; others as Python shows them."""
+    from talkinghead.audio import TruncatedAudioWarning
+
+    if issubclass(category, TruncatedAudioWarning):
+        print(f"talkinghead: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 class _Terminated(BaseException):
