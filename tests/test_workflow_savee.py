@@ -50,3 +50,17 @@ def test_missing_corpus_root_is_named(tmp_path):
     proc = run_snakemake(tmp_path, "-n", configfile=cfg)
     assert proc.returncode != 0
     assert "corpus root not found" in proc.stderr + proc.stdout
+
+
+def test_clip_without_wav_uses_its_own_audio(tiny_savee, tmp_path):
+    """A clip with no AudioData .wav: the DAG still builds (its video's audio track is used)."""
+    (tiny_savee / "AudioData" / "DC" / "a01.wav").unlink()
+    config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
+    config["corpus"].update(name="dc", root=str(tiny_savee), transcripts="")
+    config["split"] = {"seed": 0, "n_val": 2, "n_test": 2}
+    config["aam"]["n_shape"] = config["aam"]["n_appearance"] = 1  # (no annotations here)
+    cfg = tmp_path / "dc.yaml"
+    cfg.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, "-n", "results/dc/frames/a1.npz", configfile=cfg)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    assert "split_frames" in proc.stdout
