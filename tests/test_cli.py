@@ -419,3 +419,21 @@ def test_memory_does_not_grow_with_the_length_of_the_input(tmp_path, model):
     growth = peaks[4] - peaks[1]
     # 3 more minutes of 16 kHz audio are 11 MB per float32 copy; a few copies are fine
     assert growth < 80, peaks
+
+
+def test_numba_cache_falls_back_to_a_temporary_folder(monkeypatch):
+    """With neither the package folder nor the home cache writable, numba would stop with
+    "cannot cache function"; the command line points its cache at the temporary folder."""
+    import tempfile
+
+    from talkinghead import cli
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.delitem(sys.modules, "numba")  # (as before numba is first imported)
+    monkeypatch.setattr(cli, "_writable_dir", lambda folder: False)
+    cli.numba_cache_fallback()
+    assert os.environ["NUMBA_CACHE_DIR"].startswith(tempfile.gettempdir())
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setattr(cli, "_writable_dir", lambda folder: True)
+    cli.numba_cache_fallback()
+    assert "NUMBA_CACHE_DIR" not in os.environ

@@ -787,9 +787,12 @@ def check_signal(signal: np.ndarray, sr: int, where: str, max_duration_s: float 
         raise InputError(
             f"{where}: {signal.size / sr:.1f} s of audio exceeds the limit of {max_duration_s:g} s"
         )
-    if not np.all(np.isfinite(signal)):
+    if signal.size == 0:
+        return
+    low, high = float(signal.min()), float(signal.max())  # (NaN propagates; no copies)
+    if not (math.isfinite(low) and math.isfinite(high)):
         raise InputError(f"{where}: the audio holds NaN or infinite samples")
-    peak = float(np.max(np.abs(signal))) if signal.size else 0.0
+    peak = max(-low, high)
     if peak > MAX_ABS_SAMPLE:
         raise InputError(
             f"{where}: sample values up to {peak:.3g}, far outside [-1, 1] (limit "
