@@ -71,7 +71,7 @@ from talkinghead.landmarks import N_POINTS, interocular_distance
 from talkinghead.warp import warp_planes, warp_triangles
 
 FORMAT_NAME = "talkinghead-aam"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: arrays in an .npz (1 was a pickle)
 
 #: Defaults of the model and the encoder (the workflow config exposes them).
 DEFAULTS: dict[str, Any] = {

@@ -1,0 +1,60 @@
+"""All-or-nothing file writing (talkinghead.io)."""
+
+import os
+import stat
+
+import numpy as np
+import pytest
+
+from talkinghead.errors import InputError
+from talkinghead.io import atomic_output, check_writable, write_npz, write_text_atomic
+
+
+def test_two_writers_of_one_path_never_share_a_temporary_file(tmp_path):
+    target = tmp_path / "out.csv"
+    with atomic_output(target) as a, atomic_output(target) as b:
+        assert a != b and a.parent == b.parent == tmp_path and a.suffix == ".csv"
+        a.write_text("first\n")
+        b.write_text("second\n")
+    assert target.read_text() in ("first\n", "second\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+    assert stat.S_IMODE(target.stat().st_mode) & 0o044  # readable by others, as a normal file
+
+
+@pytest.mark.parametrize("error", [KeyboardInterrupt, SystemExit, ValueError])
+def test_failure_leaves_nothing_not_even_new_folders(tmp_path, error):
+    (tmp_path / "keep.txt").write_text("old")
+    with pytest.raises(error), atomic_output(tmp_path / "new" / "deep" / "x.npz") as tmp:
+        tmp.write_bytes(b"half")
+        raise error()
+    with pytest.raises(error), atomic_output(tmp_path / "keep.txt") as tmp:
+        tmp.write_text("new")
+        raise error()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+    assert (tmp_path / "keep.txt").read_text() == "old"
+
+
+def test_check_writable_names_the_problem(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="file is a file, not a folder"):
+        check_writable(tmp_path / "file" / "sub" / "out.mp4", "video")
+    with pytest.raises(InputError, match="is a folder"):
+        check_writable(tmp_path, "video")
+    with pytest.raises(InputError, match="cannot write in /proc"):
+        check_writable("/proc/no/such/out.mp4")
+    check_writable(tmp_path / "a" / "b" / "ok.mp4")
+    assert sorted(os.listdir(tmp_path)) == ["file"]  # the check made nothing
+
+
+def test_npz_is_data_only_and_the_same_bytes_on_a_rerun(tmp_path):
+    write_npz(tmp_path / "a.npz", {"x": np.arange(3), "s": np.array("text")})
+    first = (tmp_path / "a.npz").read_bytes()
+    write_npz(tmp_path / "a.npz", {"x": np.arange(3), "s": np.array("text")})
+    assert (tmp_path / "a.npz").read_bytes() == first
+    with np.load(tmp_path / "a.npz", allow_pickle=False) as data:
+        assert data["x"].tolist() == [0, 1, 2] and str(data["s"]) == "text"
+    with pytest.raises(ValueError):
+        write_npz(tmp_path / "b.npz", {"o": np.array([object()], dtype=object)})
+    assert not (tmp_path / "b.npz").exists()
+    write_text_atomic(tmp_path / "t.txt", "hello")
+    assert (tmp_path / "t.txt").read_text() == "hello"
