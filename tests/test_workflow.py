@@ -146,3 +146,19 @@ def test_export_frames_for_annotation(tiny_run):
     assert (listing["clip"].map(split) == "train").all()
     for name in listing["image"]:
         assert (tiny_run / R / "to_annotate/images" / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_exported_bundle_is_data_only_with_the_corpus_rates(tiny_run):
+    from talkinghead.synthesize import load_bundle
+
+    folder = tiny_run / R / "model"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "aam.npz",
+        "causal.pt",
+        "model.json",
+        "network.pt",
+    ]
+    bundle = load_bundle(folder)  # SHA-256 of each file checked
+    manifest = read_manifest(tiny_run / R / "manifest.tsv")
+    assert bundle.sample_rate == int(manifest["sample_rate"].iloc[0]) and bundle.fps == 60.0
+    assert (tiny_run / R / "aam/model.npz").is_file()

@@ -262,9 +262,9 @@ def _check_manifest(manifest, where: Path) -> dict:
         bad("corr", "null or a correlation in [-1, 1]")
     scores = manifest.get("validation_corr", {})
     if not isinstance(scores, dict) or not all(
-        _is_number(v) and -1 <= v <= 1 for v in scores.values()
+        v is None or (_is_number(v) and -1 <= v <= 1) for v in scores.values()
     ):
-        bad("validation_corr", "a dict of network name -> correlation in [-1, 1]")
+        bad("validation_corr", "a dict of network name -> null or a correlation in [-1, 1]")
     return manifest
 
 

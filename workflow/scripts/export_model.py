@@ -23,7 +23,8 @@ with rule_log(snakemake) as log:
         with np.load(path) as data:
             predicted = {c: data[c] for c in val}
         scores[name] = ev.score_clips(predicted, codes, val, stats.mean, stats.std)["corr"].mean()
-    best = max(scores, key=scores.get)
+    scores = {k: float(v) if np.isfinite(v) else None for k, v in scores.items()}  # JSON-safe
+    best = max(scores, key=lambda k: -2.0 if scores[k] is None else scores[k])
     sample_rate, fps = savee.corpus_rates(savee.read_manifest(snakemake.input.manifest))
     export_bundle(
         Path(snakemake.output.bundle).parent,
@@ -34,10 +35,8 @@ with rule_log(snakemake) as log:
         fps=fps,
         corpus=snakemake.params.corpus,
         network_name=best,
-        corr=float(scores[best]),
+        corr=scores[best],
         chosen_on="validation clips (CORR)",
-        validation_corr={k: float(v) for k, v in scores.items()},
+        validation_corr=scores,
     )
-    log.info(
-        "bundle: %s (validation CORR %.3f), %d Hz, %g fps", best, scores[best], sample_rate, fps
-    )
+    log.info("bundle: %s (validation CORR %s), %d Hz, %g fps", best, scores[best], sample_rate, fps)
