@@ -811,19 +811,15 @@ def load_speech(
     fine, an empty, unreadable, truncated (unless ``allow_truncated``), too long or
     non-finite one raises :class:`InputError` (:func:`check_signal`)."""
     try:
-        signal, native = load_audio(
-            path, max_duration_s=max_duration_s, allow_truncated=allow_truncated
+        signal, _ = load_audio(  # (the file's own rate is checked from its header)
+            path, sr=sr, max_duration_s=max_duration_s, allow_truncated=allow_truncated
         )
     except InputError as exc:
         if _streams_without_audio(path):
             raise InputError(f"{path}: the file has no audio track (only video)") from exc
         raise
     signal = to_mono(signal)
-    check_signal(signal, native, str(path), max_duration_s)
-    if native != sr:
-        from talkinghead.audio import resample
-
-        signal = resample(signal, native, sr)
+    check_signal(signal, sr, str(path), max_duration_s)
     return signal
 
 
