@@ -384,3 +384,22 @@ def test_default_clip_is_savee_sized(tmp_path):
     info = probe_video(clip_paths(tmp_path, plan)["video"])
     assert info["n_frames"] == summary["n_frames"] and info["size"] == (320, 256)
     assert len(list(clip_paths(tmp_path, plan)["landmarks"].glob("*.pts"))) == 50
+
+
+def test_audio_covers_every_frame_at_a_fractional_rate(tmp_path):
+    """At 16 kHz a 60 fps frame is 266.7 samples: the audio must still cover the last frame
+    whole (else the paired frames lose one against the ground truth). Clips are generated
+    until one has a frame count whose samples rounded to nearest would fall short."""
+    import soundfile as sf
+
+    from talkinghead.frames import n_audio_frames
+
+    for number in range(1, 9):
+        plan = plan_clip(TEXT, "anger", number=number, stressed_words=(), **SHORT)
+        summary = generate_clip(tmp_path, plan, fps=FPS, size=SIZE, sr=16000, annotate_frames=0)
+        n = summary["n_frames"]
+        frames = sf.info(str(clip_paths(tmp_path, plan)["audio"])).frames
+        assert n_audio_frames(frames, 16000, FPS) == n
+        if round(n * 16000 / FPS) < n * 16000 / FPS:  # the case that fell short
+            return
+    pytest.fail("no clip with a frame count that rounds down")

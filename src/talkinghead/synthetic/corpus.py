@@ -11,6 +11,7 @@ come from ``(seed, speaker, clip id)``.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -437,7 +438,9 @@ def generate_clip(
     envelope = gain_envelope_db(timing, pro, rng, wave16.size, FESTIVAL_SR)
     voice16 = shape_voice(wave16, envelope, pro.tilt)
     n_frames = int(round(timing.ends[-1] * fps))
-    n_samples = int(round(n_frames * sr / fps))
+    # whole frames of audio: rounding down at a rate with a fractional number of samples per
+    # frame (16 kHz at 60 fps: 266.7) would leave the last frame a fraction of a sample short
+    n_samples = int(math.ceil(n_frames * sr / fps - 1e-9))
     audio = np.zeros(n_samples, np.float32)
     speech = resample(voice16, FESTIVAL_SR, sr)[:n_samples]
     audio[: speech.size] = speech
