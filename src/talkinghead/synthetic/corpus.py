@@ -11,13 +11,12 @@ come from ``(seed, speaker, clip id)``.
 from __future__ import annotations
 
 import hashlib
-import io
+import math
 import os
 import re
 import shutil
 import tempfile
 import time
-import zipfile
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
@@ -278,16 +277,9 @@ def write_transcripts(root: str | os.PathLike, plan: list[ClipPlan]) -> Path:
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """An ``.npz`` with fixed zip time stamps (same bytes on a rerun), written atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name, value in arrays.items():
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.asarray(value), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            zf.writestr(info, buffer.getvalue())
-    os.replace(tmp, path)
+    from talkinghead.io import write_npz as _write_npz
+
+    _write_npz(path, arrays)
 
 
 def write_htk_lab(path: Path, names: tuple[str, ...], starts: np.ndarray, ends: np.ndarray) -> None:
@@ -446,7 +438,9 @@ def generate_clip(
     envelope = gain_envelope_db(timing, pro, rng, wave16.size, FESTIVAL_SR)
     voice16 = shape_voice(wave16, envelope, pro.tilt)
     n_frames = int(round(timing.ends[-1] * fps))
-    n_samples = int(round(n_frames * sr / fps))
+    # whole frames of audio: rounding down at a rate with a fractional number of samples per
+    # frame (16 kHz at 60 fps: 266.7) would leave the last frame a fraction of a sample short
+    n_samples = int(math.ceil(n_frames * sr / fps - 1e-9))
     audio = np.zeros(n_samples, np.float32)
     speech = resample(voice16, FESTIVAL_SR, sr)[:n_samples]
     audio[: speech.size] = speech
