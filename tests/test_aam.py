@@ -214,3 +214,61 @@ def test_bad_input_is_refused(model, data):
         aam.decode(model, np.zeros((3, 15)))
     with pytest.raises(InputError, match="placement"):
         aam.decode(model, np.zeros((3, 16)), placement=np.zeros((2, 4)))
+
+
+def _same_up_to_sign(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|cosine| of matching rows of two component matrices (1: the same up to sign)."""
+    return np.abs(np.sum(a * b, axis=1)) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+
+
+def test_incremental_build_equals_batch_build(data):
+    frames, shapes, _, _ = data
+    batch = aam.build_aam(frames, shapes, batch_size=None)  # menpofit's batch build
+    # streamed from a generator, in batches of 10 faces, every component kept between them
+    streamed = aam.build_aam((f for f in frames), shapes, batch_size=10, working_components=None)
+    assert streamed.info["n_frames"] == batch.info["n_frames"] == 30
+    for j in range(len(batch.aam.scales)):
+        for part in ("shape", "appearance"):
+            if part == "shape":
+                a, b = batch.aam.shape_models[j].model, streamed.aam.shape_models[j].model
+            else:
+                a, b = batch.aam.appearance_models[j], streamed.aam.appearance_models[j]
+            np.testing.assert_allclose(_same_up_to_sign(a.components, b.components), 1, atol=1e-8)
+            np.testing.assert_allclose(b.eigenvalues, a.eigenvalues, rtol=1e-8)
+            np.testing.assert_allclose(b.mean().as_vector(), a.mean().as_vector(), atol=1e-10)
+    assert streamed.variance == pytest.approx(batch.variance, rel=1e-10)
+    np.testing.assert_array_equal(streamed.background, batch.background)
+    np.testing.assert_allclose(streamed.mean_pose, batch.mean_pose)
+    assert streamed.fail_threshold == pytest.approx(batch.fail_threshold)
+    # a working rank below the number of frames approximates the leading components; the
+    # variance kept is still measured against the total variance of all the faces
+    trimmed = aam.build_aam(frames, shapes, batch_size=10, working_components=12)
+    a, b = batch.aam.appearance_models[-1], trimmed.aam.appearance_models[-1]
+    assert np.all(_same_up_to_sign(a.components[:4], b.components[:4]) > 0.999)
+    assert trimmed.variance["appearance"] == pytest.approx(batch.variance["appearance"], abs=1e-3)
+    assert trimmed.variance["appearance"] <= batch.variance["appearance"] + 1e-12
+    assert type(streamed.aam).__name__ == type(batch.aam).__name__  # menpofit's own class
+    with pytest.raises(InputError, match="6 frames but 30 shapes"):
+        aam.build_aam((f for f in frames[:6]), shapes)
+
+
+def test_encoding_from_the_video_equals_encoding_decoded_frames(model, clip, tmp_path):
+    from talkinghead.frames import iter_images, pair_clip
+    from talkinghead.video import read_video, write_video
+
+    frames, _ = clip
+    sr = 16000
+    speech = np.zeros(int(len(frames) / 60 * sr), np.float32)
+    video = write_video(tmp_path / "clip.avi", frames, 60, audio=(speech, sr))
+    path = tmp_path / "clip.npz"
+    paired = pair_clip(video)
+    paired.save(path)
+    decoded, _ = read_video(video)
+    decoded = decoded[: paired.n_frames]
+    assert len(decoded) >= len(frames) - 1
+    from_video = aam.encode_clip(model, iter_images(path))
+    from_frames = aam.encode_clip(model, decoded)
+    for key in ("codes", "landmarks", "poses", "errors"):
+        np.testing.assert_array_equal(from_video[key], from_frames[key])
+    assert from_video["status"] == from_frames["status"]
+    assert from_video["codes"].shape == (len(decoded), 16)

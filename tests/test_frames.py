@@ -5,6 +5,7 @@ import pytest
 
 from talkinghead import frames
 from talkinghead.errors import InputError
+from talkinghead.video import iter_frames
 
 from .conftest import write_tiny_clip
 
@@ -39,22 +40,76 @@ def test_pair_clip_trims_to_shorter_and_round_trips(tmp_path):
     clip = frames.pair_clip(video, wav)
     assert (clip.n_video, clip.n_audio, clip.n_frames) == (14, 12, 12)
     assert clip.audio_frames.shape == (12, 1470) and clip.fps == 60 and clip.sr == 44100
-    assert len(clip.audio) == round(12 / 60 * 44100)
+    assert len(clip.audio) == round(12 / 60 * 44100) and clip.frame_size == (48, 64)
     # frames stay in order: the test clip's red channel ramps by 8 per frame
+    assert clip.images.shape == (12, 48, 64, 3)
     red = clip.images[:, 30, 40, 0].astype(int)
     assert np.all(np.diff(red) > 4)
     # the audio frame of video frame i is the audio around t_i
     i = 5
     start = round(clip.frame_times[i] * clip.sr) - 735
+    assert clip.window_starts[i] == start
     np.testing.assert_allclose(clip.audio_frames[i], clip.audio[start : start + 1470])
     path = tmp_path / "frames" / "n1.npz"
     clip.save(path)
+    # the stored clip holds no frames and no audio, only where to find them
+    with np.load(path) as data:
+        assert "images" not in data and "audio" not in data
+    assert path.stat().st_size < 5000
     back = frames.load_paired(path)
     np.testing.assert_array_equal(back.images, clip.images)
+    np.testing.assert_array_equal(back.audio_frames, clip.audio_frames)
+    np.testing.assert_array_equal(back.frame_times, clip.frame_times)
     np.testing.assert_array_equal(frames.load_frame(path, 3), clip.images[3])
     with pytest.raises(InputError, match="out of range"):
-        frames.load_frame(path, 12)
+        frames.load_frame(path, 12)  # the video's 13th frame has no audio: not paired
     assert not list((tmp_path / "frames").glob("*.part*"))
+
+
+def _ffmpeg_decode(video, out_dir):
+    """Every frame of ``video`` decoded by the ffmpeg executable itself to PNG files."""
+    import subprocess
+
+    from PIL import Image
+
+    from talkinghead.audio import ffmpeg_exe
+
+    out_dir.mkdir()
+    subprocess.run(
+        [
+            ffmpeg_exe(),
+            "-v",
+            "error",
+            "-i",
+            str(video),
+            "-pix_fmt",
+            "rgb24",
+            str(out_dir / "%04d.png"),
+        ],
+        check=True,
+    )
+    return np.stack([np.asarray(Image.open(p)) for p in sorted(out_dir.glob("*.png"))])
+
+
+def test_frame_reader_returns_the_frames_of_the_video(tmp_path):
+    root = tmp_path / "savee"
+    write_tiny_clip(root, "DC", "n1", n_frames=14, audio_frames=12)
+    video = root / "AudioVisualClip" / "DC" / "n1.avi"
+    truth = _ffmpeg_decode(video, tmp_path / "png")
+    assert truth.shape == (14, 48, 64, 3)
+    np.testing.assert_array_equal(np.stack(list(iter_frames(video))), truth)
+    np.testing.assert_array_equal(np.stack(list(iter_frames(video, [0, 5, 13]))), truth[[0, 5, 13]])
+    path = tmp_path / "n1.npz"
+    frames.pair_clip(video, root / "AudioData" / "DC" / "n01.wav").save(path)
+    np.testing.assert_array_equal(frames.load_images(path), truth[:12])  # the paired frames
+    np.testing.assert_array_equal(frames.load_images(path, [2, 3, 11]), truth[[2, 3, 11]])
+    assert frames.load_images(path, []).shape == (0, 48, 64, 3)
+    with pytest.raises(InputError, match="ascending"):
+        list(iter_frames(video, [3, 2]))
+    with pytest.raises(InputError, match="frame 20 asked for, but the video has 14"):
+        list(iter_frames(video, [1, 20]))
+    with pytest.raises(InputError, match="frame -1 out of range"):
+        list(frames.iter_images(path, [-1, 2]))
 
 
 def test_pair_clip_uses_video_audio_without_wav(tmp_path):

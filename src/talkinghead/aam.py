@@ -58,7 +58,7 @@ import math
 import os
 import pickle
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,6 +84,8 @@ DEFAULTS: dict[str, Any] = {
     "fail_threshold": None,  # None: the model's threshold learned at build time
     "max_shape_std": 6.0,
     "detector_frames": 200,
+    "batch_size": 100,  # faces per incremental step of the AAM build
+    "working_components": 100,  # appearance components kept between the build's steps
 }
 
 
@@ -376,16 +378,26 @@ def _as_menpo_image(frame: np.ndarray, shape: np.ndarray | None = None, group: s
     return image
 
 
-def _check_frames_shapes(frames, shapes) -> tuple[np.ndarray, np.ndarray]:
-    from talkinghead.landmarks import validate_shape
-
+def _check_shapes(shapes) -> np.ndarray:
     shapes = np.asarray(shapes, dtype=float)
     if shapes.ndim != 3 or shapes.shape[1:] != (N_POINTS, 2):
         raise InputError(f"shapes must be (n, {N_POINTS}, 2), got {shapes.shape}")
-    if len(frames) != len(shapes):
-        raise InputError(f"{len(frames)} frames but {len(shapes)} shapes")
+    return shapes
+
+
+def _check_frames_shapes(
+    frames: Iterable[np.ndarray], shapes: np.ndarray
+) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+    """Pair each frame with its shape as the frames stream in, checking both: yields
+    ``(i, frame (H, W, 3) uint8, shape (68, 2))``; one clear error at the first bad frame, and
+    if there are more or fewer frames than shapes."""
+    from talkinghead.landmarks import validate_shape
+
     size = None
+    i = -1
     for i, frame in enumerate(frames):
+        if i >= len(shapes):
+            raise InputError(f"more frames than the {len(shapes)} shapes")
         frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise InputError(
@@ -396,11 +408,126 @@ def _check_frames_shapes(frames, shapes) -> tuple[np.ndarray, np.ndarray]:
         elif frame.shape[:2] != size:
             raise InputError(f"frame {i}: size {frame.shape[:2]} differs from frame 0's {size}")
         validate_shape(shapes[i], size, where=f"training shape {i}")
-    return np.asarray(size), shapes
+        yield i, frame, shapes[i]
+    if i + 1 != len(shapes):
+        raise InputError(f"{i + 1} frames but {len(shapes)} shapes")
+
+
+def _face_crop_box(shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` (x, y) pixel corners of the crop around a face (30 % margin)."""
+    low = np.maximum(np.floor(shape.min(axis=0) - 0.3 * np.ptp(shape, axis=0)), 0).astype(int)
+    high = np.ceil(shape.max(axis=0) + 0.3 * np.ptp(shape, axis=0)).astype(int)
+    return low, high
+
+
+class _TextureMoments:
+    """Running mean and sum of squared deviations of vectors (Chan et al.'s pairwise update),
+    so the total variance of all samples is known without keeping them."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.mean: np.ndarray | None = None
+        self.m2 = 0.0
+
+    def add(self, block: np.ndarray) -> None:
+        block = np.asarray(block, dtype=np.float64)
+        n_b = len(block)
+        if n_b == 0:
+            return
+        mean_b = block.mean(axis=0)
+        m2_b = float(np.sum((block - mean_b) ** 2))
+        if self.mean is None:
+            self.n, self.mean, self.m2 = n_b, mean_b, m2_b
+            return
+        n = self.n + n_b
+        delta = mean_b - self.mean
+        self.m2 += m2_b + float(delta @ delta) * self.n * n_b / n
+        self.mean = self.mean + delta * (n_b / n)
+        self.n = n
+
+    def total_variance(self) -> float:
+        """Sum over dimensions of the sample variance (``n - 1`` normalisation, as menpo's)."""
+        return self.m2 / max(self.n - 1, 1)
+
+
+def _streaming_aam_class():
+    """menpofit's :class:`HolisticAAM` with its incremental build made exact where it is not:
+    every scale's shapes are recorded and the shape models rebuilt on all of them at the end
+    (menpofit's increment aligns each batch on its own), and the total variance of the warped
+    textures is accumulated (the incremental PCA's ``original_variance`` sums eigenvalues
+    trimmed at different sample counts)."""
+    from menpofit.aam import HolisticAAM
+
+    class StreamingHolisticAAM(HolisticAAM):
+        def __init__(self, *args, **kwargs):
+            self._shapes_seen: dict[int, list] = {}
+            self._moments: dict[int, _TextureMoments] = {}
+            super().__init__(*args, **kwargs)
+
+        def _build_shape_model(self, shapes, scale_index):
+            self._shapes_seen.setdefault(scale_index, []).extend(shapes)
+            return super()._build_shape_model(shapes, scale_index)
+
+        def _increment_shape_model(self, shapes, scale_index, forgetting_factor=None):
+            self._shapes_seen[scale_index].extend(shapes)
+
+        def _warp_images(self, images, shapes, reference_shape, scale_index, prefix, verbose):
+            warped = super()._warp_images(
+                images, shapes, reference_shape, scale_index, prefix, verbose
+            )
+            moments = self._moments.setdefault(scale_index, _TextureMoments())
+            moments.add(np.array([w.as_vector() for w in warped]))
+            return warped
+
+        def finish(self):
+            """Rebuild the shape models on all shapes; return a plain :class:`HolisticAAM`
+            and the total texture variance of every scale."""
+            for j, shapes in sorted(self._shapes_seen.items()):
+                self.shape_models[j] = super()._build_shape_model(shapes, j)
+            totals = [self._moments[j].total_variance() for j in range(self.n_scales)]
+            plain = HolisticAAM.__new__(HolisticAAM)
+            plain.__dict__.update(
+                {k: v for k, v in vars(self).items() if k not in ("_shapes_seen", "_moments")}
+            )
+            return plain, totals
+
+    return StreamingHolisticAAM
+
+
+class _BackgroundMean:
+    """Per-pixel mean of frames outside their faces, accumulated one frame at a time."""
+
+    def __init__(self) -> None:
+        self.total: np.ndarray | None = None
+        self.count: np.ndarray | None = None
+
+    def add(self, frame: np.ndarray, shape: np.ndarray) -> None:
+        size = frame.shape[:2]
+        if self.total is None:
+            self.total = np.zeros(size + (3,), np.float64)
+            self.count = np.zeros(size, np.float64)
+        outside = ~_face_hull_mask(shape, size)
+        self.total[outside] += frame[outside]
+        self.count += outside
+
+    def mean(self) -> np.ndarray:
+        """``(H, W, 3)`` uint8, pixels never outside a face filled by inpainting."""
+        count = self.count
+        mean = np.where(count[..., None] > 0, self.total / np.maximum(count, 1)[..., None], 0.0)
+        mean = np.clip(np.round(mean), 0, 255).astype(np.uint8)
+        holes = (count == 0).astype(np.uint8)
+        if holes.any() and not holes.all():
+            mean = cv2.inpaint(mean, holes, 5, cv2.INPAINT_TELEA)
+        return mean
+
+
+def _spread_picks(n: int, k: int) -> np.ndarray:
+    """Up to ``k`` distinct indices spread evenly over ``range(n)``."""
+    return np.unique(np.linspace(0, n - 1, min(n, max(int(k), 1))).round().astype(int))
 
 
 def build_aam(
-    frames: Sequence[np.ndarray] | np.ndarray,
+    frames: Iterable[np.ndarray],
     shapes: np.ndarray,
     *,
     n_shape: int = DEFAULTS["n_shape"],
@@ -409,25 +536,38 @@ def build_aam(
     diagonal: float | None = DEFAULTS["diagonal"],
     detector_frames: int = DEFAULTS["detector_frames"],
     detector: Callable[[np.ndarray], np.ndarray | None] = detection.detect_face,
+    batch_size: int | None = DEFAULTS["batch_size"],
+    working_components: int | None = DEFAULTS["working_components"],
     verbose: bool = False,
 ) -> FaceModel:
     """Build the AAM on annotated RGB ``uint8`` frames and their ``(F, 68, 2)`` shapes.
 
     menpofit's :class:`HolisticAAM` (colour, no features, piecewise-affine warp) is
-    built at ``scales`` with all principal components, the fraction of variance
-    kept by the first ``n_shape`` / ``n_appearance`` is recorded, then the models
-    are trimmed to them. ``diagonal`` (pixels) sets the size of the reference frame
-    (``None``: the mean face size of the frames). Also learned from the training
-    frames: the mean pose, the mean background, the map from detector boxes to an
-    initial shape (``detector`` run on up to ``detector_frames`` frames) and the
-    fit-error threshold for lost tracks.
+    built at ``scales``, the fraction of variance kept by the first ``n_shape`` /
+    ``n_appearance`` components is recorded, then the models are trimmed to them.
+    ``diagonal`` (pixels) sets the size of the reference frame (``None``: the mean face size
+    of the frames). Also learned from the training frames: the mean pose, the mean
+    background, the map from detector boxes to an initial shape (``detector`` run on up to
+    ``detector_frames`` frames) and the fit-error threshold for lost tracks.
+
+    ``frames`` is any iterable of the ``F`` frames in the order of ``shapes`` (a generator
+    that decodes them is fine): it is read once, and only ``batch_size`` cropped faces and a
+    few hundred frames for the detector and the threshold are held at a time, so memory stays
+    flat in ``F``. The appearance PCA is then built incrementally (menpofit's incremental PCA,
+    the ``working_components`` leading components kept between batches; ``None``: all, which
+    equals a batch PCA); the shape PCA is always built on all shapes, and the variance kept
+    is measured against the total variance of all warped faces. ``batch_size=None``: one
+    batch, every face in memory (menpofit's plain batch build).
     """
     from menpo.feature import no_op
-    from menpofit.aam import HolisticAAM
+    from menpo.shape import PointCloud
+    from menpofit.builder import compute_reference_shape
     from menpofit.modelinstance import OrthoPDM
 
-    size, shapes = _check_frames_shapes(frames, shapes)
+    shapes = _check_shapes(shapes)
     n = len(shapes)
+    if hasattr(frames, "__len__") and len(frames) != n:
+        raise InputError(f"{len(frames)} frames but {n} shapes")
     if n < max(n_shape, n_appearance) + 2:
         raise InputError(
             f"{n} training frames cannot give {n_shape} shape and {n_appearance} appearance "
@@ -436,27 +576,59 @@ def build_aam(
     scales = tuple(float(s) for s in scales)
     if list(scales) != sorted(scales) or scales[-1] != 1.0:
         raise InputError(f"scales must be ascending and end with 1.0, got {scales}")
+    if batch_size is not None and batch_size < 2:
+        raise InputError(f"batch_size must be at least 2 (or None), got {batch_size}")
+    if working_components is not None and working_components < max(n_shape, n_appearance):
+        raise InputError(
+            f"working_components ({working_components}) must be at least n_appearance "
+            f"({n_appearance})"
+        )
 
-    # crop every frame around its face so the model's images stay small
-    images = []
-    for frame, shape in zip(frames, shapes, strict=True):
-        low = np.maximum(np.floor(shape.min(axis=0) - 0.3 * np.ptp(shape, axis=0)), 0).astype(int)
-        high = np.ceil(shape.max(axis=0) + 0.3 * np.ptp(shape, axis=0)).astype(int)
-        crop = np.asarray(frame)[low[1] : high[1] + 1, low[0] : high[0] + 1]
-        images.append(_as_menpo_image(crop, shape - low))
+    # what the later steps need of the frames, taken as they stream past
+    detector_picks = _spread_picks(n, detector_frames)
+    error_picks = _spread_picks(n, 200)
+    keep = set(detector_picks.tolist()) | set(error_picks.tolist())
+    kept: dict[int, np.ndarray] = {}
+    background = _BackgroundMean()
+    size: list[tuple[int, int]] = []
+    boxes = [_face_crop_box(shape) for shape in shapes]
+    # the reference shape over all frames (menpofit takes the first batch's mean otherwise)
+    reference = compute_reference_shape(
+        [
+            PointCloud((shape - low)[:, ::-1].copy())
+            for shape, (low, _) in zip(shapes, boxes, strict=True)
+        ],
+        diagonal,
+    )
+
+    def faces():
+        """The training faces, cropped so the model's images stay small, one at a time."""
+        for i, frame, shape in _check_frames_shapes(frames, shapes):
+            if not size:
+                size.append(frame.shape[:2])
+            background.add(frame, shape)
+            if i in keep:
+                kept[i] = frame.copy()
+            low, high = boxes[i]
+            crop = frame[low[1] : high[1] + 1, low[0] : high[0] + 1]
+            yield _as_menpo_image(crop, shape - low)
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        aam = HolisticAAM(
-            images,
+        streaming = _streaming_aam_class()(
+            faces(),
             group="PTS",
             holistic_features=no_op,
+            reference_shape=reference,
             diagonal=diagonal,
             scales=scales,
             max_shape_components=None,
-            max_appearance_components=None,
+            max_appearance_components=working_components,
+            batch_size=batch_size,
             verbose=verbose,
         )
-    del images
+        aam, texture_variance = streaming.finish()
+    del streaming
     shape_pca = aam.shape_models[-1].model
     app_pca = aam.appearance_models[-1]
     if shape_pca.n_components < n_shape or app_pca.n_components < n_appearance:
@@ -467,7 +639,7 @@ def build_aam(
         )
     variance = {
         "shape": float(shape_pca.eigenvalues[:n_shape].sum() / shape_pca.original_variance()),
-        "appearance": float(app_pca.eigenvalues[:n_appearance].sum() / app_pca.original_variance()),
+        "appearance": float(app_pca.eigenvalues[:n_appearance].sum() / texture_variance[-1]),
     }
     for j, sm in enumerate(aam.shape_models):
         sm.model.trim_components(n_shape)
@@ -476,35 +648,57 @@ def build_aam(
         am.trim_components(n_appearance)
     aam.max_shape_components = [n_shape] * len(scales)
     aam.max_appearance_components = [n_appearance] * len(scales)
+    height, width = size[0]
+    return _finish_model(
+        aam,
+        shapes,
+        (height, width),
+        variance,
+        background.mean(),
+        kept,
+        detector_picks,
+        error_picks,
+        detector,
+        info={
+            "n_frames": n,
+            "frame_size": [int(height), int(width)],
+            "scales": list(scales),
+            "diagonal": diagonal,
+            "n_shape": n_shape,
+            "n_appearance": n_appearance,
+            "batch_size": batch_size,
+            "working_components": working_components,
+        },
+    )
 
+
+def _finish_model(
+    aam, shapes, size, variance, background, kept, detector_picks, error_picks, detector, info
+) -> FaceModel:
+    """The :class:`FaceModel` around a built (trimmed) menpofit AAM: the mean pose, the
+    detector-box relation and the lost-track threshold learned from the training frames
+    (``kept``: index -> frame, for the picked indices)."""
     model = FaceModel(
         aam=aam,
         frame_size=(int(size[0]), int(size[1])),
         mean_pose=np.zeros(4),
-        background=np.zeros((int(size[0]), int(size[1]), 3), np.uint8),
+        background=background,
         box_to_shape=np.array([0.0, 0.0, 1.0]),
         fail_threshold=0.5,
         variance=variance,
     )
     poses = pose_of_landmarks(model, shapes)
     model.mean_pose = poses.mean(axis=0)
-    model.background = _mean_background(frames, shapes)
     model.box_to_shape, det_info = _learn_box_to_shape(
-        model, frames, shapes, detector_frames, detector
+        model, kept, shapes, detector_picks, detector
     )
     model.info = {
-        "n_frames": n,
-        "frame_size": list(model.frame_size),
-        "scales": list(scales),
-        "diagonal": diagonal,
-        "n_shape": n_shape,
-        "n_appearance": n_appearance,
+        **info,
         "pose_scale_std": float(np.std(np.hypot(poses[:, 0], poses[:, 1]))),
         **det_info,
     }
     # fit error of the model at the true shapes sets the lost-track threshold
-    pick = np.linspace(0, n - 1, min(n, 200)).round().astype(int)
-    errs = np.array([_error_at_shape(model, frames[i], shapes[i]) for i in pick])
+    errs = np.array([_error_at_shape(model, kept[i], shapes[i]) for i in error_picks])
     model.info["training_fit_error_median"] = float(np.median(errs))
     model.info["training_fit_error_p99"] = float(np.percentile(errs, 99))
     model.fail_threshold = float(min(0.9, max(0.5, 3.0 * np.percentile(errs, 99))))
@@ -527,34 +721,25 @@ def _face_hull_mask(shape: np.ndarray, size: tuple[int, int], grow: float = 0.08
     return mask.astype(bool)
 
 
-def _mean_background(frames, shapes) -> np.ndarray:
-    """Per-pixel mean of the frames outside the face, holes filled by inpainting."""
-    size = np.asarray(frames[0]).shape[:2]
-    total = np.zeros(size + (3,), np.float64)
-    count = np.zeros(size, np.float64)
+def _mean_background(frames: Iterable[np.ndarray], shapes) -> np.ndarray:
+    """Per-pixel mean of the frames outside the face, holes filled by inpainting
+    (:class:`_BackgroundMean` over an iterable of frames)."""
+    acc = _BackgroundMean()
     for frame, shape in zip(frames, shapes, strict=True):
-        outside = ~_face_hull_mask(shape, size)
-        total[outside] += np.asarray(frame)[outside]
-        count += outside
-    mean = np.where(count[..., None] > 0, total / np.maximum(count, 1)[..., None], 0.0)
-    mean = np.clip(np.round(mean), 0, 255).astype(np.uint8)
-    holes = (count == 0).astype(np.uint8)
-    if holes.any() and not holes.all():
-        mean = cv2.inpaint(mean, holes, 5, cv2.INPAINT_TELEA)
-    return mean
+        acc.add(np.asarray(frame), shape)
+    return acc.mean()
 
 
-def _learn_box_to_shape(model, frames, shapes, n_frames, detector):
+def _learn_box_to_shape(model, frames, shapes, picks, detector):
     """Mean face-box -> shape relation ``(dx, dy, size)`` in units of the box width.
 
     ``dx, dy``: offset of the shape's centroid from the box centre; ``size``: RMS
-    radius of the shape about its centroid. Learned from detections on training
-    frames that overlap their annotated face.
+    radius of the shape about its centroid. Learned from detections on the training
+    frames ``picks`` (``frames[i]`` for each, a mapping or a sequence) that overlap their
+    annotated face.
     """
-    n = len(shapes)
-    pick = np.linspace(0, n - 1, min(n, max(int(n_frames), 1))).round().astype(int)
     rel = []
-    for i in np.unique(pick):
+    for i in picks:
         box = detector(np.asarray(frames[i]))
         if box is None:
             continue
@@ -562,7 +747,7 @@ def _learn_box_to_shape(model, frames, shapes, n_frames, detector):
         if detection.box_overlap(box, truth) < 0.3:
             continue
         rel.append(_shape_relative_to_box(shapes[i], box))
-    info = {"detector_tried": int(len(np.unique(pick))), "detector_found": len(rel)}
+    info = {"detector_tried": int(len(picks)), "detector_found": len(rel)}
     if rel:
         rel = np.array(rel)
         info["detector_init_spread"] = rel.std(axis=0).round(4).tolist()
@@ -916,7 +1101,7 @@ def _judge(fit: FitResult, size: tuple[int, int], threshold: float, max_std: flo
 
 def encode_clip(
     model: FaceModel,
-    frames: np.ndarray | Sequence[np.ndarray],
+    frames: Iterable[np.ndarray],
     *,
     detector: Callable[[np.ndarray], np.ndarray | None] = detection.detect_face,
     max_iters: int | Sequence[int] | None = DEFAULTS["max_iters"],
@@ -924,6 +1109,9 @@ def encode_clip(
     max_shape_std: float = DEFAULTS["max_shape_std"],
 ) -> dict[str, Any]:
     """Encode every frame of a clip ``(F, H, W, 3)`` uint8 into facial codes.
+
+    ``frames`` may be any iterable of ``(H, W, 3)`` frames, e.g. a clip streamed from its video
+    (:func:`talkinghead.frames.iter_images`); it is read once, in order.
 
     The first frame starts from ``detector``'s face box (mapped to a shape by the
     relation learned at build time), every later frame from the last accepted fit.
@@ -942,16 +1130,12 @@ def encode_clip(
     previous frame was rejected, ``""`` when it was not).
     """
     threshold = model.fail_threshold if fail_threshold is None else float(fail_threshold)
-    n = len(frames)
-    codes = np.zeros((n, model.n_code), np.float32)
-    landmarks = np.zeros((n, N_POINTS, 2), np.float32)
-    poses = np.zeros((n, 4), np.float32)
-    errors = np.zeros(n, np.float32)
+    fits: list[FitResult] = []
     status: list[str] = []
     rejected: list[str] = []
     last_good: FitResult | None = None
-    for t in range(n):
-        frame = np.asarray(frames[t])
+    for t, frame in enumerate(frames):
+        frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3:
             raise InputError(f"frame {t}: expected an RGB (H, W, 3) array, got {frame.shape}")
         size = frame.shape[:2]
@@ -982,17 +1166,14 @@ def encode_clip(
         fit, state = chosen
         if not state.startswith("failed"):
             last_good = fit
-        codes[t] = fit.code
-        landmarks[t] = fit.shape
-        poses[t] = fit.pose
-        errors[t] = fit.error
+        fits.append(fit)
         status.append(state)
         rejected.append(track_reason)
     return {
-        "codes": codes,
-        "landmarks": landmarks,
-        "poses": poses,
-        "errors": errors,
+        "codes": np.array([f.code for f in fits], np.float32).reshape(-1, model.n_code),
+        "landmarks": np.array([f.shape for f in fits], np.float32).reshape(-1, N_POINTS, 2),
+        "poses": np.array([f.pose for f in fits], np.float32).reshape(-1, 4),
+        "errors": np.array([f.error for f in fits], np.float32),
         "status": status,
         "rejected": rejected,
     }
@@ -1008,26 +1189,32 @@ def shape_code_from_landmarks(model: FaceModel, shapes: np.ndarray) -> np.ndarra
 
 
 def codes_from_landmarks(
-    model: FaceModel, shapes: np.ndarray, frames: np.ndarray | Sequence[np.ndarray]
+    model: FaceModel, shapes: np.ndarray, frames: Iterable[np.ndarray]
 ) -> np.ndarray:
     """Codes ``(F, 16)`` from known (e.g. true) landmarks, with no fitting.
 
     The shape part is :func:`shape_code_from_landmarks`; the appearance part projects
     the frame warped with the given shape onto the appearance model. This is the
-    ceiling an encoder can reach.
+    ceiling an encoder can reach. ``frames``: any iterable of the ``F`` frames (read once).
     """
     shapes = np.asarray(shapes, dtype=float).reshape(-1, N_POINTS, 2)
-    if len(frames) != len(shapes):
+    if hasattr(frames, "__len__") and len(frames) != len(shapes):
         raise InputError(f"{len(frames)} frames but {len(shapes)} shapes")
     shape_codes = shape_code_from_landmarks(model, shapes)
     final = model.levels()[-1]
     out = np.zeros((len(shapes), model.n_code), np.float32)
-    for i, (frame, shape) in enumerate(zip(frames, shapes, strict=True)):
+    n_seen = 0
+    for i, frame in enumerate(frames):
+        if i >= len(shapes):
+            raise InputError(f"more frames than the {len(shapes)} shapes")
         image = _pyramid(frame, [final])[final.octave]
-        values = _sample(image, final, shape * 0.5**final.octave)
+        values = _sample(image, final, shapes[i] * 0.5**final.octave)
         app = np.tensordot(final.components, values - final.mean, axes=([1, 2], [0, 1]))
         out[i, : model.n_shape] = shape_codes[i]
         out[i, model.n_shape :] = app / np.sqrt(final.eigenvalues)
+        n_seen = i + 1
+    if n_seen != len(shapes):
+        raise InputError(f"{n_seen} frames but {len(shapes)} shapes")
     return out
 
 

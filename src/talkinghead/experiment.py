@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,12 +115,18 @@ def predict_clips(model, parts: Sequence[SplitData], x_stats: NormStats, y_stats
 
 def annotated_training_frames(
     annotations: str | os.PathLike, frame_paths: Sequence[str], max_frames: int, seed: int
-) -> tuple[list[np.ndarray], np.ndarray]:
-    """The annotated frames of the training clips (``frame_paths``) with their shapes.
+) -> tuple[Iterator[np.ndarray], np.ndarray]:
+    """The annotated frames of the training clips (``frame_paths``: their paired ``.npz``) with
+    their shapes.
 
     At most ``max_frames`` (a seeded random choice) are returned; annotations of other clips
-    (validation, test) are never used. Returns RGB frames and ``(n, 68, 2)`` shapes.
+    (validation, test) are never used. Returns ``(frames, shapes)``: the RGB frames as an
+    iterator that decodes them from the clips' videos one at a time (clip by clip, in clip
+    and frame order; :func:`talkinghead.frames.iter_images`), and their ``(n, 68, 2)``
+    shapes in the same order.
     """
+    from talkinghead.frames import iter_images, load_paired
+
     with np.load(annotations) as data:
         clips, frames, shapes = data["clips"], data["frames"], data["shapes"]
     paths = {clip_of(p): p for p in frame_paths}
@@ -129,14 +135,20 @@ def annotated_training_frames(
         raise InputError(f"{annotations}: no annotated frame belongs to a training clip")
     if len(keep) > max_frames:
         keep = np.sort(np.random.default_rng(seed).choice(keep, size=max_frames, replace=False))
-    images = []
-    for clip in sorted(set(clips[keep])):
-        rows = keep[clips[keep] == clip]
-        with np.load(paths[clip]) as data:
-            video = data["images"]
-            images += [(int(i), video[frames[i]]) for i in rows]
-    images.sort(key=lambda item: item[0])
-    return [im for _, im in images], shapes[[i for i, _ in images]]
+    order = sorted(keep.tolist(), key=lambda i: (str(clips[i]), int(frames[i])))
+    by_clip: dict[str, list[int]] = {}
+    for i in order:
+        by_clip.setdefault(str(clips[i]), []).append(int(frames[i]))
+    for clip, numbers in by_clip.items():
+        if len(set(numbers)) != len(numbers):
+            raise InputError(f"{annotations}: clip {clip} has a frame annotated twice")
+    paired = {clip: load_paired(paths[clip]) for clip in by_clip}
+
+    def stream() -> Iterator[np.ndarray]:
+        for clip, numbers in by_clip.items():
+            yield from iter_images(paired[clip], numbers)
+
+    return stream(), shapes[order]
 
 
 def failure_table(status_by_clip: dict[str, Sequence[str]]):

@@ -6,32 +6,40 @@ seconds (paper: 33.3 ms) centred on ``t_i``; at 60 fps consecutive windows are
 16.7 ms apart, the paper's stride. Audio and video of a clip differ in length by
 a few frames: both are trimmed to the shorter and the trim is recorded.
 
-A clip's frames are stored as one compressed ``.npz`` (no loose images):
+The images and the speech stay in the clip's own files: a paired clip is stored as a small
+``.npz`` of what the clip does not hold (no decoded frames, no audio samples), and its frames
+are decoded from the video when they are read (:func:`iter_images`, :func:`load_images`):
 
 =================  ==========================  ======================================
 key                shape, dtype                meaning
 =================  ==========================  ======================================
-``images``         (F, H, W, 3) uint8          RGB video frames
-``audio``          (N,) float32                mono speech, trimmed to F / fps seconds
-``audio_frames``   (F, W) float32              the paired audio frames
+``video``          str                         the clip's video file
+``audio_source``   str                         its separate wav ("": the video's track)
 ``frame_times``    (F,) float64                t_i in seconds
+``window_starts``  (F,) int64                  first sample of each paired audio frame
+``window``         scalar                      audio frame length in samples
+``n_samples``      scalar                      audio samples kept (F / fps seconds)
+``frame_size``     (2,) int                    (H, W) of the video frames
 ``sr``, ``fps``    scalars                     sample rate (Hz), frame rate (frames/s)
 ``n_video``        scalar                      video frames before trimming
 ``n_audio``        scalar                      audio frames before trimming
 =================  ==========================  ======================================
+
+Paths are stored as given (the workflow's are relative to its working directory).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from talkinghead.audio import load_audio
 from talkinghead.errors import InputError
-from talkinghead.video import read_video
+from talkinghead.video import iter_frames, probe_video
 
 PAPER_WINDOW_S = 1.0 / 30.0  # 33.3 ms
 
@@ -46,6 +54,29 @@ def n_audio_frames(n_samples: int, sr: int, fps: float) -> int:
     return int(np.floor(n_samples / sr * fps + 1e-6))
 
 
+def _window_length(window_s: float, sr: int) -> int:
+    width = int(round(window_s * sr))
+    if width < 1:
+        raise InputError(f"audio window of {window_s} s is shorter than one sample at {sr} Hz")
+    return width
+
+
+def window_starts(times: np.ndarray, sr: int, window_s: float = PAPER_WINDOW_S) -> np.ndarray:
+    """First sample ``(F,)`` int64 of the ``window_s`` windows centred on ``times`` (seconds);
+    negative at the start of the clip (the window runs into the zero padding)."""
+    width = _window_length(window_s, sr)
+    return np.round(np.asarray(times) * sr).astype(np.int64) - width // 2
+
+
+def windows_at(signal: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """The ``width``-sample windows of ``signal`` from ``starts``, zero-padded outside it:
+    ``(len(starts), width)`` float32."""
+    padded = np.concatenate([np.zeros(width, np.float32), signal.astype(np.float32)])
+    padded = np.concatenate([padded, np.zeros(width, np.float32)])
+    index = np.asarray(starts)[:, None] + width + np.arange(width)[None, :]
+    return padded[index]
+
+
 def audio_frames(
     signal: np.ndarray, sr: int, times: np.ndarray, window_s: float = PAPER_WINDOW_S
 ) -> np.ndarray:
@@ -53,44 +84,73 @@ def audio_frames(
 
     Returns ``(len(times), round(window_s * sr))`` float32.
     """
-    width = int(round(window_s * sr))
-    if width < 1:
-        raise InputError(f"audio window of {window_s} s is shorter than one sample at {sr} Hz")
-    starts = np.round(np.asarray(times) * sr).astype(int) - width // 2
-    padded = np.concatenate([np.zeros(width, np.float32), signal.astype(np.float32)])
-    padded = np.concatenate([padded, np.zeros(width, np.float32)])
-    index = starts[:, None] + width + np.arange(width)[None, :]
-    return padded[index]
+    width = _window_length(window_s, sr)
+    return windows_at(signal, window_starts(times, sr, window_s), width)
 
 
 @dataclass
 class PairedClip:
-    """A clip as paired frames; see the module docstring for the fields."""
+    """A clip as paired frames; see the module docstring for the fields.
 
-    images: np.ndarray
-    audio: np.ndarray
-    audio_frames: np.ndarray
+    The images and the audio are read from the clip's files on first use (``images``,
+    ``audio``, ``audio_frames``); :func:`iter_images` streams the images instead.
+    """
+
+    video: str
+    audio_source: str
     frame_times: np.ndarray
+    window_starts: np.ndarray
+    window: int
+    n_samples: int
+    frame_size: tuple[int, int]
     sr: int
     fps: float
     n_video: int
     n_audio: int
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_frames(self) -> int:
-        return len(self.images)
+        return len(self.frame_times)
+
+    @property
+    def images(self) -> np.ndarray:
+        """All ``(F, H, W, 3)`` uint8 RGB frames, decoded from the video (:func:`load_images`)."""
+        return load_images(self)
+
+    @property
+    def audio(self) -> np.ndarray:
+        """The speech ``(n_samples,)`` float32, read from the clip and trimmed to F / fps s."""
+        if "audio" not in self._cache:
+            signal, sr = load_audio(self.audio_source or self.video)
+            if sr != self.sr or len(signal) < self.n_samples:
+                raise InputError(
+                    f"{self.audio_source or self.video}: the audio changed since the clip was "
+                    f"paired ({len(signal)} samples at {sr} Hz; paired: {self.n_samples} at "
+                    f"{self.sr} Hz); pair the clip again"
+                )
+            self._cache["audio"] = signal[: self.n_samples]
+        return self._cache["audio"]
+
+    @property
+    def audio_frames(self) -> np.ndarray:
+        """The paired audio frames ``(F, window)`` float32."""
+        return windows_at(self.audio, self.window_starts, self.window)
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the clip as compressed ``.npz``, atomically."""
+        """Write the clip's ``.npz`` (no images, no audio), atomically."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".part.npz")
-        np.savez_compressed(
+        np.savez(
             tmp,
-            images=self.images,
-            audio=self.audio,
-            audio_frames=self.audio_frames,
+            video=np.array(self.video),
+            audio_source=np.array(self.audio_source),
             frame_times=self.frame_times,
+            window_starts=self.window_starts,
+            window=self.window,
+            n_samples=self.n_samples,
+            frame_size=np.array(self.frame_size),
             sr=self.sr,
             fps=self.fps,
             n_video=self.n_video,
@@ -107,40 +167,53 @@ def pair_clip(
     """Split a clip into paired audio and image frames.
 
     ``audio_path`` is the separate wav (SAVEE ``AudioData``); ``None`` takes the
-    video's own audio track. The frame rate is read from the video file.
+    video's own audio track. The frame rate and frame count are read from the video file
+    (its frames are not kept: they are decoded again when read).
     """
-    images, fps = read_video(video_path)
+    info = probe_video(video_path)
+    fps = info["fps"]
     signal, sr = load_audio(audio_path if audio_path is not None else video_path)
     n_aud = n_audio_frames(len(signal), sr, fps)
     if n_aud < 1:
         raise InputError(f"{audio_path or video_path}: audio shorter than one video frame")
-    n = min(len(images), n_aud)
+    if info["n_frames"] < 1:
+        raise InputError(f"{video_path}: the video holds no frames")
+    n = min(info["n_frames"], n_aud)
     times = frame_times(n, fps)
-    trimmed = signal[: int(round(n / fps * sr))]
-    return PairedClip(
-        images=images[:n],
-        audio=trimmed,
-        audio_frames=audio_frames(trimmed, sr, times, window_s),
+    width, height = info["size"]
+    clip = PairedClip(
+        video=str(video_path),
+        audio_source="" if audio_path is None else str(audio_path),
         frame_times=times,
+        window_starts=window_starts(times, sr, window_s),
+        window=_window_length(window_s, sr),
+        n_samples=int(round(n / fps * sr)),
+        frame_size=(int(height), int(width)),
         sr=int(sr),
         fps=float(fps),
-        n_video=len(images),
+        n_video=int(info["n_frames"]),
         n_audio=n_aud,
     )
+    clip._cache["audio"] = signal[: clip.n_samples]
+    return clip
 
 
 def load_paired(path: str | os.PathLike) -> PairedClip:
-    """Read a clip written by :meth:`PairedClip.save`."""
+    """Read a clip written by :meth:`PairedClip.save` (its images stay in the video until
+    read: :func:`iter_images`, :func:`load_images` or ``.images``)."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: frames file not found")
     try:
-        with np.load(path) as data:
+        with np.load(path, allow_pickle=False) as data:
             return PairedClip(
-                images=data["images"],
-                audio=data["audio"],
-                audio_frames=data["audio_frames"],
+                video=str(data["video"]),
+                audio_source=str(data["audio_source"]),
                 frame_times=data["frame_times"],
+                window_starts=data["window_starts"],
+                window=int(data["window"]),
+                n_samples=int(data["n_samples"]),
+                frame_size=tuple(int(v) for v in data["frame_size"]),
                 sr=int(data["sr"]),
                 fps=float(data["fps"]),
                 n_video=int(data["n_video"]),
@@ -150,13 +223,48 @@ def load_paired(path: str | os.PathLike) -> PairedClip:
         raise InputError(f"{path}: not a frames file ({exc})") from exc
 
 
-def load_frame(path: str | os.PathLike, index: int) -> np.ndarray:
-    """Frame ``index`` of a stored clip as ``(H, W, 3)`` uint8."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: frames file not found")
-    with np.load(path) as data:
-        images = data["images"]
-    if not 0 <= index < len(images):
-        raise InputError(f"{path}: frame {index} out of range (clip has {len(images)})")
-    return images[index]
+def _paired(clip: PairedClip | str | os.PathLike) -> PairedClip:
+    return clip if isinstance(clip, PairedClip) else load_paired(clip)
+
+
+def iter_images(
+    clip: PairedClip | str | os.PathLike, indices: Sequence[int] | None = None
+) -> Iterator[np.ndarray]:
+    """The clip's video frames, decoded from its video one at a time: ``(H, W, 3)`` uint8 RGB.
+
+    ``clip``: a :class:`PairedClip` or the path of its ``.npz``. ``indices``: ascending frame
+    numbers below ``n_frames`` (``None``: all ``n_frames``, the video's trailing unpaired
+    frames left out). This is the one reader of a clip's frames; nothing is kept in memory.
+    """
+    clip = _paired(clip)
+    n = clip.n_frames
+    if indices is None:
+        wanted = np.arange(n)
+    else:
+        wanted = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if wanted.size and (wanted.min() < 0 or wanted.max() >= n):
+            bad = wanted[(wanted < 0) | (wanted >= n)][0]
+            raise InputError(f"{clip.video}: frame {bad} out of range (clip has {n})")
+    for frame in iter_frames(clip.video, wanted):
+        if frame.shape[:2] != tuple(clip.frame_size):
+            raise InputError(
+                f"{clip.video}: frames are {frame.shape[1]}x{frame.shape[0]}, but the clip was "
+                f"paired at {clip.frame_size[1]}x{clip.frame_size[0]}; pair the clip again"
+            )
+        yield frame
+
+
+def load_images(
+    clip: PairedClip | str | os.PathLike, indices: Sequence[int] | None = None
+) -> np.ndarray:
+    """:func:`iter_images` stacked: ``(len(indices) or F, H, W, 3)`` uint8 RGB."""
+    clip = _paired(clip)
+    frames = list(iter_images(clip, indices))
+    if not frames:
+        return np.zeros((0, *clip.frame_size, 3), np.uint8)
+    return np.stack(frames)
+
+
+def load_frame(clip: PairedClip | str | os.PathLike, index: int) -> np.ndarray:
+    """Frame ``index`` of a paired clip as ``(H, W, 3)`` uint8."""
+    return load_images(clip, [int(index)])[0]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import imageio_ffmpeg
@@ -64,8 +64,12 @@ def yuv420_to_rgb(frame: np.ndarray) -> np.ndarray:
     return np.clip(np.round(rgb), 0, 255).astype(np.uint8)
 
 
-def probe_video(path: str | os.PathLike) -> dict:
-    """Frame rate (``fps``), ``size`` (width, height) and ``n_frames`` of a video file."""
+def probe_video(path: str | os.PathLike, count: bool = True) -> dict:
+    """Frame rate (``fps``), ``size`` (width, height) and ``n_frames`` of a video file.
+
+    ``count=False`` skips counting the frames (which decodes the whole stream); ``n_frames``
+    is then absent.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: video file not found")
@@ -73,30 +77,79 @@ def probe_video(path: str | os.PathLike) -> dict:
         reader = imageio_ffmpeg.read_frames(str(path))
         meta = next(reader)
         reader.close()
-        n_frames, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
+        info = {"fps": float(meta["fps"]), "size": tuple(meta["size"])}
+        if count:
+            info["n_frames"] = int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
     except (RuntimeError, OSError, StopIteration) as exc:
         raise InputError(f"{path}: cannot read video ({str(exc).splitlines()[0]})") from exc
-    return {"fps": float(meta["fps"]), "size": tuple(meta["size"]), "n_frames": int(n_frames)}
+    return info
 
 
-def read_video(path: str | os.PathLike) -> tuple[np.ndarray, float]:
-    """Decode all frames of a video.
+def iter_frames(
+    path: str | os.PathLike, indices: Sequence[int] | None = None
+) -> Iterator[np.ndarray]:
+    """Decode a video's frames one at a time, streaming: ``(height, width, 3)`` uint8 RGB.
 
-    Returns ``(frames, fps)``: ``(n, height, width, 3)`` uint8 RGB and frames per second.
+    ``indices``: ascending 0-based frame numbers to yield (``None``: every frame). ffmpeg
+    decodes the video from its start; frames not asked for are skipped, and decoding stops
+    after the last one asked for. A frame number past the end of the video is an error.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: video file not found")
+    wanted = None
+    if indices is not None:
+        wanted = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if wanted.size and (wanted[0] < 0 or np.any(np.diff(wanted) <= 0)):
+            raise InputError(f"{path}: frame indices must be ascending, distinct and >= 0")
+        if wanted.size == 0:
+            return
+    reader = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24")
     try:
-        reader = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24")
-        meta = next(reader)
-        width, height = meta["size"]
-        frames = [np.frombuffer(buf, np.uint8).reshape(height, width, 3) for buf in reader]
-    except (RuntimeError, OSError, StopIteration, ValueError) as exc:
-        raise InputError(f"{path}: cannot read video ({str(exc).splitlines()[0]})") from exc
+        try:
+            width, height = next(reader)["size"]
+        except (RuntimeError, OSError, StopIteration) as exc:
+            raise InputError(f"{path}: cannot read video ({str(exc).splitlines()[0]})") from exc
+        k = 0  # how many of ``wanted`` were yielded
+        n_read = 0
+        while True:
+            try:
+                buf = next(reader)
+            except StopIteration:
+                break
+            except (RuntimeError, OSError) as exc:
+                raise InputError(f"{path}: cannot read video ({str(exc).splitlines()[0]})") from exc
+            n_read += 1
+            if wanted is not None:
+                if n_read - 1 != wanted[k]:
+                    continue
+                k += 1
+            yield np.frombuffer(buf, np.uint8).reshape(height, width, 3).copy()
+            if wanted is not None and k == len(wanted):
+                return
+        if wanted is not None:
+            raise InputError(
+                f"{path}: frame {wanted[k]} asked for, but the video has {n_read} frames"
+            )
+    finally:
+        reader.close()
+
+
+def read_video(
+    path: str | os.PathLike, indices: Sequence[int] | None = None
+) -> tuple[np.ndarray, float]:
+    """Decode all frames of a video, or the ascending frame numbers ``indices``.
+
+    Returns ``(frames, fps)``: ``(n, height, width, 3)`` uint8 RGB and frames per second.
+    """
+    fps = probe_video(path, count=False)["fps"]
+    frames = list(iter_frames(path, indices))
     if not frames:
-        raise InputError(f"{path}: the video holds no frames")
-    return np.stack(frames), float(meta["fps"])
+        if indices is None:
+            raise InputError(f"{path}: the video holds no frames")
+        width, height = probe_video(path, count=False)["size"]
+        return np.zeros((0, height, width, 3), np.uint8), fps
+    return np.stack(frames), fps
 
 
 def write_video(

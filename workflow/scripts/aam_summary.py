@@ -6,6 +6,7 @@ import pandas as pd
 from talkinghead import aam
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
+from talkinghead.frames import iter_images, load_images
 from talkinghead.metrics import corr_time
 from talkinghead.runlog import rule_log
 
@@ -24,8 +25,7 @@ with rule_log(snakemake) as log:
         },
     ]
     example = ex.clip_of(snakemake.input.example[0])
-    with np.load(snakemake.input.example[0]) as data:
-        original = data["images"]
+    original = load_images(snakemake.input.example[0])
     decoded = aam.decode(model, fits[example]["codes"], placement=fits[example]["poses"])
     recon = float(np.sqrt(np.mean((decoded.astype(float) - original.astype(float)) ** 2)))
     rows.append({"metric": f"reconstruction RMSE, clip {example} (grey levels)", "value": recon})
@@ -45,8 +45,7 @@ with rule_log(snakemake) as log:
         true_codes = {}
         for path in snakemake.input.truth_frames:
             clip = ex.clip_of(path)
-            with np.load(path) as data:
-                true_codes[clip] = aam.codes_from_landmarks(model, truth[clip], data["images"])
+            true_codes[clip] = aam.codes_from_landmarks(model, truth[clip], iter_images(path))
         np.savez(snakemake.output.true_codes, **true_codes)
         clips = sorted(true_codes)
         corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])

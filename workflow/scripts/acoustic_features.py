@@ -3,11 +3,12 @@
 import numpy as np
 
 from talkinghead.acoustic import acoustic_features
+from talkinghead.frames import load_paired
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
-    with np.load(snakemake.input[0]) as clip:
-        audio, sr, times = clip["audio"], int(clip["sr"]), clip["frame_times"]
+    clip = load_paired(snakemake.input[0])  # the speech is read from the clip's own files
+    audio, sr, times = clip.audio, clip.sr, clip.frame_times
     features = acoustic_features(
         audio, sr, times, window_s=snakemake.params.window_s, **snakemake.params.acoustic
     )

@@ -1,4 +1,5 @@
-"""Build the AAM on (a seeded choice of at most max_training_frames) annotated training frames."""
+"""Build the AAM on (a seeded choice of at most max_training_frames) annotated training frames,
+decoded from the clips' videos as the build streams through them."""
 
 import pandas as pd
 
@@ -14,7 +15,7 @@ with rule_log(snakemake) as log:
         settings["max_training_frames"],
         settings["seed"],
     )
-    log.info("building the AAM on %d annotated training frames", len(frames))
+    log.info("building the AAM on %d annotated training frames", len(shapes))
     model = aam.build_aam(
         frames,
         shapes,

@@ -5,15 +5,17 @@ import os
 import numpy as np
 
 from talkinghead import aam
+from talkinghead.frames import iter_images
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     settings = snakemake.params.aam
     model = aam.load_model(snakemake.input.model)
-    with np.load(snakemake.input.frames) as clip:
-        images = clip["images"]
     result = aam.encode_clip(
-        model, images, max_iters=settings["max_iters"], fail_threshold=settings["fail_threshold"]
+        model,
+        iter_images(snakemake.input.frames),  # decoded from the clip's video as it is fitted
+        max_iters=settings["max_iters"],
+        fail_threshold=settings["fail_threshold"],
     )
     tmp = snakemake.output[0] + ".part.npz"
     np.savez(tmp, **{k: np.asarray(v) for k, v in result.items()})
@@ -22,7 +24,7 @@ with rule_log(snakemake) as log:
     log.info(
         "%s: %d frames, %d failed, %d re-initialised",
         snakemake.wildcards.clip,
-        len(images),
+        len(result["codes"]),
         len(failed),
         sum(s == "reinitialised" for s in result["status"]),
     )

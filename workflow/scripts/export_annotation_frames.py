@@ -6,7 +6,7 @@ import pandas as pd
 from PIL import Image
 
 from talkinghead import landmarks, savee
-from talkinghead.frames import load_paired
+from talkinghead.frames import iter_images
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
@@ -22,13 +22,12 @@ with rule_log(snakemake) as log:
     frames_by_clip = {Path(p).stem: p for p in snakemake.input.frames}
     rows = []
     for clip in sorted({c for c, _ in chosen}):
-        images = load_paired(frames_by_clip[clip]).images
-        for c, f in chosen:
-            if c == clip:
-                name = f"{clip}_{f:05d}.png"
-                Image.fromarray(images[f]).save(out / name)
-                rows.append(
-                    {"clip": c, "frame": f, "image": name, "annotation": f"{c}/{f:05d}.pts"}
-                )
+        numbers = [f for c, f in chosen if c == clip]  # sorted: chosen is by clip and frame
+        for f, image in zip(numbers, iter_images(frames_by_clip[clip], numbers), strict=True):
+            name = f"{clip}_{f:05d}.png"
+            Image.fromarray(image).save(out / name)
+            rows.append(
+                {"clip": clip, "frame": f, "image": name, "annotation": f"{clip}/{f:05d}.pts"}
+            )
     pd.DataFrame(rows).to_csv(snakemake.output.listing, sep="\t", index=False)
     log.info("exported %d frames of %d clips to %s", len(rows), len({c for c, _ in chosen}), out)

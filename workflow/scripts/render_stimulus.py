@@ -3,6 +3,7 @@
 import numpy as np
 
 from talkinghead import aam
+from talkinghead.frames import load_paired
 from talkinghead.runlog import rule_log
 from talkinghead.video import write_video
 
@@ -11,8 +12,8 @@ with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
     with np.load(snakemake.input.codes) as data:
         codes = data["codes"] if method == "original" else data[clip]
-    with np.load(snakemake.input.frames) as data:
-        audio, sr, fps = data["audio"], int(data["sr"]), float(data["fps"])
+    paired = load_paired(snakemake.input.frames)  # the speech is read from the clip
+    audio, sr, fps = paired.audio, paired.sr, paired.fps
     frames = aam.decode(model, codes)
     write_video(snakemake.output.voice, frames, fps, audio=(audio, sr))
     write_video(snakemake.output.silent, frames, fps)
