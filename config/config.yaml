@@ -51,7 +51,9 @@ aam:
   max_iters: [20, 12]
   fail_threshold: null
   true_code_clips: test
-  max_training_frames: 2000
+  max_training_frames: 5400
+  batch_size: 100
+  working_components: 100
   export_frames: 5400
   seed: 0
 

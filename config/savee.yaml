@@ -52,9 +52,11 @@ aam:
   max_iters: [20, 12]
   fail_threshold: null
   true_code_clips: test
-  # The paper built its AAM on 5,400 annotated frames. Building takes about 5.2 MB per frame
-  # (measured: 10.4 GB for 2,000 frames at 320x256), so 5,400 needs a machine with ~32 GB.
-  max_training_frames: 2000
+  # The paper built its AAM on 5,400 annotated frames; the build streams them in batches, so
+  # its memory does not grow with the number of frames.
+  max_training_frames: 5400
+  batch_size: 100
+  working_components: 100
   export_frames: 5400
   seed: 0
 

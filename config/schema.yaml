@@ -112,7 +112,17 @@ properties:
         enum: [test, all]
         default: test
         description: Default corpus only, clips whose codes are also computed from true landmarks.
-      max_training_frames: {type: integer, minimum: 2, default: 2000}
+      max_training_frames: {type: integer, minimum: 2, default: 5400}
+      batch_size:
+        type: integer
+        minimum: 2
+        default: 100
+        description: Faces per incremental step of the AAM build (memory grows with it).
+      working_components:
+        type: integer
+        minimum: 1
+        default: 100
+        description: Appearance components the incremental build keeps between its steps.
       export_frames: {type: integer, minimum: 0, default: 5400}
       seed: {type: integer, minimum: 0, default: 0}
   train:

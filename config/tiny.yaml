@@ -34,6 +34,8 @@ aam:
   fail_threshold: null
   true_code_clips: test
   max_training_frames: 60
+  batch_size: 20
+  working_components: 30
   export_frames: 10
   seed: 0
 train:

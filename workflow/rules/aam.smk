@@ -1,11 +1,13 @@
 # Paper 3.2: the active appearance model (menpofit HolisticAAM, 8 shape + 8 appearance
-# components) built on the annotated training frames; every frame encoded to a 16-dim code.
+# components) built on the annotated training frames, streamed from the clips' videos in
+# batches; every frame encoded to a 16-dim code, read from its video as it is fitted.
 
 
 rule build_aam:
     input:
         annotations=f"{RESULTS}/landmarks/annotations.npz",
         frames=frames_of(TRAIN_CLIPS),
+        videos=videos_of(TRAIN_CLIPS),
     output:
         model=f"{RESULTS}/aam/model.pkl",
         variance=report(
@@ -36,8 +38,8 @@ rule build_aam:
 
 rule encode_clip:
     input:
+        unpack(clip_frames),
         model=f"{RESULTS}/aam/model.pkl",
-        frames=f"{RESULTS}/frames/{{clip}}.npz",
     output:
         f"{RESULTS}/codes/{{clip}}.npz",
     log:
@@ -62,6 +64,7 @@ rule aam_summary:
         model=f"{RESULTS}/aam/model.pkl",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS),
         example=frames_of(TEST_CLIPS[:1]),
+        example_video=videos_of(TEST_CLIPS[:1]),
     output:
         failures=report(
             f"{RESULTS}/aam/failures.tsv",

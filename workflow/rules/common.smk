@@ -54,9 +54,13 @@ def clip_of_stem(stem):
     return savee.parse_clip_id(stem).clip_id
 
 
+_SAVEE_FOUND = {}
+
+
 def _savee_files(clip):
-    found = {c.clip_id: c for c in savee.discover_clips(ROOT, SPK)}
-    return found[clip]
+    if not _SAVEE_FOUND:
+        _SAVEE_FOUND.update({c.clip_id: c for c in savee.discover_clips(ROOT, SPK)})
+    return _SAVEE_FOUND[clip]
 
 
 def video_path(clip):
@@ -87,7 +91,22 @@ def corpus_media(wildcards=None):
 
 
 def frames_of(clips):
+    """The clips' paired-frame records (``frames.load_paired``): frame times, audio windows,
+    where the clip's video and audio are; images are decoded from the video when read."""
     return expand(f"{RESULTS}/frames/{{clip}}.npz", clip=clips)
+
+
+def videos_of(clips):
+    """The clips' videos, which the rules that read frames decode (``frames.iter_images``)."""
+    return [video_path(c) for c in clips]
+
+
+def clip_frames(wildcards):
+    """Inputs of a per-clip rule that reads the clip's frames (its record and its video)."""
+    return {
+        "frames": f"{RESULTS}/frames/{wildcards.clip}.npz",
+        "video": video_path(wildcards.clip),
+    }
 
 
 def all_targets():
@@ -121,6 +140,7 @@ def truth_inputs(wildcards):
     return {
         "truth": expand(f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz", clip=CLIPS),
         "truth_frames": frames_of(clips),
+        "truth_videos": videos_of(clips),
     }
 
 

@@ -1,5 +1,6 @@
 # Paper 2.1: the corpus (generated for the default speaker, or a SAVEE download), the clip
-# manifest with the 108/6/6 split, and each clip split into paired audio and image frames.
+# manifest with the 108/6/6 split, and each clip split into paired audio and image frames
+# (recorded as frame times and audio windows; the images stay in the clip's video).
 
 if SYNTHETIC:
     STAGE = f"{RESULTS}/generated"

@@ -34,6 +34,7 @@ rule export_annotation_frames:
     input:
         manifest=f"{RESULTS}/manifest.tsv",
         frames=frames_of(TRAIN_CLIPS),
+        videos=videos_of(TRAIN_CLIPS),
     output:
         images=directory(f"{RESULTS}/to_annotate/images"),
         listing=f"{RESULTS}/to_annotate/frames.tsv",

@@ -22,6 +22,8 @@ with rule_log(snakemake) as log:
         n_shape=settings["n_shape"],
         n_appearance=settings["n_appearance"],
         scales=settings["scales"],
+        batch_size=settings["batch_size"],
+        working_components=settings["working_components"],
     )
     aam.save_model(model, snakemake.output.model)
     rows = [
