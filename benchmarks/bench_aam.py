@@ -13,7 +13,10 @@ the mean landmark error divided by the inter-ocular distance (outer eye corners)
 
 Speeds are frames per CPU second of this process (``time.process_time``, one
 thread: the per-core rate, robust to other jobs on the machine); the wall-clock
-rate is printed beside it.
+rate is printed beside it. Encoding is timed twice: on frames in memory, and as the
+workflow runs it, streamed from the clip's MJPEG video (the CPU time of the ffmpeg
+decoder counted too). The model is built as the workflow builds it (incrementally, in
+batches) and compared with menpofit's batch build on the same frames.
 
 Run: ``.venv/bin/python benchmarks/bench_aam.py [--train 100 --clip 300 --stock 60]``
 """
@@ -27,26 +30,40 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import resource  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from talkinghead import aam  # noqa: E402
 from talkinghead.detection import detect_face  # noqa: E402
+from talkinghead.frames import iter_images, pair_clip  # noqa: E402
 from talkinghead.landmarks import interocular_distance  # noqa: E402
+from talkinghead.video import write_video  # noqa: E402
+
+
+def _cpu_seconds(children: bool) -> float:
+    if not children:
+        return time.process_time()
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + usage.ru_utime + usage.ru_stime
 
 
 class Timer:
-    """CPU and wall seconds of a block."""
+    """CPU and wall seconds of a block (``children=True``: finished subprocesses' CPU too)."""
+
+    def __init__(self, children: bool = False):
+        self.children = children
 
     def __enter__(self):
-        self.cpu, self.wall = time.process_time(), time.perf_counter()
+        self.cpu, self.wall = _cpu_seconds(self.children), time.perf_counter()
         return self
 
     def __exit__(self, *exc):
-        self.cpu = time.process_time() - self.cpu
+        self.cpu = _cpu_seconds(self.children) - self.cpu
         self.wall = time.perf_counter() - self.wall
 
     def rate(self, n: int) -> str:
@@ -89,14 +106,30 @@ def main() -> None:
     clip, clip_shapes = aam.synthetic_faces(args.clip, seed=args.seed + 2, smooth=True)
     print(f"data: {args.train} training frames, a {args.clip}-frame clip, 320x256 RGB")
 
-    start = time.perf_counter()
-    model = aam.build_aam(train_frames, train_shapes)
-    build_s = time.perf_counter() - start
+    # the workflow's build: streamed, in batches of a quarter of the frames, fewer components
+    # kept between batches than frames
+    batch, kept = max(2, args.train // 4), max(8, args.train // 2)
+    with Timer() as t_build:
+        model = aam.build_aam(
+            (f for f in train_frames), train_shapes, batch_size=batch, working_components=kept
+        )
     print(
-        f"build: {build_s:.1f} s; variance kept by {model.n_shape} shape / "
-        f"{model.n_appearance} appearance components: {100 * model.variance['shape']:.1f} % / "
-        f"{100 * model.variance['appearance']:.1f} % (paper: 98.0 % / 79.9 %)"
+        f"build (incremental: batches of {batch}, {kept} components kept): {t_build.wall:.1f} s; "
+        f"variance kept by {model.n_shape} shape / {model.n_appearance} appearance components: "
+        f"{100 * model.variance['shape']:.1f} % / {100 * model.variance['appearance']:.1f} % "
+        "(paper: 98.0 % / 79.9 %)"
     )
+    with Timer() as t_batch:
+        reference = aam.build_aam(train_frames, train_shapes, batch_size=None)
+    ours, theirs = model.aam.appearance_models[-1], reference.aam.appearance_models[-1]
+    cosines = np.abs(np.sum(ours.components * theirs.components, axis=1))
+    print(
+        f"       menpofit's batch build: {t_batch.wall:.1f} s, "
+        f"{100 * reference.variance['shape']:.1f} % / "
+        f"{100 * reference.variance['appearance']:.1f} %; |cos| of the 8 appearance "
+        "components, incremental vs batch: " + " ".join(f"{c:.4f}" for c in cosines)
+    )
+    del reference
     print(
         f"       reference frame {model.levels()[-1].ref_size} px, "
         f"{len(model.levels()[-1].pixels)} face pixels; detector found "
@@ -138,6 +171,18 @@ def main() -> None:
     print(
         f"encode_clip over {args.clip} frames: {t_encode.rate(args.clip)} (target >= 25), "
         f"error {summary(e_ours)}, status {states}"
+    )
+    with tempfile.TemporaryDirectory() as scratch:
+        silence = (np.zeros(int(args.clip / 60 * 16000), np.float32), 16000)
+        video = write_video(Path(scratch) / "clip.avi", clip, 60, audio=silence)
+        paired = pair_clip(video)
+        with Timer(children=True) as t_video:
+            streamed = aam.encode_clip(model, iter_images(paired))
+    n_video = len(streamed["codes"])
+    e_video = landmark_error(streamed["landmarks"], clip_shapes[:n_video])
+    print(
+        f"encode_clip streamed from the clip's MJPEG video ({n_video} frames, the ffmpeg "
+        f"decoder's CPU counted): {t_video.rate(n_video)}, error {summary(e_video)}"
     )
     box = detect_face(clip[0])
     shape = aam.shape_from_box(model, box)

@@ -91,16 +91,25 @@ def test_split_data_pairs_by_clip_and_skips_excluded(tmp_path):
 
 
 def test_annotated_training_frames_use_training_clips_only(tmp_path):
-    images = np.arange(4 * 2 * 2 * 3, dtype=np.uint8).reshape(4, 2, 2, 3)
+    from talkinghead.frames import load_images, pair_clip
+
+    from .conftest import write_tiny_clip
+
+    paths = []
     for clip in ("a1", "a2"):
-        np.savez(tmp_path / f"{clip}.npz", images=images)
+        write_tiny_clip(tmp_path / "savee", "DC", clip, n_frames=6)
+        paired = pair_clip(tmp_path / "savee" / "AudioVisualClip" / "DC" / f"{clip}.avi")
+        paired.save(tmp_path / f"{clip}.npz")
+        paths.append(str(tmp_path / f"{clip}.npz"))
     shapes = np.arange(5 * 68 * 2, dtype=np.float32).reshape(5, 68, 2)
-    np.savez(tmp_path / "ann.npz", clips=np.array(["a1", "a2", "a1", "t1", "a2"]),
-             frames=np.array([0, 3, 2, 1, 1]), shapes=shapes)  # fmt: skip
-    paths = [str(tmp_path / "a1.npz"), str(tmp_path / "a2.npz")]
+    np.savez(tmp_path / "ann.npz", clips=np.array(["a2", "a1", "a1", "t1", "a2"]),
+             frames=np.array([3, 2, 0, 1, 1]), shapes=shapes)  # fmt: skip
     frames, got = ex.annotated_training_frames(tmp_path / "ann.npz", paths, 10, seed=0)
+    frames = list(frames)  # decoded from the clips' videos, clip by clip, in frame order
     assert len(frames) == 4  # the t1 annotation is not a training clip's
-    np.testing.assert_array_equal(got, shapes[[0, 1, 2, 4]])
-    np.testing.assert_array_equal(frames[1], images[3])
-    few, _ = ex.annotated_training_frames(tmp_path / "ann.npz", paths, 2, seed=0)
-    assert len(few) == 2
+    np.testing.assert_array_equal(got, shapes[[2, 1, 4, 0]])
+    a1, a2 = load_images(paths[0]), load_images(paths[1])
+    for frame, truth in zip(frames, [a1[0], a1[2], a2[1], a2[3]], strict=True):
+        np.testing.assert_array_equal(frame, truth)
+    few, shapes_few = ex.annotated_training_frames(tmp_path / "ann.npz", paths, 2, seed=0)
+    assert len(list(few)) == len(shapes_few) == 2

@@ -25,7 +25,9 @@ key                shape, dtype                meaning
 ``n_audio``        scalar                      audio frames before trimming
 =================  ==========================  ======================================
 
-Paths are stored as given (the workflow's are relative to its working directory).
+The two paths are stored relative to the ``.npz``'s folder (lexically, as
+:func:`os.path.relpath` gives them), so the record can be read from any working directory and
+moves with the tree it sits in.
 """
 
 from __future__ import annotations
@@ -88,6 +90,18 @@ def audio_frames(
     return windows_at(signal, window_starts(times, sr, window_s), width)
 
 
+def _relative_to(target: str, folder: Path) -> str:
+    if not target:
+        return ""
+    return os.path.relpath(os.path.abspath(target), os.path.abspath(folder))
+
+
+def _resolved_from(stored: str, folder: Path) -> str:
+    if not stored or os.path.isabs(stored):
+        return stored
+    return os.path.normpath(os.path.join(folder, stored))
+
+
 @dataclass
 class PairedClip:
     """A clip as paired frames; see the module docstring for the fields.
@@ -144,8 +158,8 @@ class PairedClip:
         tmp = path.with_name(path.name + ".part.npz")
         np.savez(
             tmp,
-            video=np.array(self.video),
-            audio_source=np.array(self.audio_source),
+            video=np.array(_relative_to(self.video, path.parent)),
+            audio_source=np.array(_relative_to(self.audio_source, path.parent)),
             frame_times=self.frame_times,
             window_starts=self.window_starts,
             window=self.window,
@@ -207,8 +221,8 @@ def load_paired(path: str | os.PathLike) -> PairedClip:
     try:
         with np.load(path, allow_pickle=False) as data:
             return PairedClip(
-                video=str(data["video"]),
-                audio_source=str(data["audio_source"]),
+                video=_resolved_from(str(data["video"]), path.parent),
+                audio_source=_resolved_from(str(data["audio_source"]), path.parent),
                 frame_times=data["frame_times"],
                 window_starts=data["window_starts"],
                 window=int(data["window"]),
