@@ -27,9 +27,10 @@ rule build_aam:
     conda:
         ENV
     threads: 1
+    # measured: 962 MB peak (max_rss) on the 5,400 frames of the default corpus, 199 CPU-s
     resources:
-        mem_mb=8000,
-        runtime=60,
+        mem_mb=1500,
+        runtime=30,
     params:
         aam=AAM,
     script:

@@ -135,9 +135,10 @@ rule split_frames:
     conda:
         ENV
     threads: 1
+    # measured: 98 MB peak, under a CPU-second a clip (the frames are not decoded)
     resources:
-        mem_mb=2000,
-        runtime=10,
+        mem_mb=500,
+        runtime=5,
     params:
         window_s=config["frames"]["window_s"],
     script:
