@@ -50,8 +50,9 @@ rule encode_clip:
     conda:
         ENV
     threads: 1
+    # measured on the default corpus: at most 358 MB, 4.3 CPU-s a clip on average
     resources:
-        mem_mb=2000,
+        mem_mb=1000,
         runtime=20,
     params:
         aam=AAM,
@@ -90,8 +91,9 @@ rule aam_summary:
     conda:
         ENV
     threads: 1
+    # measured on the default corpus: 1,616 MB peak
     resources:
-        mem_mb=4000,
+        mem_mb=2500,
         runtime=30,
     script:
         "../scripts/aam_summary.py"
