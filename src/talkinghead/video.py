@@ -104,7 +104,8 @@ def iter_frames(
             raise InputError(f"{path}: frame indices must be ascending, distinct and >= 0")
         if wanted.size == 0:
             return
-    reader = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24")
+    # one decoding thread: the rules run one job per core
+    reader = imageio_ffmpeg.read_frames(str(path), pix_fmt="rgb24", input_params=["-threads", "1"])
     try:
         try:
             width, height = next(reader)["size"]
