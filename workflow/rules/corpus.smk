@@ -135,7 +135,7 @@ rule split_frames:
     conda:
         ENV
     threads: 1
-    # measured: 98 MB peak, under a CPU-second a clip (the frames are not decoded)
+    # measured on the default corpus: at most 132 MB, 0.7 CPU-s a clip (no frame is decoded)
     resources:
         mem_mb=500,
         runtime=5,
