@@ -1,11 +1,13 @@
 # Paper 3.2: the active appearance model (menpofit HolisticAAM, 8 shape + 8 appearance
-# components) built on the annotated training frames; every frame encoded to a 16-dim code.
+# components) built on the annotated training frames, streamed from the clips' videos in
+# batches; every frame encoded to a 16-dim code, read from its video as it is fitted.
 
 
 rule build_aam:
     input:
         annotations=f"{RESULTS}/landmarks/annotations.npz",
         frames=frames_of(TRAIN_CLIPS),
+        videos=videos_of(TRAIN_CLIPS),
     output:
         model=f"{RESULTS}/aam/model.npz",
         variance=report(
@@ -25,9 +27,10 @@ rule build_aam:
     conda:
         ENV
     threads: 1
+    # measured: 962 MB peak (max_rss) on the 5,400 frames of the default corpus, 199 CPU-s
     resources:
-        mem_mb=8000,
-        runtime=60,
+        mem_mb=1500,
+        runtime=30,
     params:
         aam=AAM,
     script:
@@ -36,8 +39,8 @@ rule build_aam:
 
 rule encode_clip:
     input:
+        unpack(clip_frames),
         model=f"{RESULTS}/aam/model.npz",
-        frames=f"{RESULTS}/frames/{{clip}}.npz",
     output:
         f"{RESULTS}/codes/{{clip}}.npz",
     log:
@@ -47,8 +50,9 @@ rule encode_clip:
     conda:
         ENV
     threads: 1
+    # measured on the default corpus: at most 358 MB, 4.3 CPU-s a clip on average
     resources:
-        mem_mb=2000,
+        mem_mb=1000,
         runtime=20,
     params:
         aam=AAM,
@@ -62,6 +66,7 @@ rule aam_summary:
         model=f"{RESULTS}/aam/model.npz",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS),
         example=frames_of(TEST_CLIPS[:1]),
+        example_video=videos_of(TEST_CLIPS[:1]),
     output:
         failures=report(
             f"{RESULTS}/aam/failures.tsv",
@@ -86,8 +91,9 @@ rule aam_summary:
     conda:
         ENV
     threads: 1
+    # measured on the default corpus: 1,616 MB peak
     resources:
-        mem_mb=4000,
+        mem_mb=2500,
         runtime=30,
     script:
         "../scripts/aam_summary.py"

@@ -1,5 +1,6 @@
 # Paper 2.1: the corpus (generated for the default speaker, or a SAVEE download), the clip
-# manifest with the 108/6/6 split, and each clip split into paired audio and image frames.
+# manifest with the 108/6/6 split, and each clip split into paired audio and image frames
+# (recorded as frame times and audio windows; the images stay in the clip's video).
 
 if SYNTHETIC:
     STAGE = f"{RESULTS}/generated"
@@ -134,9 +135,10 @@ rule split_frames:
     conda:
         ENV
     threads: 1
+    # measured on the default corpus: at most 132 MB, 0.7 CPU-s a clip (no frame is decoded)
     resources:
-        mem_mb=2000,
-        runtime=10,
+        mem_mb=500,
+        runtime=5,
     params:
         window_s=config["frames"]["window_s"],
     script:

@@ -4,9 +4,10 @@
 
 rule render_quality:
     input:
-        model=f"{RESULTS}/aam/model.pkl",
+        model=f"{RESULTS}/aam/model.npz",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TEST_CLIPS),
         frames=frames_of(TEST_CLIPS),
+        videos=videos_of(TEST_CLIPS),
     output:
         table=report(
             f"{RESULTS}/render/quality.tsv",

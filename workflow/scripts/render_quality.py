@@ -26,8 +26,7 @@ with rule_log(snakemake) as log:
         if not ok.any():
             log.warning("%s: every fit failed; left out", clip)
             continue
-        # THE REAL FRAMES of the clip: the one place they are read (swap at the frame-store change)
-        real = frame_store.load_paired(frame_path).images[ok]
+        real = frame_store.load_images(frame_path, np.flatnonzero(ok))  # decoded from the video
         shapes = aam.decode_landmarks(model, codes, placement=poses)
         # the figure: three frames spread over the first clip
         pick = (
