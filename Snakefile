@@ -20,7 +20,7 @@ include: "workflow/rules/common.smk"
 wildcard_constraints:
     clip="|".join(CLIPS),
     arch="[BFU]+",
-    inp="acoustic|phonetic",
+    inp="acoustic|phonetic|phones",
     seed=r"\d+",
     stem="(sa|su|a|d|f|h|n)[0-9]{2}",
 

@@ -71,7 +71,8 @@ train:
   batch_size: 12
   max_epochs: 60
   patience: 10
-  seeds: [0]
+  seeds: [0, 1, 2]
+  phones_only: [BBF]
   device: cpu
   causal:
     enabled: true
@@ -83,6 +84,8 @@ train:
 
 evaluate:
   bootstrap: 1000
+  headline: corr_time
+  realistic: true
   n_strip_clips: 1
 
 stimuli:

@@ -153,6 +153,12 @@ properties:
         type: array
         items: {type: integer, minimum: 0}
         minItems: 1
+        uniqueItems: true
+      phones_only:
+        type: array
+        items: {type: string, enum: [FBF, BFF, BBF]}
+        default: [BBF]
+        description: "Layouts of the phones-only baseline (phoneme input without the emotion one-hot)."
       device: {type: string, enum: [cpu, cuda, auto], default: cpu}
       causal:
         type: object
@@ -167,6 +173,15 @@ properties:
     additionalProperties: false
     properties:
       bootstrap: {type: integer, minimum: 10, default: 1000}
+      headline:
+        type: string
+        enum: [corr_time, corr_frame]
+        default: corr_time
+        description: "Reading of CORR that Table 1's headline, bars and verdicts use first."
+      realistic:
+        type: boolean
+        default: true
+        description: "Score the phoneme networks on aligner phones + a classified emotion (needs transcripts)."
       n_strip_clips: {type: integer, minimum: 1, default: 1}
   stimuli:
     type: object

@@ -52,7 +52,8 @@ train:
   batch_size: 4
   max_epochs: 3
   patience: 2
-  seeds: [0]
+  seeds: [0, 1]
+  phones_only: [BBF]
   device: cpu
   causal:
     enabled: true
@@ -63,4 +64,6 @@ train:
     input_delay: 2
 evaluate:
   bootstrap: 50
+  headline: corr_time
+  realistic: true
   n_strip_clips: 1

@@ -142,3 +142,18 @@ def test_transcript_words_and_phone_mapping():
         "sil",
         "t",
     ]
+
+
+def test_aligned_phones_renamed_into_the_corpus_phone_set():
+    from talkinghead import experiment as ex
+
+    labels = [(0.0, 0.1, "sil"), (0.1, 0.2, "ah"), (0.2, 0.3, "zz"), (0.3, 0.5, "t")]
+    phones = ["ax", "pau", "t"]
+    mapped, unmapped = AL.to_phone_set(labels, phones, "pau")
+    assert [p for _, _, p in mapped] == ["pau", "ax", "pau", "t"] and unmapped == ["zz"]
+    with pytest.raises(InputError, match="fallback"):
+        AL.to_phone_set(labels, phones, "sil")
+    x, _ = ex.realistic_phonetic_inputs(labels, np.array([0.05, 0.15, 0.4]), phones, "h", "pau")
+    assert x.shape == (3, 3 * 3 + 3 + 7)
+    assert x[:, 3 * 3 + 3 + 3].tolist() == [1, 1, 1]  # "h" is the fourth emotion code
+    assert x[1, 3 + phones.index("ax")] == 1  # current phone of the second frame

@@ -7,43 +7,135 @@ import pytest
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
 from talkinghead.errors import InputError
+from talkinghead.training import NormStats
 
 
-def fake_per_clip(rng, corr_by_net):
+def fake_per_clip(rng, corr_by_net, seeds=(0, 1, 2), n_clips=6, seed_spread=0.02):
+    """Per-clip scores of networks at known levels, one offset per seed."""
     rows = []
     for (inp, arch), level in corr_by_net.items():
-        for k in range(6):
-            rows.append(
-                {"network": f"{inp}_{arch}_s0", "input": inp, "arch": arch, "seed": 0,
-                 "clip": f"a{k + 1}", "corr": level + 0.01 * rng.standard_normal(),
-                 "corr_time": level / 2, "rmse": 1 - level}
-            )  # fmt: skip
+        for seed in seeds:
+            offset = seed_spread * rng.standard_normal()
+            for k in range(n_clips):
+                value = level + offset + 0.01 * rng.standard_normal()
+                rows.append(
+                    {"network": f"{inp}_{arch}_s{seed}", "input": inp, "arch": arch,
+                     "seed": seed, "clip": f"a{k + 1}", "corr_frame": value,
+                     "corr_time": value / 2, "rmse": 1 - value}
+                )  # fmt: skip
     return pd.DataFrame(rows)
 
 
-def test_table1_means_intervals_and_findings():
-    rng = np.random.default_rng(0)
-    levels = {
-        (inp, arch): base + step
-        for inp, base in (("acoustic", 0.30), ("phonetic", 0.10))
-        for arch, step in (("FBF", 0.0), ("BFF", 0.03), ("BBF", 0.06))
-    }
-    per_clip = fake_per_clip(rng, levels)
-    table = ev.table1(per_clip, n_boot=200)
+LEVELS = {
+    (inp, arch): base + step
+    for inp, base in (("acoustic", 0.30), ("phonetic", 0.10))
+    for arch, step in (("FBF", 0.0), ("BFF", 0.03), ("BBF", 0.06))
+}
+
+
+def direct_interval(values, n_boot, seed):
+    """The crossed bootstrap written out: resample seeds (rows) and clips (columns)."""
+    rng = np.random.default_rng(seed)
+    n_seeds, n_clips = values.shape
+    rows = rng.integers(0, n_seeds, size=(n_boot, n_seeds))
+    cols = rng.integers(0, n_clips, size=(n_boot, n_clips))
+    means = [values[np.ix_(r, c)].mean() for r, c in zip(rows, cols, strict=True)]
+    return np.quantile(means, [0.025, 0.975])
+
+
+def test_table1_over_seeds_matches_direct_numpy():
+    per_clip = fake_per_clip(np.random.default_rng(0), LEVELS)
+    table = ev.table1(per_clip, n_boot=200, seed=3)
     assert len(table) == 6
-    for row in table.itertuples():
-        expected = per_clip[(per_clip["input"] == row.input) & (per_clip["arch"] == row.arch)]
-        assert row.corr == pytest.approx(expected["corr"].mean())
-        assert row.corr_ci_low <= row.corr <= row.corr_ci_high
-        assert row.paper_corr == ev.PAPER_TABLE1[row.input][row.arch]
-    found = ev.findings(table)
-    assert found["proposed_beats_phonetic_all"] and found["bbf_best_acoustic"]
-    assert found["best_layout_phonetic"] == "BBF"
-    swapped = table.copy()
-    swapped.loc[swapped["input"] == "acoustic", "corr"] = 0.0
-    assert ev.findings(swapped)["proposed_beats_phonetic"] == "0 of 3 layouts"
-    text = ev.table1_markdown(table, "demo")
-    assert "| BBF |" in text and "0.38857" in text and "'demo'" in text
+    for row in table.to_dict("records"):
+        sub = per_clip[(per_clip["input"] == row["input"]) & (per_clip["arch"] == row["arch"])]
+        for score in ev.SCORES:
+            values = sub.pivot(index="seed", columns="clip", values=score).to_numpy()
+            by_seed = values.mean(axis=1)
+            assert row[score] == pytest.approx(by_seed.mean())
+            assert row[f"{score}_seed_sd"] == pytest.approx(np.std(by_seed, ddof=1))
+            for s, v in enumerate(by_seed):
+                assert row[f"{score}_s{s}"] == pytest.approx(v)
+            low, high = direct_interval(values, 200, 3)
+            assert (row[f"{score}_ci_low"], row[f"{score}_ci_high"]) == pytest.approx((low, high))
+        assert row["n_seeds"] == 3 and row["n_clips"] == 6
+        assert row["paper_corr"] == ev.PAPER_TABLE1[row["input"]][row["arch"]]
+
+
+def test_differences_are_paired_and_give_verdicts():
+    per_clip = fake_per_clip(np.random.default_rng(1), LEVELS)
+    diffs = ev.differences(per_clip, n_boot=200, seed=5)
+    row = diffs[(diffs["a"] == "acoustic BBF") & (diffs["b"] == "phonetic BBF")]
+    row = row[row["reading"] == "corr_time"].iloc[0]
+    pivot = {
+        inp: per_clip[(per_clip["input"] == inp) & (per_clip["arch"] == "BBF")].pivot(
+            index="seed", columns="clip", values="corr_time"
+        )
+        for inp in ("acoustic", "phonetic")
+    }
+    paired = (pivot["acoustic"] - pivot["phonetic"]).to_numpy()
+    assert row["difference"] == pytest.approx(paired.mean())
+    assert (row["ci_low"], row["ci_high"]) == pytest.approx(tuple(direct_interval(paired, 200, 5)))
+    assert row["verdict"] == "holds"
+    found = ev.findings(diffs, "corr_time")
+    assert found["speech_beats_phonemes"] == "holds"
+    assert found["readings"]["corr_frame"]["bbf_best"]["verdict"] == "holds"
+    # Phonemes above speech: reversed; two equal layouts: not resolved.
+    swapped = dict(LEVELS) | {("acoustic", a): 0.0 for a in ("FBF", "BFF", "BBF")}
+    swapped[("phonetic", "BBF")] = swapped[("phonetic", "BFF")]
+    found = ev.findings(ev.differences(fake_per_clip(np.random.default_rng(2), swapped), 200))
+    assert found["speech_beats_phonemes"] == "reversed"
+    assert found["bbf_best"] in ("not resolved", "reversed")
+    assert ev.combined_verdict(["holds", "not resolved"]) == "not resolved"
+    assert ev.combined_verdict(["holds", "reversed"]) == "reversed"
+    assert ev.verdict(-0.1, 0.2) == "not resolved"
+    text = ev.table1_markdown(ev.table1(per_clip, 50), "demo", diffs, ev.findings(diffs))
+    assert "| BBF |" in text and "0.38857" in text and "'demo'" in text and "**holds**" in text
+
+
+def test_label_only_baseline_scores_its_definition():
+    train = {
+        "a1": np.tile([1.0, 2.0, 0.0, -1.0], (4, 1)),
+        "a2": np.tile([3.0, 0.0, 0.0, 1.0], (2, 1)),
+        "n1": np.tile([0.0, 0.0, 5.0, 0.0], (3, 1)),
+    }
+    test = {"a3": np.array([[1.0, 0.0, 2.0, 0.0], [0.0, 1.0, 0.0, 3.0], [2.0, 2.0, 1.0, 0.0]])}
+    codes = train | test
+    predicted = ev.label_only_codes(codes, sorted(train), ["a3"])
+    anger = (4 * np.array([1.0, 2.0, 0.0, -1.0]) + 2 * np.array([3.0, 0.0, 0.0, 1.0])) / 6
+    np.testing.assert_allclose(predicted["a3"], np.tile(anger, (3, 1)))
+    scores = ev.score_clips(predicted, codes, ["a3"], np.zeros(4), np.ones(4), n_shape=2)
+    direct = np.mean([np.corrcoef(anger, frame)[0, 1] for frame in test["a3"]])
+    assert scores["corr_frame"].iloc[0] == pytest.approx(direct)
+    assert scores["corr_time"].iloc[0] == 0.0  # constant over the clip: no correlation in time
+    assert scores["rmse"].iloc[0] == pytest.approx(np.sqrt(np.mean((test["a3"] - anger) ** 2)))
+    # An emotion with no training clip falls back to the mean of all training frames.
+    codes["h1"] = test["a3"]
+    fallback = ev.label_only_codes(codes, sorted(train), ["h1"])["h1"][0]
+    np.testing.assert_allclose(fallback, np.concatenate(list(train.values())).mean(axis=0))
+
+
+def test_breakdowns_per_emotion_and_dimension():
+    rng = np.random.default_rng(3)
+    truth = {c: rng.standard_normal((40, 16)) for c in ("a1", "n2", "h1")}
+    pred = {c: truth[c] + rng.standard_normal((40, 16)) for c in truth}
+    pred["h1"][:, 8:] = rng.standard_normal((40, 8))  # appearance unrelated in one clip
+    scores = ev.score_clips(pred, truth, sorted(truth), np.zeros(16), np.ones(16), n_shape=8)
+    per_clip = scores.assign(input="acoustic", arch="BBF", seed=0)
+    by_emotion = ev.breakdown_by_emotion(per_clip).set_index("emotion")
+    assert by_emotion.loc["happiness", "corr_time"] == pytest.approx(scores["corr_time"].iloc[1])
+    by_dim = ev.breakdown_by_dimension(per_clip).iloc[0]
+    assert by_dim["corr_time_d1"] == pytest.approx(scores["corr_time_d1"].mean())
+    assert by_dim["corr_time_shape"] > by_dim["corr_time_appearance"]
+
+
+def test_phones_only_input_drops_the_emotion_one_hot():
+    part = ex.SplitData(["a1"], [np.arange(20.0).reshape(2, 10)], [np.zeros((2, 16))])
+    stats = NormStats(np.arange(10.0), np.ones(10))
+    cut, cut_stats = ex.without_emotion({"train": part}, stats)
+    assert cut["train"].inputs[0].shape == (2, 3) and list(cut_stats.mean) == [0.0, 1.0, 2.0]
+    with pytest.raises(InputError, match="no emotion one-hot"):
+        ex.without_emotion({"train": part}, NormStats(np.zeros(7), np.ones(7)))
 
 
 def test_score_clips_perfect_and_noise():
@@ -51,10 +143,10 @@ def test_score_clips_perfect_and_noise():
     truth = {c: rng.standard_normal((50, 16)) for c in ("a1", "n2")}
     mean, std = np.zeros(16), np.ones(16)
     same = ev.score_clips(truth, truth, ["a1", "n2"], mean, std)
-    assert np.allclose(same["corr"], 1) and np.allclose(same["rmse"], 0)
+    assert np.allclose(same["corr_frame"], 1) and np.allclose(same["rmse"], 0)
     assert list(same["emotion"]) == ["anger", "neutral"]
     noise = {c: rng.standard_normal((50, 16)) for c in truth}
-    assert abs(ev.score_clips(noise, truth, ["a1", "n2"], mean, std)["corr"].mean()) < 0.15
+    assert abs(ev.score_clips(noise, truth, ["a1", "n2"], mean, std)["corr_frame"].mean()) < 0.15
 
 
 def test_landmark_errors_are_relative_to_interocular_distance():

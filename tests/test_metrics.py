@@ -8,6 +8,8 @@ from talkinghead.metrics import (
     bootstrap_ci,
     corr_frame,
     corr_time,
+    crossed_bootstrap,
+    crossed_bootstrap_ci,
     per_clip_scores,
     rmse,
 )
@@ -144,3 +146,36 @@ def test_bad_inputs():
         rmse([np.full((3, 16), np.nan)], [np.zeros((3, 16))])
     with pytest.raises(InputError):
         bootstrap_ci([])
+
+
+def test_per_dimension_and_half_scores_agree_with_direct_numpy():
+    true = clips(21, n=3)
+    pred = noisy_copy(true, 1.0, seed=22)
+    halves = {"shape": slice(0, 8), "appearance": slice(8, 16)}
+    scores = per_clip_scores(pred, true, groups=halves)
+    for i, (p, t) in enumerate(zip(pred, true, strict=True)):
+        direct = [np.corrcoef(p[:, k], t[:, k])[0, 1] for k in range(16)]
+        np.testing.assert_allclose(scores["corr_time_dims"][i], direct, atol=1e-12)
+        assert scores["corr_time_shape"][i] == pytest.approx(np.mean(direct[:8]))
+        assert scores["corr_frame_appearance"][i] == pytest.approx(
+            direct_corr_frame([p[:, 8:]], [t[:, 8:]])
+        )
+
+
+def test_crossed_bootstrap_matches_a_direct_loop():
+    values = np.random.default_rng(23).normal(0.5, 0.1, size=(3, 6))
+    means = crossed_bootstrap(values, n_boot=300, seed=4)
+    rng = np.random.default_rng(4)
+    rows = rng.integers(0, 3, size=(300, 3))
+    cols = rng.integers(0, 6, size=(300, 6))
+    direct = [values[np.ix_(rows[b], cols[b])].mean() for b in range(300)]
+    np.testing.assert_allclose(means, direct, atol=1e-12)
+    low, high = crossed_bootstrap_ci(values, n_boot=300, seed=4)
+    assert (low, high) == pytest.approx(tuple(np.quantile(direct, [0.025, 0.975])))
+    assert low < values.mean() < high
+    # A spread over seeds widens the interval beyond the clips' alone.
+    shifted = values + np.array([[-0.2], [0.0], [0.2]])
+    wide = crossed_bootstrap_ci(shifted, n_boot=300, seed=4)
+    assert wide[1] - wide[0] > high - low
+    with pytest.raises(InputError):
+        crossed_bootstrap(np.zeros(5))

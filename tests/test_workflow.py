@@ -55,20 +55,43 @@ def test_table1_and_figures(tiny_run):
     six = table[
         table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(["FBF", "BFF", "BBF"])
     ]
-    assert len(six) == 6
-    assert six["corr"].between(-1, 1).all() and (six["corr_ci_low"] <= six["corr"]).all()
+    assert len(six) == 6 and (six["n_seeds"] == 2).all()  # tiny: seeds [0, 1]
+    for score in ("corr_frame", "corr_time"):
+        assert six[score].between(-1, 1).all()
+        assert (six[f"{score}_ci_low"] <= six[score]).all()
+        assert (six[score] <= six[f"{score}_ci_high"]).all()
+        mean_of_seeds = (six[f"{score}_s0"] + six[f"{score}_s1"]) / 2
+        np.testing.assert_allclose(six[score], mean_of_seeds)
     assert (six["parameters"] > 0).all()
-    assert {"ceiling"} <= set(table["input"]) and "UUF" in set(table["arch"])
+    rows = set(zip(table["input"], table["arch"], strict=True))
+    assert {("ceiling", "AAM fit"), ("label_only", "mean code"), ("phones", "BBF")} <= rows
+    assert {("realistic", a) for a in ("FBF", "BFF", "BBF")} <= rows
+    assert "UUF" in set(table["arch"])
+    label_only = table.set_index("input").loc["label_only"]
+    assert label_only["corr_time"] == 0.0  # constant over each clip
     # the causal network's streaming look-ahead: 83.3 ms of features less its 2-frame delay
-    lookahead = table.set_index("arch")["lookahead_ms"]
+    lookahead = table[table["input"] == "acoustic"].set_index("arch")["lookahead_ms"]
     assert lookahead["UUF"] == pytest.approx(1000 * (4 / 60 + 1 / 60 - 2 / 60), abs=0.5)
     assert six["lookahead_ms"].isna().all()
     assert set(six["paper_corr"].round(5)) >= {0.38857, 0.17053}
+    diffs = pd.read_csv(tiny_run / R / "evaluate/differences.csv")
+    assert set(diffs["finding"]) >= {"speech_beats_phonemes", "bbf_best", "speech_beats_realistic"}
+    assert set(diffs["verdict"]) <= {"holds", "reversed", "not resolved"}
     findings = json.loads((tiny_run / R / "evaluate/findings.json").read_text())
-    assert findings["corpus"] == "tiny" and "bbf_best_acoustic" in findings
+    assert findings["corpus"] == "tiny" and findings["headline"] == "corr_time"
+    assert set(findings["readings"]) == {"corr_frame", "corr_time"}
+    assert findings["bbf_best"] in ("holds", "reversed", "not resolved")
+    assert "Verdicts on the paper's findings" in (tiny_run / R / "evaluate/table1.md").read_text()
+    dims = pd.read_csv(tiny_run / R / "evaluate/corr_per_dimension.csv")
+    assert {"corr_time_d16", "corr_frame_shape", "corr_time_appearance"} <= set(dims.columns)
+    realistic = pd.read_csv(tiny_run / R / "evaluate/realistic_inputs.tsv", sep="\t")
+    assert len(realistic) == 2 and realistic["included"].all()
+    comparison = (tiny_run / R / "reference/comparison.md").read_text()
+    assert "no reference for this corpus" in comparison
     for png in [
         "evaluate/corr_bars.png",
         "evaluate/corr_per_emotion.png",
+        "evaluate/corr_per_dimension.png",
         "evaluate/trajectories.png",
         "stimuli/fig4_every20.png",
         "stimuli/fig5_every5.png",
@@ -133,6 +156,27 @@ def test_report_opens_in_chromium(tiny_run):
     keep = Path(REPO / "results" / "test-artifacts")
     keep.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(shot, keep / "report.png")
+
+
+def test_reference_snapshot_then_comparison_finds_the_same_run(tiny_run):
+    proc = run_snakemake(
+        tiny_run, "--cores", "1", "reference_snapshot", configfile=REPO / "config/tiny.yaml"
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert json.loads((tiny_run / "reference/tiny.json").read_text())["corpus"] == "tiny"
+    proc = run_snakemake(
+        tiny_run,
+        "--cores",
+        "1",
+        "--forcerun",
+        "compare_reference",
+        f"{R}/reference/comparison.md",
+        configfile=REPO / "config/tiny.yaml",
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    result = json.loads((tiny_run / R / "reference/comparison.json").read_text())
+    assert result["status"] == "same", result["summary"]
+    (tiny_run / "reference/tiny.json").unlink()
 
 
 def test_export_frames_for_annotation(tiny_run):

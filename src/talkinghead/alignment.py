@@ -204,6 +204,30 @@ def common_phone(phone: str) -> str:
     return _COMMON_PHONE.get(p, p)
 
 
+def to_phone_set(
+    labels: Sequence[Label], phones: Sequence[str], fallback: str
+) -> tuple[list[Label], list[str]]:
+    """Aligned labels renamed into a phone inventory (e.g. the corpus's Festival phones).
+
+    A phone already in ``phones`` stays; else it takes the first phone of ``phones`` with the
+    same :func:`common_phone` (CMU ``sil`` -> Festival ``pau``); else ``fallback``. Returns the
+    labels and the aligned phones that had no counterpart (each once, sorted).
+    """
+    if fallback not in phones:
+        raise InputError(f"to_phone_set: fallback phone {fallback!r} is not in the phone set")
+    by_common: dict[str, str] = {}
+    for q in phones:
+        by_common.setdefault(common_phone(q), q)
+    out, unmapped = [], set()
+    for start, end, p in labels:
+        q = p if p in phones else by_common.get(common_phone(p))
+        if q is None:
+            unmapped.add(p)
+            q = fallback
+        out.append((start, end, q))
+    return out, sorted(unmapped)
+
+
 def _edit_pairs(a: Sequence[str], b: Sequence[str]) -> list[tuple[int, int]]:
     """Index pairs (i, j) that a minimum edit-distance alignment puts together (match or sub)."""
     n, m = len(a), len(b)

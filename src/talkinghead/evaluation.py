@@ -1,10 +1,23 @@
 """Table 1 and the figures of paper 4.3: CORR of every network, with spreads and findings.
 
 Scores compare predicted facial codes with the codes fitted to the real frames (the paper's
-ground truth), both standardised with the training clips' code statistics. Columns: ``corr``
-(the paper's CORR, per-frame correlation over the 16 code dims; see :mod:`talkinghead.metrics`),
-``corr_time`` (the other reading: per-dimension correlation over time) and ``rmse``
-(standardised code units).
+ground truth), both standardised with the training clips' code statistics. Two readings of the
+paper's CORR (its equation is missing) are first-class columns: ``corr_frame`` (per frame,
+the correlation across the 16 code dims, mean over frames and clips) and ``corr_time`` (per code
+dimension, the correlation over the frames of a clip, mean over dims and clips); ``rmse`` is in
+standardised code units. See :mod:`talkinghead.metrics`.
+
+A network is trained once per seed. Table 1 gives per row (input, layout) the mean over seeds
+of the mean over test clips, the standard deviation over seeds of those means, and a 95 %
+interval from a bootstrap over test clips and seeds together
+(:func:`talkinghead.metrics.crossed_bootstrap_ci`). Differences between two rows are paired: the
+same seeds and clips are resampled for both. A claim of the paper "holds" when the interval of
+its difference lies above 0, is "reversed" when it lies below 0, and is "not resolved" otherwise.
+
+Rows beyond the paper's two inputs: ``label_only`` (the mean training code of the clip's
+emotion, constant over the clip), ``phones`` (the phoneme network without the emotion one-hot),
+``realistic`` (the phoneme networks fed aligner phones and a classified emotion) and ``ceiling``
+(codes fitted to the frames against codes from the true landmarks; synthetic corpus only).
 """
 
 from __future__ import annotations
@@ -15,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from talkinghead import metrics
+from talkinghead.errors import InputError
 from talkinghead.savee import EMOTIONS, parse_clip_id
 
 #: Paper Table 1 (SAVEE speaker DC, 6 test clips).
@@ -22,13 +36,36 @@ PAPER_TABLE1 = {
     "acoustic": {"FBF": 0.37770, "BFF": 0.38393, "BBF": 0.38857},
     "phonetic": {"FBF": 0.14549, "BFF": 0.15364, "BBF": 0.17053},
 }
-METHOD_NAMES = {"acoustic": "proposed (acoustic)", "phonetic": "phoneme-based"}
+PAPER_LAYOUTS = ("FBF", "BFF", "BBF")
+#: What each row's input is.
+METHOD_NAMES = {
+    "acoustic": "proposed (acoustic)",
+    "phonetic": "phoneme-based (oracle: true phones + label)",
+    "realistic": "phoneme-based (realistic: aligned phones + classified emotion)",
+    "phones": "phones only (no emotion label)",
+    "label_only": "label only (mean training code of the emotion)",
+    "ceiling": "ceiling (AAM fit vs true-landmark codes)",
+}
+#: The two readings of CORR.
+READINGS = ("corr_frame", "corr_time")
+SCORES = (*READINGS, "rmse")
+LABEL_ONLY_ARCH = "mean code"
 
 
 def parse_network(name: str) -> tuple[str, str, int]:
     """``acoustic_BBF_s0`` -> ``("acoustic", "BBF", 0)``."""
-    inp, arch, seed = name.split("_")
-    return inp, arch, int(seed.lstrip("s"))
+    try:
+        inp, arch, seed = name.rsplit("_", 2)
+        return inp, arch, int(seed.removeprefix("s"))
+    except ValueError:
+        raise InputError(f"network name {name!r}: expected <input>_<layout>_s<seed>") from None
+
+
+def code_groups(n_shape: int, n_dims: int = 16) -> dict[str, slice]:
+    """The shape and appearance halves of a code: ``{"shape": 0..n_shape, "appearance": ..}``."""
+    if not 0 < n_shape < n_dims:
+        raise InputError(f"code_groups: n_shape={n_shape} must lie in 1..{n_dims - 1}")
+    return {"shape": slice(0, n_shape), "appearance": slice(n_shape, n_dims)}
 
 
 def score_clips(
@@ -37,59 +74,274 @@ def score_clips(
     clips: Sequence[str],
     mean: np.ndarray,
     std: np.ndarray,
+    n_shape: int | None = None,
 ) -> pd.DataFrame:
-    """One row per clip: ``clip, emotion, n_frames, corr, corr_cosine, corr_time, rmse``."""
+    """One row per clip: ``clip, emotion, n_frames, corr_frame, corr_cosine, corr_time, rmse``,
+    ``corr_time_d1..`` (each code dim over time) and, with ``n_shape``, both readings on the
+    shape and on the appearance half (``corr_frame_shape`` ...)."""
+    n_dims = np.asarray(truth[clips[0]]).shape[1] if clips else 0
+    groups = code_groups(n_shape, n_dims) if n_shape else None
     scores = metrics.per_clip_scores(
-        [predictions[c] for c in clips], [truth[c] for c in clips], mean=mean, std=std
+        [predictions[c] for c in clips], [truth[c] for c in clips], mean, std, groups
     )
-    table = pd.DataFrame(scores).rename(columns={"corr_frame": "corr"})
+    dims = scores.pop("corr_time_dims")
+    table = pd.DataFrame(scores)
+    for d in range(dims.shape[1]):
+        table[f"corr_time_d{d + 1}"] = dims[:, d]
     table.insert(0, "emotion", [EMOTIONS[parse_clip_id(c).emotion] for c in clips])
     table.insert(0, "clip", list(clips))
     return table
 
 
-def table1(per_clip: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> pd.DataFrame:
-    """Rows (input, arch): mean over test clips (and seeds) with a bootstrap CI over clips.
+def label_only_codes(
+    codes: Mapping[str, np.ndarray], train_clips: Sequence[str], clips: Sequence[str]
+) -> dict[str, np.ndarray]:
+    """The label-only baseline: for each of ``clips``, the mean code over all frames of the
+    training clips of its emotion, repeated for every frame of the clip: ``(frames, dims)``.
 
-    ``per_clip`` has columns ``network, input, arch, seed, clip, corr, corr_time, rmse``.
+    An emotion no training clip has gets the mean over all training frames (never on the
+    default corpus, whose training split holds every emotion).
     """
-    rows = []
-    for (inp, arch), group in per_clip.groupby(["input", "arch"], sort=False):
-        by_clip = group.groupby("clip")[["corr", "corr_time", "rmse"]].mean()
-        seeds = group.groupby("seed")["corr"].mean()
-        low, high = metrics.bootstrap_ci(by_clip["corr"].to_numpy(), n_boot=n_boot, seed=seed)
-        rows.append(
-            {
-                "input": inp,
-                "arch": arch,
-                "corr": by_clip["corr"].mean(),
-                "corr_ci_low": low,
-                "corr_ci_high": high,
-                "corr_seed_std": seeds.std(ddof=1) if len(seeds) > 1 else np.nan,
-                "n_seeds": len(seeds),
-                "corr_time": by_clip["corr_time"].mean(),
-                "rmse": by_clip["rmse"].mean(),
-                "n_clips": len(by_clip),
-                "paper_corr": PAPER_TABLE1.get(inp, {}).get(arch, np.nan),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def findings(table: pd.DataFrame) -> dict[str, object]:
-    """Whether the paper's two findings hold: proposed beats phoneme-based; BBF is best."""
-    out: dict[str, object] = {}
-    six = table[table["arch"].isin(PAPER_TABLE1["acoustic"])]
-    pivot = six.pivot(index="arch", columns="input", values="corr")
-    if {"acoustic", "phonetic"} <= set(pivot.columns):
-        wins = (pivot["acoustic"] > pivot["phonetic"]).dropna()
-        out["proposed_beats_phonetic"] = f"{int(wins.sum())} of {len(wins)} layouts"
-        out["proposed_beats_phonetic_all"] = bool(wins.all())
-    for inp in pivot.columns:
-        best = pivot[inp].idxmax()
-        out[f"best_layout_{inp}"] = best
-        out[f"bbf_best_{inp}"] = bool(best == "BBF")
+    if not train_clips:
+        raise InputError("label_only_codes: no training clips")
+    by_emotion: dict[str, list[np.ndarray]] = {}
+    for c in train_clips:
+        by_emotion.setdefault(parse_clip_id(c).emotion, []).append(np.asarray(codes[c], float))
+    means = {e: np.concatenate(v).mean(axis=0) for e, v in by_emotion.items()}
+    overall = np.concatenate([np.asarray(codes[c], float) for c in train_clips]).mean(axis=0)
+    out = {}
+    for c in clips:
+        mean = means.get(parse_clip_id(c).emotion, overall)
+        out[c] = np.repeat(mean[None], len(codes[c]), axis=0)
     return out
+
+
+def seed_table(per_clip: pd.DataFrame, inp: str, arch: str, score: str) -> pd.DataFrame:
+    """One row's scores as a ``(seeds, clips)`` table; clips some seed lacks are left out."""
+    rows = per_clip[(per_clip["input"] == inp) & (per_clip["arch"] == arch)]
+    if rows.empty:
+        raise InputError(f"no per-clip scores for input {inp!r}, layout {arch!r}")
+    return rows.pivot_table(index="seed", columns="clip", values=score).dropna(axis=1)
+
+
+def table1(per_clip: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> pd.DataFrame:
+    """Rows (input, arch): per score, mean over seeds, SD over seeds, 95 % interval.
+
+    ``per_clip`` has columns ``input, arch, seed, clip`` and the :data:`SCORES`. For each score
+    ``x`` the row has ``x`` (mean over seeds of the per-seed mean over clips), ``x_seed_sd``
+    (SD over seeds, NaN for one seed), ``x_ci_low``/``x_ci_high`` (bootstrap over clips and
+    seeds together) and ``x_s<seed>`` for every seed.
+    """
+    rows, per_seed = [], []
+    for (inp, arch), _ in per_clip.groupby(["input", "arch"], sort=False):
+        row = {"input": inp, "arch": arch, "method": METHOD_NAMES.get(inp, inp)}
+        seeds_row = {}
+        for score in SCORES:
+            values = seed_table(per_clip, inp, arch, score)
+            by_seed = values.mean(axis=1)
+            low, high = metrics.crossed_bootstrap_ci(values.to_numpy(), n_boot, seed)
+            row[score] = float(by_seed.mean())
+            row[f"{score}_seed_sd"] = float(by_seed.std(ddof=1)) if len(by_seed) > 1 else np.nan
+            row[f"{score}_ci_low"], row[f"{score}_ci_high"] = low, high
+            seeds_row.update({f"{score}_s{s}": float(v) for s, v in by_seed.items()})
+        row["n_seeds"], row["n_clips"] = values.shape
+        row["paper_corr"] = PAPER_TABLE1.get(inp, {}).get(arch, np.nan)
+        rows.append(row)
+        per_seed.append(seeds_row)
+    return pd.concat([pd.DataFrame(rows), pd.DataFrame(per_seed)], axis=1)
+
+
+def comparisons(per_clip: pd.DataFrame) -> list[tuple[str, tuple[str, str], tuple[str, str]]]:
+    """The differences Table 1 reports, those whose two rows exist: ``(finding, a, b)``, read
+    as ``a - b``. ``speech_beats_phonemes``: per layout, acoustic minus phonetic (the paper's
+    first finding); ``bbf_best``: per input, BBF minus FBF and minus BFF (its second); then
+    acoustic minus realistic phoneme-based per layout, and phonetic minus phones only."""
+    have = set(zip(per_clip["input"], per_clip["arch"], strict=True))
+    pairs = [("speech_beats_phonemes", ("acoustic", a), ("phonetic", a)) for a in PAPER_LAYOUTS]
+    pairs += [
+        ("bbf_best", (inp, "BBF"), (inp, other))
+        for inp in ("acoustic", "phonetic")
+        for other in ("FBF", "BFF")
+    ]
+    pairs += [("speech_beats_realistic", ("acoustic", a), ("realistic", a)) for a in PAPER_LAYOUTS]
+    pairs += [("label_helps_phonemes", ("phonetic", a), ("phones", a)) for a in PAPER_LAYOUTS]
+    return [p for p in pairs if p[1] in have and p[2] in have]
+
+
+def paired_table(per_clip: pd.DataFrame, a: tuple[str, str], b: tuple[str, str], score: str):
+    """``a - b`` as a ``(seeds, clips)`` table over the seeds and clips both rows have."""
+    ta, tb = seed_table(per_clip, *a, score), seed_table(per_clip, *b, score)
+    seeds = ta.index.intersection(tb.index)
+    clips = ta.columns.intersection(tb.columns)
+    if len(seeds) == 0 or len(clips) == 0:
+        raise InputError(f"{a} and {b} share no seed or no test clip")
+    return ta.loc[seeds, clips] - tb.loc[seeds, clips]
+
+
+def verdict(low: float, high: float) -> str:
+    """``holds`` (interval above 0), ``reversed`` (below 0) or ``not resolved``."""
+    if low > 0:
+        return "holds"
+    if high < 0:
+        return "reversed"
+    return "not resolved"
+
+
+def differences(per_clip: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> pd.DataFrame:
+    """Every :func:`comparisons` pair under both readings: the mean paired difference, its
+    95 % interval (clips and seeds resampled together, the same for both rows) and verdict."""
+    rows = []
+    for finding, a, b in comparisons(per_clip):
+        for score in READINGS:
+            diff = paired_table(per_clip, a, b, score)
+            low, high = metrics.crossed_bootstrap_ci(diff.to_numpy(), n_boot, seed)
+            rows.append(
+                {
+                    "finding": finding,
+                    "reading": score,
+                    "a": f"{a[0]} {a[1]}",
+                    "b": f"{b[0]} {b[1]}",
+                    "difference": float(diff.to_numpy().mean()),
+                    "ci_low": low,
+                    "ci_high": high,
+                    "verdict": verdict(low, high),
+                    "n_seeds": diff.shape[0],
+                    "n_clips": diff.shape[1],
+                }
+            )
+    columns = ["finding", "reading", "a", "b", "difference", "ci_low", "ci_high", "verdict"]
+    return pd.DataFrame(rows, columns=[*columns, "n_seeds", "n_clips"])
+
+
+#: The paper's two findings in words.
+FINDINGS = {
+    "speech_beats_phonemes": "speech beats phonemes + emotion (proposed minus phoneme-based)",
+    "bbf_best": "BBF is the best layout (BBF minus FBF and minus BFF)",
+}
+
+
+def combined_verdict(verdicts: Sequence[str]) -> str:
+    """A claim made for every layout (or input): ``holds`` when every difference holds,
+    ``reversed`` when any is reversed (a resolved counter-example), else ``not resolved``."""
+    if verdicts and all(v == "holds" for v in verdicts):
+        return "holds"
+    if any(v == "reversed" for v in verdicts):
+        return "reversed"
+    return "not resolved"
+
+
+def findings(diffs: pd.DataFrame, headline: str = "corr_time") -> dict[str, object]:
+    """Verdicts on the paper's two findings under each reading, from :func:`differences`."""
+    out: dict[str, object] = {"headline": headline, "readings": {}}
+    for score in READINGS:
+        found = {}
+        for key, claim in FINDINGS.items():
+            rows = diffs[(diffs["finding"] == key) & (diffs["reading"] == score)]
+            if rows.empty:
+                continue
+            parts = [
+                f"{r.a} - {r.b}: {r.difference:+.3f} [{r.ci_low:+.3f}, {r.ci_high:+.3f}] "
+                f"{r.verdict}"
+                for r in rows.itertuples()
+            ]
+            found[key] = {
+                "verdict": combined_verdict(list(rows["verdict"])),
+                "claim": claim,
+                "differences": parts,
+            }
+        out["readings"][score] = found
+    for key, value in out["readings"].get(headline, {}).items():
+        out[key] = value["verdict"]
+    return out
+
+
+def _cell(row: Mapping, score: str) -> str:
+    spread = row.get(f"{score}_seed_sd")
+    sd = f" ± {spread:.3f}" if spread is not None and np.isfinite(spread) else ""
+    return f"{row[score]:.3f}{sd} [{row[f'{score}_ci_low']:.3f}, {row[f'{score}_ci_high']:.3f}]"
+
+
+def table1_markdown(
+    table: pd.DataFrame,
+    corpus: str,
+    diffs: pd.DataFrame | None = None,
+    found: Mapping | None = None,
+    headline: str = "corr_time",
+) -> str:
+    """Table 1 laid out as the paper's (headline reading, ours beside the paper's), then every
+    row under both readings, the paired differences, and the verdicts in words."""
+    n_seeds = int(table["n_seeds"].max()) if len(table) else 0
+    lines = [
+        f"CORR ({headline}) on the test clips of corpus '{corpus}' (ours: mean ± SD over "
+        f"{n_seeds} training seed(s) [95 % interval over clips and seeds]) beside the paper's "
+        "(SAVEE DC).",
+        "",
+        "| network | proposed (ours) | proposed (paper) | phoneme-based (ours) "
+        "| phoneme-based (paper) |",
+        "|---|---|---|---|---|",
+    ]
+    rows = {(r["input"], r["arch"]): r for r in table.to_dict("records")}
+    for arch in [a for a in PAPER_LAYOUTS if a in set(table["arch"])]:
+        cells = []
+        for inp in ("acoustic", "phonetic"):
+            r = rows.get((inp, arch))
+            params = f" ({int(r['parameters']):,} params)" if r and "parameters" in r else ""
+            cells += [_cell(r, headline) + params if r else "-", f"{PAPER_TABLE1[inp][arch]:.5f}"]
+        lines.append(f"| {arch} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Every row under both readings (mean ± SD over seeds [95 % interval]):",
+        "",
+        "| method | layout | corr_frame | corr_time | RMSE | seeds | clips |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows.values():
+        arch = r["arch"]
+        if np.isfinite(r.get("lookahead_ms") or np.nan):
+            arch += f" (causal, streaming look-ahead {r['lookahead_ms']:.1f} ms)"
+        lines.append(
+            f"| {r['method']} | {arch} | {_cell(r, 'corr_frame')} | {_cell(r, 'corr_time')} "
+            f"| {_cell(r, 'rmse')} | {r['n_seeds']} | {r['n_clips']} |"
+        )
+    if diffs is not None and len(diffs):
+        lines += [
+            "",
+            "Paired differences (a - b; 95 % interval over clips and seeds):",
+            "",
+            "| finding | reading | a - b | difference [95 %] | verdict |",
+            "|---|---|---|---|---|",
+        ]
+        for d in diffs.itertuples():
+            lines.append(
+                f"| {d.finding} | {d.reading} | {d.a} - {d.b} | {d.difference:+.3f} "
+                f"[{d.ci_low:+.3f}, {d.ci_high:+.3f}] | {d.verdict} |"
+            )
+    if found:
+        lines += ["", f"Verdicts on the paper's findings (headline reading: {headline}):", ""]
+        for score, by_claim in found["readings"].items():
+            for item in by_claim.values():
+                lines.append(
+                    f"- {score}: {item['claim']}: **{item['verdict']}** "
+                    f"({'; '.join(item['differences'])})"
+                )
+    return "\n".join(lines) + "\n"
+
+
+def breakdown_by_emotion(per_clip: pd.DataFrame) -> pd.DataFrame:
+    """Both readings per (input, arch, emotion): mean over the clips of that emotion and seeds."""
+    grouped = per_clip.groupby(["input", "arch", "emotion"], sort=False)
+    table = grouped[list(READINGS)].mean()
+    table["n_clips"] = grouped["clip"].nunique()
+    return table.reset_index()
+
+
+def breakdown_by_dimension(per_clip: pd.DataFrame) -> pd.DataFrame:
+    """Per (input, arch): ``corr_time`` of every code dim and both readings on the shape and
+    appearance halves, means over clips and seeds."""
+    columns = [c for c in per_clip.columns if c.startswith("corr_time_d")]
+    columns += [f"{score}_{half}" for half in ("shape", "appearance") for score in READINGS]
+    columns = [c for c in columns if c in per_clip.columns]
+    return per_clip.groupby(["input", "arch"], sort=False)[columns].mean().reset_index()
 
 
 def streaming_lookahead_ms(model, meta: dict, sr: int) -> float | None:
@@ -108,41 +360,13 @@ def streaming_lookahead_ms(model, meta: dict, sr: int) -> float | None:
     return round(1000.0 * seconds, 1)
 
 
-def table1_markdown(table: pd.DataFrame, corpus: str) -> str:
-    """Table 1 laid out as the paper's (rows FBF/BFF/BBF; ours beside the paper's)."""
-    lines = [
-        f"CORR on the test clips of corpus '{corpus}' (ours) beside the paper's (SAVEE DC).",
-        "",
-        "| network | proposed (ours) | proposed (paper) | phoneme-based (ours) "
-        "| phoneme-based (paper) |",
-        "|---|---|---|---|---|",
-    ]
-    six = table[table["input"].isin(["acoustic", "phonetic"])]
-    for arch in [a for a in ("FBF", "BFF", "BBF") if a in set(six["arch"])]:
-        cells = []
-        for inp in ("acoustic", "phonetic"):
-            row = six[(six["arch"] == arch) & (six["input"] == inp)]
-            if len(row):
-                r = row.iloc[0].to_dict()
-                cells += [
-                    f"{r['corr']:.5f} [{r['corr_ci_low']:.3f}, {r['corr_ci_high']:.3f}]"
-                    + (f" ({int(r['parameters']):,} params)" if "parameters" in r else ""),
-                    f"{r['paper_corr']:.5f}",
-                ]
-            else:
-                cells += ["-", f"{PAPER_TABLE1[inp][arch]:.5f}"]
-        lines.append(f"| {arch} | " + " | ".join(cells) + " |")
-    causal = table[table["lookahead_ms"].notna()] if "lookahead_ms" in table else table[:0]
-    for r in causal.itertuples():
-        lines.append(
-            f"| {r.arch} ({r.input}, causal, streaming look-ahead {r.lookahead_ms:.1f} ms) | "
-            f"{r.corr:.5f} [{r.corr_ci_low:.3f}, {r.corr_ci_high:.3f}] | - | - | - |"
-        )
-    return "\n".join(lines) + "\n"
+def _row_label(inp: str, arch: str) -> str:
+    return f"{inp} {arch}"
 
 
-def plot_corr_bars(table: pd.DataFrame, ceiling: float | None = None):
-    """Grouped bars of CORR per layout and input, with bootstrap intervals and paper values."""
+def plot_corr_bars(table: pd.DataFrame, score: str = "corr_time", ceiling: float | None = None):
+    """Grouped bars of one reading per layout and input: mean over seeds with the 95 % interval,
+    every seed's value as a dot, and the paper's values."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.4, 4.0), layout="constrained")
@@ -150,34 +374,64 @@ def plot_corr_bars(table: pd.DataFrame, ceiling: float | None = None):
     archs = list(dict.fromkeys(table["arch"]))
     inputs = list(dict.fromkeys(table["input"]))
     width = 0.8 / max(len(inputs), 1)
+    seed_cols = [
+        c for c in table.columns if c.startswith(f"{score}_s") and c[len(score) + 2 :].isdigit()
+    ]
     for k, inp in enumerate(inputs):
         sub = table[table["input"] == inp].set_index("arch").reindex(archs)
         x = np.arange(len(archs)) + (k - (len(inputs) - 1) / 2) * width
-        err = np.vstack([sub["corr"] - sub["corr_ci_low"], sub["corr_ci_high"] - sub["corr"]])
-        ax.bar(x, sub["corr"], width, yerr=err, capsize=3, label=METHOD_NAMES.get(inp, inp))
-        ax.plot(x, sub["paper_corr"], "k_", markersize=14, markeredgewidth=2)
-    ax.plot([], [], "k_", markersize=10, markeredgewidth=2, label="paper (SAVEE DC)")
+        err = np.vstack([sub[score] - sub[f"{score}_ci_low"], sub[f"{score}_ci_high"] - sub[score]])
+        ax.bar(x, sub[score], width, yerr=err, capsize=3, label=METHOD_NAMES.get(inp, inp))
+        for col in seed_cols:
+            ax.plot(x, sub[col], "k.", markersize=3)
+        if score == "corr_frame":
+            ax.plot(x, sub["paper_corr"], "k_", markersize=14, markeredgewidth=2)
+    if score == "corr_frame":
+        ax.plot([], [], "k_", markersize=10, markeredgewidth=2, label="paper (SAVEE DC)")
     if ceiling is not None and np.isfinite(ceiling):
         ax.axhline(ceiling, color="grey", ls=":", label="ceiling: fitted vs true-landmark codes")
     ax.set_xticks(np.arange(len(archs)), archs)
-    ax.set_ylabel("CORR (test clips)")
-    ax.legend(fontsize="small")
+    ax.set_ylabel(f"{score} (test clips)")
+    ax.legend(fontsize="x-small")
     return fig
 
 
-def plot_per_emotion(per_clip: pd.DataFrame):
-    """CORR per test clip's emotion, one bar group per network."""
+def plot_per_emotion(breakdown: pd.DataFrame):
+    """Both readings per test clip's emotion (:func:`breakdown_by_emotion`), one bar a row."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
+    axes = fig.subplots(len(READINGS), 1, sharex=True)
+    labels = breakdown["input"] + " " + breakdown["arch"]
+    for ax, score in zip(axes, READINGS, strict=True):
+        pivot = breakdown.assign(row=labels).pivot_table(
+            index="emotion", columns="row", values=score, sort=False
+        )
+        n = max(len(pivot.columns), 1)
+        for k, net in enumerate(pivot.columns):
+            x = np.arange(len(pivot)) + (k - (n - 1) / 2) * 0.8 / n
+            ax.bar(x, pivot[net], 0.8 / n, label=net)
+        ax.set_xticks(np.arange(len(pivot)), pivot.index, rotation=20)
+        ax.set_ylabel(score)
+    axes[0].legend(fontsize="x-small", ncol=3)
+    return fig
+
+
+def plot_per_dimension(breakdown: pd.DataFrame, n_shape: int):
+    """``corr_time`` of every code dim (:func:`breakdown_by_dimension`), one line a row;
+    shape dims left of the dotted line, appearance dims right."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
-    pivot = per_clip.groupby(["emotion", "network"])["corr"].mean().unstack("network")
-    n = max(len(pivot.columns), 1)
-    for k, net in enumerate(pivot.columns):
-        x = np.arange(len(pivot)) + (k - (n - 1) / 2) * 0.8 / n
-        ax.bar(x, pivot[net], 0.8 / n, label=net)
-    ax.set_xticks(np.arange(len(pivot)), pivot.index, rotation=20)
-    ax.set_ylabel("CORR")
+    dims = [c for c in breakdown.columns if c.startswith("corr_time_d")]
+    x = np.arange(1, len(dims) + 1)
+    for r in breakdown.itertuples():
+        ax.plot(x, [getattr(r, d) for d in dims], marker=".", label=_row_label(r.input, r.arch))
+    ax.axvline(n_shape + 0.5, color="grey", ls=":")
+    ax.set_xticks(x, [f"s{i}" if i <= n_shape else f"a{i - n_shape}" for i in x])
+    ax.set_xlabel("code dimension (s: shape, a: appearance)")
+    ax.set_ylabel("corr_time (per dimension)")
     ax.legend(fontsize="x-small", ncol=2)
     return fig
 

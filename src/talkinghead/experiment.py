@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from talkinghead.errors import InputError
+from talkinghead.savee import EMOTION_CODES
 from talkinghead.training import NormStats, TrainConfig, fit_stats
 
 log = logging.getLogger(__name__)
@@ -70,6 +71,21 @@ def load_stats(path: str | os.PathLike) -> NormStats:
     """Normalisation statistics stored by the feature_stats rule."""
     with np.load(path) as data:
         return NormStats(np.asarray(data["mean"]), np.asarray(data["std"]))
+
+
+def without_emotion(
+    data: dict[str, SplitData], x_stats: NormStats, n_emotions: int = len(EMOTION_CODES)
+) -> tuple[dict[str, SplitData], NormStats]:
+    """Phonetic inputs without their last ``n_emotions`` columns, the emotion one-hot (the
+    phones-only baseline), with the statistics cut to match."""
+    if len(x_stats.mean) <= n_emotions:
+        raise InputError(f"inputs of {len(x_stats.mean)} dims have no emotion one-hot to drop")
+    keep = len(x_stats.mean) - n_emotions
+    cut = {
+        name: SplitData(part.clips, [x[:, :keep] for x in part.inputs], part.codes)
+        for name, part in data.items()
+    }
+    return cut, NormStats(x_stats.mean[:keep], x_stats.std[:keep])
 
 
 def train_config(settings: dict, inp: str, lr: float, seed: int, threads: int) -> TrainConfig:
@@ -160,3 +176,26 @@ def landmark_errors(fitted: np.ndarray, truth: np.ndarray) -> np.ndarray:
     if fitted.shape != truth.shape:
         raise InputError(f"landmark_errors: shapes {fitted.shape} and {truth.shape} differ")
     return np.linalg.norm(fitted - truth, axis=-1).mean(axis=-1) / interocular_distance(truth)
+
+
+def realistic_phonetic_inputs(
+    labels: list[tuple[float, float, str]],
+    frame_times: np.ndarray,
+    phones: list[str],
+    emotion: str,
+    edge_phone: str | None,
+) -> tuple[np.ndarray, list[str]]:
+    """The phoneme network's input as a user without hand labels gets it: ``labels`` from the
+    forced aligner (renamed into ``phones``; a phone with no counterpart becomes
+    ``edge_phone``, else the first phone) and ``emotion`` (a code, e.g. ``"a"``) from a
+    classifier. Returns ``(frames, 3I + 3 + J)`` features and the unmatched aligned phones."""
+    from talkinghead.alignment import to_phone_set
+    from talkinghead.phonetic import phonetic_features
+
+    fallback = edge_phone if edge_phone in phones else phones[0]
+    mapped, unmapped = to_phone_set(labels, phones, fallback)
+    edge = edge_phone if edge_phone in phones else None
+    x = phonetic_features(
+        mapped, frame_times, phones, EMOTION_CODES.index(emotion), edge_phone=edge
+    )
+    return x, unmapped

@@ -30,7 +30,7 @@ over time) is undefined; it is taken as 0 here, so constant predictions score
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -135,25 +135,43 @@ def rmse(
     return float(np.sqrt(sse / n))
 
 
+def clip_corr_time_dims(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """Pearson's correlation over the clip's frames of each code dimension: ``(dims,)``."""
+    return _correlation(pred, true, axis=0, centred=True)
+
+
 def per_clip_scores(
     pred_list: Sequence[np.ndarray],
     true_list: Sequence[np.ndarray],
     mean: np.ndarray | None = None,
     std: np.ndarray | None = None,
+    groups: Mapping[str, slice] | None = None,
 ) -> dict[str, np.ndarray]:
     """Per-clip scores, (clips,) arrays keyed n_frames, corr_frame, corr_cosine, corr_time, rmse.
 
     The mean of ``corr_frame`` is :func:`corr_frame`; of ``corr_time``, :func:`corr_time`.
-    ``pandas.DataFrame(scores)`` makes a table of it.
+    ``corr_time_dims`` is ``(clips, dims)``: each dimension's correlation over time. ``groups``
+    (name -> slice of code dims, e.g. ``{"shape": slice(0, 8)}``) adds ``corr_frame_<name>``
+    and ``corr_time_<name>``: both readings on those dims alone. ``pandas.DataFrame`` of the
+    (clips,) entries makes a table.
     """
     pairs = _pairs(pred_list, true_list, mean, std)
-    return {
+    out = {
         "n_frames": np.array([len(p) for p, _ in pairs]),
         "corr_frame": np.array([clip_corr_frame(p, t, True) for p, t in pairs]),
         "corr_cosine": np.array([clip_corr_frame(p, t, False) for p, t in pairs]),
         "corr_time": np.array([clip_corr_time(p, t) for p, t in pairs]),
         "rmse": np.array([clip_rmse(p, t) for p, t in pairs]),
+        "corr_time_dims": np.stack([clip_corr_time_dims(p, t) for p, t in pairs]),
     }
+    for name, dims in (groups or {}).items():
+        out[f"corr_frame_{name}"] = np.array(
+            [clip_corr_frame(p[:, dims], t[:, dims]) for p, t in pairs]
+        )
+        out[f"corr_time_{name}"] = np.array(
+            [clip_corr_time(p[:, dims], t[:, dims]) for p, t in pairs]
+        )
+    return out
 
 
 def bootstrap_ci(
@@ -172,4 +190,38 @@ def bootstrap_ci(
     samples = values[rng.integers(0, len(values), size=(n_boot, len(values)))].mean(axis=1)
     tail = (1.0 - ci) / 2.0
     low, high = np.quantile(samples, [tail, 1.0 - tail])
+    return float(low), float(high)
+
+
+def crossed_bootstrap(values: np.ndarray, n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+    """Bootstrap means of a ``(seeds, clips)`` table, seeds and clips resampled together.
+
+    Each resample draws ``seeds`` rows and, independently, ``clips`` columns with replacement
+    and takes the mean of the table they pick: ``(n_boot,)``. Pass the paired differences of two
+    networks (same seeds, same clips) for the interval of a difference.
+    """
+    table = np.asarray(values, dtype=np.float64)
+    if table.ndim != 2 or table.size == 0 or not np.all(np.isfinite(table)):
+        raise InputError(
+            f"crossed_bootstrap: need a non-empty finite (seeds, clips) table, got {table.shape}"
+        )
+    if n_boot < 1:
+        raise InputError(f"crossed_bootstrap: n_boot={n_boot} must be >= 1")
+    n_seeds, n_clips = table.shape
+    rng = np.random.default_rng(seed)
+    rows = rng.integers(0, n_seeds, size=(n_boot, n_seeds))
+    cols = rng.integers(0, n_clips, size=(n_boot, n_clips))
+    # mean of table[rows_b][:, cols_b] = mean over the picked rows of each row's picked columns
+    picked = np.take_along_axis(table[rows], np.repeat(cols[:, None, :], n_seeds, axis=1), axis=2)
+    return picked.mean(axis=(1, 2))
+
+
+def crossed_bootstrap_ci(
+    values: np.ndarray, n_boot: int = 1000, seed: int = 0, ci: float = 0.95
+) -> tuple[float, float]:
+    """Percentile interval of the mean of a ``(seeds, clips)`` table: :func:`crossed_bootstrap`."""
+    if not 0.0 < ci < 1.0:
+        raise InputError(f"crossed_bootstrap_ci: ci={ci} must lie in (0, 1)")
+    tail = (1.0 - ci) / 2.0
+    low, high = np.quantile(crossed_bootstrap(values, n_boot, seed), [tail, 1.0 - tail])
     return float(low), float(high)

@@ -19,9 +19,12 @@ Conventions:
 - History row 0 is the untrained network (both losses in eval mode); rows
   1.. are epochs (train loss averaged over the epoch's minibatches, with
   dropout; val loss in eval mode).
-- Reproducible: :func:`train` seeds torch's global generator (dropout) and a
-  numpy Generator (batch order) from ``seed``, sets the thread count and
-  deterministic algorithms for its duration, and restores them afterwards.
+- Reproducible: :func:`train` seeds python's and torch's global generators
+  (dropout) and a numpy Generator (batch order) from ``seed``, sets the thread
+  count and ``torch.use_deterministic_algorithms(True)`` (an op without a
+  deterministic version raises) for its duration, and restores them afterwards.
+  On one machine with the same thread count a run is bit-identical; another CPU
+  (other SIMD kernels in oneDNN/MKL) or thread count may round differently.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import csv
 import dataclasses
 import math
 import os
+import random
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -257,7 +261,7 @@ class _TorchSettings:
     def __enter__(self):
         self.saved = (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled())
         torch.set_num_threads(self.threads)
-        torch.use_deterministic_algorithms(True, warn_only=True)
+        torch.use_deterministic_algorithms(True)
         return self
 
     def __exit__(self, *exc):
@@ -290,6 +294,7 @@ def train(
         )
     device = resolve_device(config.device)
     with _TorchSettings(config.threads):
+        random.seed(config.seed)
         torch.manual_seed(config.seed)
         rng = np.random.default_rng(config.seed)
         model.to(device)

@@ -136,15 +136,71 @@ def label_path(clip):
     return f"{RESULTS}/labels/{clip}.lab"
 
 
+#: Network inputs: the feature set each reads, and whether it drops the emotion one-hot.
+NETWORK_INPUTS = {
+    "acoustic": {"features": "acoustic", "drop_emotion": False},
+    "phonetic": {"features": "phonetic", "drop_emotion": False},
+    "phones": {"features": "phonetic", "drop_emotion": True},
+}
+
+
+def input_features(inp):
+    """The feature set (folder under features/) a network input reads."""
+    return NETWORK_INPUTS[inp]["features"]
+
+
 def training_data(wildcards):
     clips = TRAIN_CLIPS + VAL_CLIPS + TEST_CLIPS
+    features = input_features(wildcards.inp)
     return {
-        "features": expand(
-            f"{RESULTS}/features/{wildcards.inp}/{{clip}}.npy", clip=clips
-        ),
+        "features": expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=clips),
         "codes": expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
-        "stats": f"{RESULTS}/features/{wildcards.inp}_stats.npz",
+        "stats": f"{RESULTS}/features/{features}_stats.npz",
     }
+
+
+def network_names():
+    """Every trained network, ``{input}_{layout}_s{seed}``, one per seed: the paper's six, the
+    phones-only baseline's layouts, the causal network."""
+    names = expand("{inp}_{arch}_s{seed}", inp=INPUTS, arch=ARCHS, seed=SEEDS)
+    if "phonetic" in INPUTS:
+        names += expand("phones_{arch}_s{seed}", arch=TRAIN["phones_only"], seed=SEEDS)
+    if TRAIN["causal"]["enabled"]:
+        names += expand(
+            "acoustic_{arch}_s{seed}", arch=TRAIN["causal"]["arch"], seed=SEEDS
+        )
+    return names
+
+
+def transcripts_path():
+    """The corpus's transcripts (the synthetic corpus writes its own), else None."""
+    if CORPUS["transcripts"]:
+        return CORPUS["transcripts"]
+    return f"{ROOT}/transcripts.tsv" if SYNTHETIC else None
+
+
+def realistic_baseline():
+    """Whether the realistic phoneme-based baseline (aligned phones) can run."""
+    return (
+        bool(config["evaluate"]["realistic"])
+        and "phonetic" in INPUTS
+        and bool(transcripts_path())
+    )
+
+
+def reference_stages(wildcards=None):
+    """Each stage's outputs a reference run records, in the DAG's order."""
+    stages = {"corpus_audio": [a for a in map(audio_path, CLIPS) if a]}
+    stages["corpus_landmarks"] = annotation_inputs(wildcards)
+    for features in dict.fromkeys(input_features(i) for i in INPUTS):
+        stages[f"features_{features}"] = expand(
+            f"{RESULTS}/features/{features}/{{clip}}.npy", clip=CLIPS
+        )
+    stages["codes"] = expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS)
+    stages["predictions"] = expand(
+        f"{RESULTS}/predictions/{{net}}.npz", net=network_names()
+    )
+    return stages
 
 
 def answer_files(wildcards):
@@ -156,13 +212,14 @@ def answer_files(wildcards):
 
 def network_width(wildcards):
     """Units per layer of a network: the paper's table, or the causal network's width."""
-    if wildcards.arch in TRAIN["widths"][wildcards.inp]:
-        return TRAIN["widths"][wildcards.inp][wildcards.arch]
+    widths = TRAIN["widths"][input_features(wildcards.inp)]
+    if wildcards.arch in widths:
+        return widths[wildcards.arch]
     return TRAIN["causal"]["width"]
 
 
 def network_input_delay(wildcards):
     """Frames a network reads its input late: the causal network's setting, else 0."""
-    if wildcards.arch in TRAIN["widths"][wildcards.inp]:
+    if wildcards.arch in TRAIN["widths"][input_features(wildcards.inp)]:
         return 0
     return TRAIN["causal"]["input_delay"]

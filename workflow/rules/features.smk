@@ -44,6 +44,26 @@ rule align_phones:
         "../scripts/align_phones.py"
 
 
+rule align_realistic:
+    input:
+        unpack(clip_media),
+        transcripts=transcripts_path() or [],
+    output:
+        f"{RESULTS}/realistic/labels/{{clip}}.lab",
+    log:
+        f"{LOGS}/align_realistic/{{clip}}.log",
+    benchmark:
+        f"{BENCH}/align_realistic/{{clip}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/align_phones.py"
+
+
 rule phone_set:
     input:
         labels=[label_path(c) for c in CLIPS],

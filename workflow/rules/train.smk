@@ -1,5 +1,7 @@
 # Paper 2.2 and 4.2: FBF, BFF and BBF on each input, whole clips as sequences, masked MSE,
-# RMSprop, early stopping on the validation clips; plus the causal network for streaming.
+# RMSprop, early stopping on the validation clips; plus the causal network for streaming and
+# the phones-only baseline. Every network once per training seed, one job each; the learning
+# rate is probed once per feature set (first seed) and shared by every seed and layout.
 GPU = 1 if TRAIN["device"] == "cuda" else 0
 
 
@@ -37,7 +39,11 @@ rule select_lr:
 rule train_network:
     input:
         unpack(training_data),
-        lr=lambda wc: f"{RESULTS}/train/lr_{wc.inp}.tsv" if TRAIN["select_lr"] else [],
+        lr=lambda wc: (
+            f"{RESULTS}/train/lr_{input_features(wc.inp)}.tsv"
+            if TRAIN["select_lr"]
+            else []
+        ),
     output:
         model=f"{RESULTS}/train/{{inp}}_{{arch}}_s{{seed}}.pt",
         history=f"{RESULTS}/train/{{inp}}_{{arch}}_s{{seed}}_history.tsv",
@@ -65,13 +71,11 @@ rule train_network:
         split=SPLIT,
         width=network_width,
         input_delay=network_input_delay,
+        features=lambda wc: input_features(wc.inp),
+        drop_emotion=lambda wc: NETWORK_INPUTS[wc.inp]["drop_emotion"],
     script:
         "../scripts/train_network.py"
 
 
-NETWORKS = expand("{inp}_{arch}_s{seed}", inp=INPUTS, arch=ARCHS, seed=SEEDS)
-if TRAIN["causal"]["enabled"]:
-    NETWORKS += expand(
-        "acoustic_{arch}_s{seed}", arch=TRAIN["causal"]["arch"], seed=SEEDS[0]
-    )
+NETWORKS = network_names()
 TRAIN_TARGETS = expand(f"{RESULTS}/train/{{net}}.pt", net=NETWORKS)

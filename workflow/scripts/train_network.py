@@ -13,10 +13,13 @@ with rule_log(snakemake) as log:
         snakemake.input.features, snakemake.input.codes, snakemake.params.split
     )
     x_stats, y_stats = ex.load_stats(snakemake.input.stats), ex.code_stats(data["train"])
+    if snakemake.params.drop_emotion:
+        data, x_stats = ex.without_emotion(data, x_stats)
     train_x, train_y = ex.standardised(data["train"], x_stats, y_stats)
     val_x, val_y = ex.standardised(data["val"], x_stats, y_stats)
-    lr = ex.chosen_learning_rate(settings, wc.inp, snakemake.input.get("lr") or None)
-    config = ex.train_config(settings, wc.inp, lr, int(wc.seed), snakemake.threads)
+    features = snakemake.params.features
+    lr = ex.chosen_learning_rate(settings, features, snakemake.input.get("lr") or None)
+    config = ex.train_config(settings, features, lr, int(wc.seed), snakemake.threads)
     model = build_model(
         wc.arch,
         train_x[0].shape[1],
@@ -38,6 +41,8 @@ with rule_log(snakemake) as log:
     result = train(model, train_x, train_y, val_x, val_y, config, log=log.info)
     meta = {
         "input": wc.inp,
+        "feature_set": features,
+        "drop_emotion": bool(snakemake.params.drop_emotion),
         "seed": int(wc.seed),
         "lr": lr,
         "best_epoch": result.best_epoch,

@@ -1,0 +1,87 @@
+"""The reference run: snapshots of a run's stages and naming the first stage that differs."""
+
+import json
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from talkinghead import reference
+from talkinghead.errors import InputError
+
+
+def fake_run(root, seed=0):
+    """A run's outputs in three stages (audio, landmarks folders, features) and a table."""
+    rng = np.random.default_rng(seed)
+    stages = {"corpus_audio": [], "corpus_landmarks": [], "features": []}
+    for clip in ("a1", "n1"):
+        wav = root / "audio" / f"{clip}.wav"
+        wav.parent.mkdir(parents=True, exist_ok=True)
+        sf.write(wav, 0.1 * rng.standard_normal(800), 16000)
+        folder = root / "Landmarks" / clip
+        folder.mkdir(parents=True, exist_ok=True)
+        for k in range(2):
+            (folder / f"{k}.pts").write_text(f"{{\n{rng.random():.4f} {rng.random():.4f}\n}}\n")
+        feats = root / "features" / f"{clip}.npz"
+        feats.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(feats, codes=rng.standard_normal((30, 16)))
+        stages["corpus_audio"].append(wav)
+        stages["corpus_landmarks"].append(folder)
+        stages["features"].append(feats)
+    table = [{"network": "acoustic_BBF_s0", "corr_time": 0.4, "corr_frame": 0.6}]
+    return stages, table
+
+
+def test_same_run_is_same_and_rewritten_npz_counts_as_same(tmp_path):
+    stages, table = fake_run(tmp_path)
+    ref = reference.snapshot(stages, "demo", table)
+    path = stages["features"][0]
+    with np.load(path) as data:
+        arrays = dict(data)
+    np.savez(path, **arrays)  # same arrays, new zip time stamps
+    result = reference.compare(ref, reference.snapshot(stages, "demo", table))
+    assert result["status"] == "same" and result["first_stage"] is None
+    assert set(ref["stages"]["features"]) == {"features/a1.npz", "features/n1.npz"}
+
+
+@pytest.mark.parametrize("stage", ["corpus_landmarks", "features"])
+def test_altered_stage_is_named_first(tmp_path, stage):
+    stages, table = fake_run(tmp_path)
+    ref = json.loads(json.dumps(reference.snapshot(stages, "demo", table)))  # as stored
+    altered = stages[stage][1] if stage == "features" else stages[stage][0]
+    if stage == "features":
+        path = altered
+        with np.load(path) as data:
+            codes = data["codes"]
+        np.savez(path, codes=codes * 1.01)
+    else:
+        (stages["corpus_landmarks"][0] / "1.pts").write_text("{\n0.5 0.5\n}\n")
+    ours = reference.snapshot(stages, "demo", [table[0] | {"corr_time": 0.45}])
+    result = reference.compare(ref, ours)
+    assert result["status"] == "differs" and result["first_stage"] == stage
+    assert result["stages"][stage]["changed"] == [reference.item_key(altered)]
+    assert result["stages"]["corpus_audio"]["same"]
+    if stage == "features":
+        assert result["stages"]["features"]["largest_relative_change"] == pytest.approx(
+            0.01, rel=0.05
+        )
+    assert result["table1"][0]["difference"] == pytest.approx(0.05)
+    assert stage in result["summary"]
+    text = reference.comparison_markdown(result, "reference/demo.json")
+    assert "| features |" in text
+
+
+def test_absent_or_other_corpus_reference_is_no_reference(tmp_path):
+    stages, table = fake_run(tmp_path)
+    ours = reference.snapshot(stages, "demo", table)
+    assert reference.read_reference(tmp_path / "missing.json") is None
+    for ref in (None, reference.snapshot(stages, "other", table)):
+        result = reference.compare(ref, ours)
+        assert result["status"] == "no reference"
+        assert result["summary"].startswith("no reference for this corpus")
+    path = tmp_path / "ref" / "demo.json"
+    reference.write_snapshot(path, ours)
+    assert reference.compare(reference.read_reference(path), ours)["status"] == "same"
+    path.write_text('{"format": "something else"}')
+    with pytest.raises(InputError, match="not a talkinghead reference"):
+        reference.read_reference(path)

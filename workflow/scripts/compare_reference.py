@@ -1,0 +1,22 @@
+"""This run's fingerprint, stage by stage, against the committed reference run's."""
+
+import json
+
+import pandas as pd
+
+from talkinghead import reference
+from talkinghead.runlog import rule_log
+
+with rule_log(snakemake) as log:
+    per_clip = pd.read_csv(snakemake.input.per_clip, sep="\t")
+    scores = ["corr_frame", "corr_time", "rmse"]
+    table = per_clip.groupby("network", sort=False)[scores].mean().reset_index()
+    stages = {name: snakemake.input[name] for name in snakemake.params.stages}
+    current = reference.snapshot(stages, snakemake.params.corpus, table.to_dict("records"))
+    reference.write_snapshot(snakemake.output.snapshot, current)
+    result = reference.compare(reference.read_reference(snakemake.params.reference), current)
+    with open(snakemake.output.comparison, "w") as f:
+        json.dump(result, f, indent=1)
+    with open(snakemake.output.markdown, "w") as f:
+        f.write(reference.comparison_markdown(result, snakemake.params.reference))
+    log.info("%s", result["summary"])
