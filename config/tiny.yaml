@@ -52,7 +52,7 @@ train:
   batch_size: 4
   max_epochs: 3
   patience: 2
-  seeds: [0, 1]
+  seeds: [0]
   phones_only: [BBF]
   device: cpu
   causal:

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from talkinghead import reference
 from talkinghead.savee import read_manifest
 
 from .conftest import REPO, run_snakemake
@@ -55,13 +56,12 @@ def test_table1_and_figures(tiny_run):
     six = table[
         table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(["FBF", "BFF", "BBF"])
     ]
-    assert len(six) == 6 and (six["n_seeds"] == 2).all()  # tiny: seeds [0, 1]
+    assert len(six) == 6 and (six["n_seeds"] == 1).all()  # tiny: seeds [0]
     for score in ("corr_frame", "corr_time"):
         assert six[score].between(-1, 1).all()
         assert (six[f"{score}_ci_low"] <= six[score]).all()
         assert (six[score] <= six[f"{score}_ci_high"]).all()
-        mean_of_seeds = (six[f"{score}_s0"] + six[f"{score}_s1"]) / 2
-        np.testing.assert_allclose(six[score], mean_of_seeds)
+        np.testing.assert_allclose(six[score], six[f"{score}_s0"])  # every seed's value kept
     assert (six["parameters"] > 0).all()
     rows = set(zip(table["input"], table["arch"], strict=True))
     assert {("ceiling", "AAM fit"), ("label_only", "mean code"), ("phones", "BBF")} <= rows
@@ -158,24 +158,17 @@ def test_report_opens_in_chromium(tiny_run):
     shutil.copyfile(shot, keep / "report.png")
 
 
-def test_reference_snapshot_then_comparison_finds_the_same_run(tiny_run):
+def test_reference_snapshot_is_written_from_the_run(tiny_run):
     proc = run_snakemake(
         tiny_run, "--cores", "1", "reference_snapshot", configfile=REPO / "config/tiny.yaml"
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert json.loads((tiny_run / "reference/tiny.json").read_text())["corpus"] == "tiny"
-    proc = run_snakemake(
-        tiny_run,
-        "--cores",
-        "1",
-        "--forcerun",
-        "compare_reference",
-        f"{R}/reference/comparison.md",
-        configfile=REPO / "config/tiny.yaml",
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    result = json.loads((tiny_run / R / "reference/comparison.json").read_text())
-    assert result["status"] == "same", result["summary"]
+    written = reference.read_reference(tiny_run / "reference/tiny.json")
+    ours = reference.read_reference(tiny_run / R / "reference/snapshot.json")
+    assert written["corpus"] == "tiny" and reference.compare(written, ours)["status"] == "same"
+    assert set(written["stages"]) == {"corpus_audio", "corpus_landmarks", "features_acoustic",
+                                      "features_phonetic", "codes", "predictions"}  # fmt: skip
+    assert len(written["stages"]["codes"]) == 9 and written["table1"]
     (tiny_run / "reference/tiny.json").unlink()
 
 

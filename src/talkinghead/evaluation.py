@@ -148,7 +148,14 @@ def table1(per_clip: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> pd.Data
         row["paper_corr"] = PAPER_TABLE1.get(inp, {}).get(arch, np.nan)
         rows.append(row)
         per_seed.append(seeds_row)
-    return pd.concat([pd.DataFrame(rows), pd.DataFrame(per_seed)], axis=1)
+    table = pd.concat([pd.DataFrame(rows), pd.DataFrame(per_seed)], axis=1)
+    order = {"input": list(METHOD_NAMES), "arch": list(PAPER_LAYOUTS)}
+
+    def rank(column: pd.Series) -> pd.Series:
+        known = order[column.name]
+        return column.map(lambda v: known.index(v) if v in known else len(known))
+
+    return table.sort_values(["input", "arch"], key=rank, kind="stable", ignore_index=True)
 
 
 def comparisons(per_clip: pd.DataFrame) -> list[tuple[str, tuple[str, str], tuple[str, str]]]:

@@ -11,7 +11,7 @@ with rule_log(snakemake) as log:
     per_clip = pd.read_csv(snakemake.input.per_clip, sep="\t")
     scores = ["corr_frame", "corr_time", "rmse"]
     table = per_clip.groupby("network", sort=False)[scores].mean().reset_index()
-    stages = {name: snakemake.input[name] for name in snakemake.params.stages}
+    stages = {name: list(getattr(snakemake.input, name)) for name in snakemake.params.stages}
     current = reference.snapshot(stages, snakemake.params.corpus, table.to_dict("records"))
     reference.write_snapshot(snakemake.output.snapshot, current)
     result = reference.compare(reference.read_reference(snakemake.params.reference), current)
