@@ -21,7 +21,8 @@ with rule_log(snakemake) as log:
     for name, path in zip(snakemake.params.networks, snakemake.input.predictions, strict=True):
         with np.load(path) as data:
             predicted = {c: data[c] for c in val}
-        scores[name] = ev.score_clips(predicted, codes, val, stats.mean, stats.std)["corr_frame"].mean()
+        scored = ev.score_clips(predicted, codes, val, stats.mean, stats.std)
+        scores[name] = scored["corr_frame"].mean()
     best = max(scores, key=scores.get)
     out = Path(snakemake.output.bundle).parent
     shutil.copyfile(
