@@ -1,7 +1,5 @@
 """The reference run: snapshots of a run's stages and naming the first stage that differs."""
 
-import json
-
 import numpy as np
 import pytest
 import soundfile as sf
@@ -11,9 +9,10 @@ from talkinghead.errors import InputError
 
 
 def fake_run(root, seed=0):
-    """A run's outputs in three stages (audio, landmarks folders, features) and a table."""
+    """A run's outputs in three stages (audio, landmarks folders, features) and a table; the
+    stages' names are not in alphabetical order, their order is the DAG's."""
     rng = np.random.default_rng(seed)
-    stages = {"corpus_audio": [], "corpus_landmarks": [], "features": []}
+    stages = {"corpus_audio": [], "corpus_landmarks": [], "acoustic_features": []}
     for clip in ("a1", "n1"):
         wav = root / "audio" / f"{clip}.wav"
         wav.parent.mkdir(parents=True, exist_ok=True)
@@ -27,7 +26,7 @@ def fake_run(root, seed=0):
         np.savez(feats, codes=rng.standard_normal((30, 16)))
         stages["corpus_audio"].append(wav)
         stages["corpus_landmarks"].append(folder)
-        stages["features"].append(feats)
+        stages["acoustic_features"].append(feats)
     table = [{"network": "acoustic_BBF_s0", "corr_time": 0.4, "corr_frame": 0.6}]
     return stages, table
 
@@ -35,40 +34,44 @@ def fake_run(root, seed=0):
 def test_same_run_is_same_and_rewritten_npz_counts_as_same(tmp_path):
     stages, table = fake_run(tmp_path)
     ref = reference.snapshot(stages, "demo", table)
-    path = stages["features"][0]
+    path = stages["acoustic_features"][0]
     with np.load(path) as data:
         arrays = dict(data)
     np.savez(path, **arrays)  # same arrays, new zip time stamps
     result = reference.compare(ref, reference.snapshot(stages, "demo", table))
     assert result["status"] == "same" and result["first_stage"] is None
-    assert set(ref["stages"]["features"]) == {"features/a1.npz", "features/n1.npz"}
+    assert set(ref["stages"]["acoustic_features"]) == {"features/a1.npz", "features/n1.npz"}
 
 
-@pytest.mark.parametrize("stage", ["corpus_landmarks", "features"])
+@pytest.mark.parametrize("stage", ["corpus_landmarks", "acoustic_features"])
 def test_altered_stage_is_named_first(tmp_path, stage):
     stages, table = fake_run(tmp_path)
-    ref = json.loads(json.dumps(reference.snapshot(stages, "demo", table)))  # as stored
-    altered = stages[stage][1] if stage == "features" else stages[stage][0]
-    if stage == "features":
+    reference.write_snapshot(tmp_path / "ref.json", reference.snapshot(stages, "demo", table))
+    ref = reference.read_reference(tmp_path / "ref.json")  # as stored: keys sorted
+    altered = stages[stage][1] if stage == "acoustic_features" else stages[stage][0]
+    if stage == "acoustic_features":
         path = altered
         with np.load(path) as data:
             codes = data["codes"]
         np.savez(path, codes=codes * 1.01)
     else:
         (stages["corpus_landmarks"][0] / "1.pts").write_text("{\n0.5 0.5\n}\n")
+    if stage == "corpus_landmarks":  # a later stage differs too: the earlier one is named
+        np.savez(stages["acoustic_features"][0], codes=np.zeros((30, 16)))
     ours = reference.snapshot(stages, "demo", [table[0] | {"corr_time": 0.45}])
-    result = reference.compare(ref, ours)
+    result = reference.compare(ref, ours, {"acoustic_BBF_s0": {"corr_time": 0.01}})
     assert result["status"] == "differs" and result["first_stage"] == stage
+    assert "1 of 1 values moved more than 2 seed SDs" in result["summary"]
     assert result["stages"][stage]["changed"] == [reference.item_key(altered)]
     assert result["stages"]["corpus_audio"]["same"]
-    if stage == "features":
-        assert result["stages"]["features"]["largest_relative_change"] == pytest.approx(
+    if stage == "acoustic_features":
+        assert result["stages"]["acoustic_features"]["largest_relative_change"] == pytest.approx(
             0.01, rel=0.05
         )
     assert result["table1"][0]["difference"] == pytest.approx(0.05)
     assert stage in result["summary"]
     text = reference.comparison_markdown(result, "reference/demo.json")
-    assert "| features |" in text
+    assert "| acoustic_features |" in text
 
 
 def test_absent_or_other_corpus_reference_is_no_reference(tmp_path):

@@ -122,6 +122,7 @@ def snapshot(
     """The fingerprint of a run: ``stages`` (name -> output paths, in the DAG's order) and the
     Table 1 values ``table`` (rows with ``network`` and scores)."""
     out: dict[str, object] = {"format": FORMAT, "version": VERSION, "corpus": corpus}
+    out["order"] = list(stages)
     out["stages"] = {
         name: {item_key(p): item_fingerprint(p) for p in paths} for name, paths in stages.items()
     }
@@ -179,8 +180,13 @@ def compare_stage(reference: Mapping, current: Mapping) -> dict[str, object]:
     }
 
 
-def compare_table(reference: Sequence[Mapping], current: Sequence[Mapping]) -> list[dict]:
-    """Per network and score: the reference value, ours and the difference."""
+def compare_table(
+    reference: Sequence[Mapping],
+    current: Sequence[Mapping],
+    spread: Mapping[str, Mapping[str, float]] | None = None,
+) -> list[dict]:
+    """Per network and score: the reference value, ours, the difference and, where ``spread``
+    (network -> score -> SD over seeds of its Table 1 row) has it, that SD."""
     ref = {r["network"]: r for r in reference}
     rows = []
     for row in current:
@@ -198,17 +204,24 @@ def compare_table(reference: Sequence[Mapping], current: Sequence[Mapping]) -> l
                         "reference": old[key],
                         "ours": value,
                         "difference": value - old[key],
+                        "seed_sd": (spread or {}).get(row["network"], {}).get(key, float("nan")),
                     }
                 )
     return rows
 
 
-def compare(reference: Mapping | None, current: Mapping) -> dict[str, object]:
-    """Compare a run's :func:`snapshot` with a reference one (None: there is none).
+def compare(
+    reference: Mapping | None,
+    current: Mapping,
+    spread: Mapping[str, Mapping[str, float]] | None = None,
+) -> dict[str, object]:
+    """Compare a run's :func:`snapshot` with a reference one (None: there is none); ``spread``:
+    see :func:`compare_table`.
 
     Returns ``status`` (``"no reference"``, ``"same"``, ``"differs"``), ``first_stage`` (the
-    first stage, in the reference's order, whose items differ; None if none), ``stages`` (per
-    stage: :func:`compare_stage`), ``table1`` (:func:`compare_table`) and ``summary`` (a line).
+    first stage, in the DAG's order the reference records, whose items differ; None if none),
+    ``stages`` (per stage: :func:`compare_stage`), ``table1`` (:func:`compare_table`) and
+    ``summary`` (a line).
     """
     corpus = current.get("corpus")
     if reference is None or reference.get("corpus") != corpus:
@@ -221,10 +234,10 @@ def compare(reference: Mapping | None, current: Mapping) -> dict[str, object]:
             "summary": f"no reference for this corpus ({corpus!r}): the reference file is {why}",
         }
     stages = {}
-    for name, ref_items in reference["stages"].items():
-        stages[name] = compare_stage(ref_items, current["stages"].get(name, {}))
+    for name in reference.get("order", list(reference["stages"])):
+        stages[name] = compare_stage(reference["stages"][name], current["stages"].get(name, {}))
     first = next((name for name, result in stages.items() if not result["same"]), None)
-    table = compare_table(reference.get("table1", []), current.get("table1", []))
+    table = compare_table(reference.get("table1", []), current.get("table1", []), spread)
     if first is None:
         summary = "every stage's outputs are identical to the reference run's"
     else:
@@ -240,6 +253,10 @@ def compare(reference: Mapping | None, current: Mapping) -> dict[str, object]:
             f"; largest Table 1 change {worst['difference']:+.4f} "
             f"({worst['network']} {worst['score']})"
         )
+        judged = [r for r in table if np.isfinite(r["seed_sd"])]
+        if judged:
+            outside = sum(abs(r["difference"]) > 2 * r["seed_sd"] for r in judged)
+            summary += f"; {outside} of {len(judged)} values moved more than 2 seed SDs"
     return {
         "status": "same" if first is None else "differs",
         "first_stage": first,
@@ -261,14 +278,11 @@ def comparison_markdown(result: Mapping, reference_path: str) -> str:
                 f"| {len(r['extra'])} | {r['largest_relative_change']:.3g} |"
             )
     if result["table1"]:
-        lines += [
-            "",
-            "| network | score | reference | ours | difference |",
-            "|---|---|---|---|---|",
-        ]
+        lines += ["", "| network | score | reference | ours | difference | seed SD |"]
+        lines += ["|---|---|---|---|---|---|"]
         for r in result["table1"]:
             lines.append(
                 f"| {r['network']} | {r['score']} | {r['reference']:.4f} | {r['ours']:.4f} "
-                f"| {r['difference']:+.4f} |"
+                f"| {r['difference']:+.4f} | {r['seed_sd']:.4f} |"
             )
     return "\n".join(lines) + "\n"

@@ -122,6 +122,7 @@ rule compare_reference:
     input:
         unpack(reference_stages),
         per_clip=f"{RESULTS}/evaluate/per_clip.tsv",
+        table=f"{RESULTS}/evaluate/table1.csv",
     output:
         snapshot=f"{RESULTS}/reference/snapshot.json",
         comparison=f"{RESULTS}/reference/comparison.json",

@@ -4,6 +4,7 @@ import json
 
 import pandas as pd
 
+from talkinghead import evaluation as ev
 from talkinghead import reference
 from talkinghead.runlog import rule_log
 
@@ -14,7 +15,15 @@ with rule_log(snakemake) as log:
     stages = {name: list(getattr(snakemake.input, name)) for name in snakemake.params.stages}
     current = reference.snapshot(stages, snakemake.params.corpus, table.to_dict("records"))
     reference.write_snapshot(snakemake.output.snapshot, current)
-    result = reference.compare(reference.read_reference(snakemake.params.reference), current)
+    rows = pd.read_csv(snakemake.input.table).set_index(["input", "arch"])
+    spread = {}
+    for name in table["network"]:
+        inp, arch, _ = ev.parse_network(name)
+        if (inp, arch) in rows.index:
+            spread[name] = {s: float(rows.loc[(inp, arch), f"{s}_seed_sd"]) for s in scores}
+    result = reference.compare(
+        reference.read_reference(snakemake.params.reference), current, spread
+    )
     with open(snakemake.output.comparison, "w") as f:
         json.dump(result, f, indent=1)
     with open(snakemake.output.markdown, "w") as f:
