@@ -55,6 +55,7 @@ train:
   max_epochs: 3
   patience: 2
   seeds: [0]
+  phones_only: [BBF]
   device: cpu
   causal:
     enabled: true
@@ -65,4 +66,6 @@ train:
     input_delay: 2
 evaluate:
   bootstrap: 50
+  headline: corr_time
+  realistic: true
   n_strip_clips: 1

@@ -22,7 +22,8 @@ with rule_log(snakemake) as log:
     for name, path in zip(snakemake.params.networks, snakemake.input.predictions, strict=True):
         with np.load(path) as data:
             predicted = {c: data[c] for c in val}
-        scores[name] = ev.score_clips(predicted, codes, val, stats.mean, stats.std)["corr"].mean()
+        scored = ev.score_clips(predicted, codes, val, stats.mean, stats.std)
+        scores[name] = scored["corr_frame"].mean()
     scores = {k: float(v) if np.isfinite(v) else None for k, v in scores.items()}  # JSON-safe
     best = max(scores, key=lambda k: -2.0 if scores[k] is None else scores[k])
     sample_rate, fps = savee.corpus_rates(savee.read_manifest(snakemake.input.manifest))
@@ -36,7 +37,7 @@ with rule_log(snakemake) as log:
         corpus=snakemake.params.corpus,
         network_name=best,
         corr=scores[best],
-        chosen_on="validation clips (CORR)",
+        chosen_on="validation clips (per-frame CORR)",
         validation_corr=scores,
     )
     log.info("bundle: %s (validation CORR %s), %d Hz, %g fps", best, scores[best], sample_rate, fps)
