@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Per-rule peak memory and wall time measured by Snakemake's `benchmark:` files.
+"""Per-rule job count, wall time (summed and longest) and peak memory from Snakemake's
+`benchmark:` files.
 
 Usage: tools/resource_table.py results/synthetic/benchmarks  -> a Markdown table on stdout,
 the figures behind the rules' declared `mem_mb` and `runtime` (declared = measured + headroom).
@@ -20,11 +21,19 @@ def main(folder: str) -> None:
     data = (
         pd.DataFrame(rows)
         .groupby("rule")
-        .agg(jobs=("s", "size"), max_s=("s", "max"), max_rss_mb=("max_rss", "max"))
+        .agg(
+            jobs=("s", "size"),
+            sum_s=("s", "sum"),
+            max_s=("s", "max"),
+            max_rss_mb=("max_rss", "max"),
+        )
+        .sort_values("sum_s", ascending=False)
     )
-    print("| rule | jobs | longest job (s) | peak memory (MB) |\n|---|---|---|---|")
+    print("| rule | jobs | wall-seconds summed | longest job (s) | peak memory (MB) |")
+    print("|---|---|---|---|---|")
     for rule, r in data.iterrows():
-        print(f"| {rule} | {int(r.jobs)} | {r.max_s:.0f} | {r.max_rss_mb:.0f} |")
+        print(f"| {rule} | {int(r.jobs)} | {r.sum_s:.0f} | {r.max_s:.0f} | {r.max_rss_mb:.0f} |")
+    print(f"| all | {int(data.jobs.sum())} | {data.sum_s.sum():.0f} | | |")
 
 
 if __name__ == "__main__":
