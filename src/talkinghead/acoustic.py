@@ -290,6 +290,14 @@ def deltas(x: np.ndarray, window: int = 2) -> np.ndarray:
     return num / (2.0 * sum(k * k for k in range(1, window + 1)))
 
 
+def f0_analysis_rate(sr: int, method: str = "swipe") -> int:
+    """Sample rate (Hz) the F0 of a signal at ``sr`` is analysed at: 16 kHz for SWIPE' (signals
+    below it upsampled: SPTK's SWIPE' on 8 kHz input returned tracks that differ from process to
+    process, measured with pysptk 1.0.1; 16 kHz and up are repeatable), ``min(sr, 16 kHz)`` for
+    RAPT."""
+    return F0_MAX_SR if method == "swipe" else min(int(sr), F0_MAX_SR)
+
+
 def f0_track(
     signal: np.ndarray,
     sr: int,
@@ -300,8 +308,9 @@ def f0_track(
     hop_s: float = F0_HOP_S,
 ) -> tuple[np.ndarray, float]:
     """Raw SPTK F0 track of a whole signal: ``(track (K,) Hz with 0 unvoiced, period s)``, frame
-    ``k`` at ``k * period`` seconds from the first sample. Analysed at ``min(sr, 16 kHz)``."""
-    f0_sr = min(sr, F0_MAX_SR)
+    ``k`` at ``k * period`` seconds from the first sample, analysed at
+    :func:`f0_analysis_rate`."""
+    f0_sr = f0_analysis_rate(sr, method)
     x = resample(signal, sr, f0_sr).astype(np.float64) if f0_sr != sr else signal
     hop = max(1, int(round(hop_s * f0_sr)))
     if method == "swipe":

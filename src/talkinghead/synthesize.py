@@ -401,20 +401,16 @@ def write_bundle_manifest(folder: str | os.PathLike, has_causal: bool, **info) -
 # --------------------------------------------------------------------------------------
 
 
-def _f0_rate(sr: int) -> int:
-    return min(int(sr), acoustic.F0_MAX_SR)
-
-
 def _f0_window(sr: int, settings: dict) -> int:
     """Largest SWIPE' window in samples at the F0 analysis rate."""
-    f0_sr = _f0_rate(sr)
+    f0_sr = acoustic.f0_analysis_rate(sr, settings.get("f0_method", "swipe"))
     return int(2 ** round(math.log2(8.0 * f0_sr / float(settings.get("f0_min", 60.0)))))
 
 
 def f0_context_s(sr: int, settings: dict) -> float:
     """Seconds of signal either side of a frame centre its F0 depends on: the largest SWIPE'
     window, one F0 hop and a resampler margin (133 ms at 60 Hz)."""
-    f0_sr = _f0_rate(sr)
+    f0_sr = acoustic.f0_analysis_rate(sr, settings.get("f0_method", "swipe"))
     return _f0_window(sr, settings) / f0_sr + acoustic.F0_HOP_S + RESAMPLER_MARGIN_S
 
 
@@ -422,7 +418,7 @@ def f0_alignment(sr: int, settings: dict) -> int:
     """Stretches of signal must start at a multiple of this many samples (at ``sr``) for F0 to
     equal the whole-signal analysis: the F0 hop and half the largest SWIPE' window on the F0
     analysis grid, and a whole step of the polyphase resampler to 16 kHz."""
-    f0_sr = _f0_rate(sr)
+    f0_sr = acoustic.f0_analysis_rate(sr, settings.get("f0_method", "swipe"))
     hop = max(1, int(round(acoustic.F0_HOP_S * f0_sr)))
     grid = math.lcm(hop, _f0_window(sr, settings) // 2)
     if f0_sr == sr:
