@@ -41,6 +41,7 @@ import numpy as np
 
 from talkinghead.audio import load_audio
 from talkinghead.errors import InputError
+from talkinghead.io import write_npz
 from talkinghead.video import iter_frames, probe_video
 
 PAPER_WINDOW_S = 1.0 / 30.0  # 33.3 ms
@@ -154,23 +155,22 @@ class PairedClip:
     def save(self, path: str | os.PathLike) -> None:
         """Write the clip's ``.npz`` (no images, no audio), atomically."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".part.npz")
-        np.savez(
-            tmp,
-            video=np.array(_relative_to(self.video, path.parent)),
-            audio_source=np.array(_relative_to(self.audio_source, path.parent)),
-            frame_times=self.frame_times,
-            window_starts=self.window_starts,
-            window=self.window,
-            n_samples=self.n_samples,
-            frame_size=np.array(self.frame_size),
-            sr=self.sr,
-            fps=self.fps,
-            n_video=self.n_video,
-            n_audio=self.n_audio,
+        write_npz(
+            path,
+            {
+                "video": np.array(_relative_to(self.video, path.parent)),
+                "audio_source": np.array(_relative_to(self.audio_source, path.parent)),
+                "frame_times": self.frame_times,
+                "window_starts": self.window_starts,
+                "window": self.window,
+                "n_samples": self.n_samples,
+                "frame_size": np.array(self.frame_size),
+                "sr": self.sr,
+                "fps": self.fps,
+                "n_video": self.n_video,
+                "n_audio": self.n_audio,
+            },
         )
-        os.replace(tmp, path)
 
 
 def pair_clip(
