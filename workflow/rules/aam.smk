@@ -24,6 +24,7 @@ rule build_aam:
         f"{LOGS}/build_aam.log",
     benchmark:
         f"{BENCH}/build_aam.tsv"
+    priority: PRIORITY["build_aam"]
     conda:
         ENV
     threads: 1

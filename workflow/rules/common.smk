@@ -103,7 +103,8 @@ def corpus_media(wildcards=None):
 
 def frames_of(clips):
     """The clips' paired-frame records (``frames.load_paired``): frame times, audio windows,
-    where the clip's video and audio are; images are decoded from the video when read."""
+    where the clip's video and audio are; images are decoded from the video when read.
+    """
     return expand(f"{RESULTS}/frames/{{clip}}.npz", clip=clips)
 
 
@@ -168,12 +169,25 @@ def label_path(clip):
     return f"{RESULTS}/labels/{clip}.lab"
 
 
-#: Network inputs: the feature set each reads, and whether it drops the emotion one-hot.
+#: Network inputs: the feature set each reads, whether it drops the emotion one-hot, and
+#: its training jobs' scheduling priority (the wide phoneme networks take longest).
 NETWORK_INPUTS = {
-    "acoustic": {"features": "acoustic", "drop_emotion": False},
-    "phonetic": {"features": "phonetic", "drop_emotion": False},
-    "phones": {"features": "phonetic", "drop_emotion": True},
+    "acoustic": {"features": "acoustic", "drop_emotion": False, "priority": 11},
+    "phonetic": {"features": "phonetic", "drop_emotion": False, "priority": 12},
+    "phones": {"features": "phonetic", "drop_emotion": True, "priority": 10},
 }
+
+#: Scheduling priorities (higher runs first among ready jobs; the default is 0). On a few
+#: cores the single AAM build job holds up every encoding job, so the corpus and the AAM's
+#: inputs come first and the features are computed beside the build; the learning-rate
+#: probes gate all training; training jobs start longest first so that the last one to
+#: finish is short. Priorities change the order of jobs only, never their outputs.
+PRIORITY = {"corpus": 30, "aam_inputs": 20, "build_aam": 30, "select_lr": 15}
+
+
+def training_priority(wildcards):
+    """A training job's priority: its input's (see NETWORK_INPUTS)."""
+    return NETWORK_INPUTS[wildcards.inp]["priority"]
 
 
 def input_features(inp):

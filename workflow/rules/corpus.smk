@@ -15,6 +15,7 @@ if SYNTHETIC:
             f"{LOGS}/generate_clip/{{clip}}.log",
         benchmark:
             f"{BENCH}/generate_clip/{{clip}}.tsv"
+        priority: PRIORITY["corpus"]
         conda:
             ENV
         threads: 1
@@ -39,6 +40,7 @@ if SYNTHETIC:
             f"{LOGS}/place_clip/{{clip}}.log",
         benchmark:
             f"{BENCH}/place_clip/{{clip}}.tsv"
+        priority: PRIORITY["corpus"]
         conda:
             ENV
         threads: 1
@@ -64,6 +66,7 @@ if SYNTHETIC:
             f"{LOGS}/place_audio/{{stem}}.log",
         benchmark:
             f"{BENCH}/place_audio/{{stem}}.tsv"
+        priority: PRIORITY["corpus"]
         conda:
             ENV
         threads: 1
@@ -109,6 +112,7 @@ rule ingest:
         f"{LOGS}/ingest.log",
     benchmark:
         f"{BENCH}/ingest.tsv"
+    priority: PRIORITY["corpus"]
     conda:
         ENV
     threads: 1
@@ -132,6 +136,7 @@ rule split_frames:
         f"{LOGS}/split_frames/{{clip}}.log",
     benchmark:
         f"{BENCH}/split_frames/{{clip}}.tsv"
+    priority: PRIORITY["aam_inputs"]
     conda:
         ENV
     threads: 1

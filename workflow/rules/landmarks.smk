@@ -17,6 +17,7 @@ rule ingest_landmarks:
         f"{LOGS}/ingest_landmarks.log",
     benchmark:
         f"{BENCH}/ingest_landmarks.tsv"
+    priority: PRIORITY["aam_inputs"]
     conda:
         ENV
     threads: 1

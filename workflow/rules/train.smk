@@ -20,6 +20,7 @@ rule select_lr:
         f"{LOGS}/select_lr/{{inp}}.log",
     benchmark:
         f"{BENCH}/select_lr/{{inp}}.tsv"
+    priority: PRIORITY["select_lr"]
     conda:
         ENV
     threads: 1
@@ -59,6 +60,7 @@ rule train_network:
         f"{LOGS}/train_network/{{inp}}_{{arch}}_s{{seed}}.log",
     benchmark:
         f"{BENCH}/train_network/{{inp}}_{{arch}}_s{{seed}}.tsv"
+    priority: training_priority
     conda:
         ENV
     threads: 1
