@@ -83,6 +83,9 @@ train:
     # frames the causal network reads its input late (it learns to anticipate the face):
     # streaming look-ahead 83 ms - 16.7 ms each (low-latency mode, 60 fps)
     input_delay: 2
+    # one seed: the causal network is the streaming model, not one of the paper's networks
+    # whose ranking needs a seed spread; two more seeds cost about 2 minutes of the 30
+    seeds: [0]
 
 evaluate:
   bootstrap: 1000

@@ -185,6 +185,12 @@ properties:
           arch: {type: string, pattern: "^[UF]*F$", default: UUF}
           width: {type: integer, minimum: 2, default: 262}
           input_delay: {type: integer, minimum: 0, maximum: 4, default: 2}
+          seeds:
+            type: array
+            items: {type: integer, minimum: 0}
+            minItems: 1
+            uniqueItems: true
+            description: "Training seeds of the causal network (default: train.seeds)."
   evaluate:
     type: object
     additionalProperties: false

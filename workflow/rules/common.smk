@@ -213,9 +213,14 @@ def network_names():
         names += expand("phones_{arch}_s{seed}", arch=TRAIN["phones_only"], seed=SEEDS)
     if TRAIN["causal"]["enabled"]:
         names += expand(
-            "acoustic_{arch}_s{seed}", arch=TRAIN["causal"]["arch"], seed=SEEDS
+            "acoustic_{arch}_s{seed}", arch=TRAIN["causal"]["arch"], seed=causal_seeds()
         )
     return names
+
+
+def causal_seeds():
+    """Seeds the causal network is trained with: its own list, else ``train.seeds``."""
+    return TRAIN["causal"].get("seeds") or SEEDS
 
 
 def transcripts_path():
