@@ -1581,20 +1581,33 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
     solid, edge = scene["solid"], scene["edge"]
-    chunk = 256  # frames whose mesh points are placed at once (long inputs stay lazy)
+    chunk = 256  # frames whose mesh points and band pixels are placed at once (lazy for long inputs)
     for i in range(len(codes)):
-        if i % chunk == 0:
-            extended = _extended_points(model, scene, shapes[i : i + chunk])
-        dst = extended[i % chunk]
+        k = i % chunk
+        if k == 0:
+            part = slice(i, i + chunk)
+            extended = _extended_points(model, scene, shapes[part])
+            # per group: the pixels nearest the band's positions in each frame
+            bands = [
+                plate.nearest_pixels(
+                    np.matmul(group.band_map, _group_points(group, shapes[part])),
+                    group.plate.shape[1:],
+                )
+                for group, *_ in work
+            ]
+        dst = extended[k]
         frame = _plate_base(model, scene, dst[anchors], size, yuv).copy()
-        for group, buffer, texture, (part_mean, part_modes), (band_mean, band_modes), src in work:
+        for (group, buffer, texture, (part_mean, part_modes), band_model, src), band in zip(
+            work, bands, strict=True
+        ):
             out = _group_view(frame, group, size)
             texture[:] = part_mean + weights[i] @ part_modes  # (np.dot(out=) is slow here)
             warp_planes(group.plate, src, _group_points(group, dst), scene["moving"], out)
             # the colour offset that brings the face to the warped plate on the band
+            # (the face's own mean there is linear in the code)
+            face_mean = band_model[0] + weights[i] @ band_model[1]
+            offset = out[:, band[0][k], band[1][k]].mean(axis=1, dtype=np.float32) - face_mean
             shape = _group_points(group, shapes[i])
-            at = group.band_map @ shape
-            offset = plate.band_mean(out, at) - (band_mean + weights[i] @ band_modes)
             planes = buffer.reshape(-1, *group.feather.shape[1:])
             warp_planes(planes[:-1], group.ref_points, shape, solid, out)
             warp_planes(planes, group.ref_points, shape, edge, out, blend=True, offsets=offset)

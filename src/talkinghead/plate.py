@@ -174,11 +174,18 @@ def feather(distance: np.ndarray, width: float) -> np.ndarray:
     return t * t * (3.0 - 2.0 * t)
 
 
+def nearest_pixels(points: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns ``(..., N)`` (intp) of the pixels nearest ``points`` ``(..., N, 2)``
+    (x, y), clamped to a frame of ``size`` ``(h, w)``."""
+    height, width = size
+    x = np.clip(np.rint(points[..., 0]), 0, width - 1).astype(np.intp)
+    y = np.clip(np.rint(points[..., 1]), 0, height - 1).astype(np.intp)
+    return y, x
+
+
 def band_mean(planes: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Mean ``(C,)`` of ``planes`` ``(C, h, w)`` at the pixels nearest ``points`` ``(N, 2)``
-    (x, y; clamped to the planes): the plate's colour on the band along the face's hull, which
-    the face's own mean there is matched to."""
-    _, height, width = planes.shape
-    x = np.clip(np.rint(points[:, 0]), 0, width - 1).astype(np.intp)
-    y = np.clip(np.rint(points[:, 1]), 0, height - 1).astype(np.intp)
+    (x, y; clamped to the planes, :func:`nearest_pixels`): the plate's colour on the band along
+    the face's hull, which the face's own mean there is matched to."""
+    y, x = nearest_pixels(points, planes.shape[1:])
     return planes[:, y, x].mean(axis=1, dtype=np.float32)

@@ -36,15 +36,53 @@ def _bilinear(src, c, iv, iu, jv, ju, fu, fv):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
+def _span(src, out, y, x_lo, x_hi, u, v, ux, vx, clamp, blend, offsets):
+    """Pixels ``x_lo..x_hi`` of row ``y`` of one triangle (see :func:`_warp_kernel`): the source
+    position is ``(u, v)`` at ``x_lo`` and moves by ``(ux, vx)`` a pixel; ``clamp``: some of it
+    may leave the source, so clamp it to the border. Indices are unsigned (no negative-index
+    wrap-around in the inner loop)."""
+    n_channels = out.shape[0]
+    hs, ws = src.shape[1], src.shape[2]
+    u_max, v_max = ws - 1.0, hs - 1.0
+    iu_max, iv_max = max(ws - 2, 0), max(hs - 2, 0)
+    step_u, step_v = np.uint64(min(ws - 1, 1)), np.uint64(min(hs - 1, 1))
+    yu, zero = np.uint64(y), np.uint64(0)
+    for x in range(x_lo, x_hi + 1):
+        xu = np.uint64(x)
+        if clamp:
+            uc, vc = min(max(u, 0.0), u_max), min(max(v, 0.0), v_max)
+        else:
+            uc, vc = u, v
+        u += ux
+        v += vx
+        iu_, iv_ = min(int(uc), iu_max), min(int(vc), iv_max)
+        fu, fv = np.float32(uc - iu_), np.float32(vc - iv_)
+        iu, iv = np.uint64(iu_), np.uint64(iv_)
+        ju, jv = iu + step_u, iv + step_v
+        if blend:
+            alpha = _bilinear(src, np.uint64(n_channels), iv, iu, jv, ju, fu, fv)
+            beta = np.float32(1.0) - alpha
+            for c in range(np.uint64(n_channels)):
+                face = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + offsets[c] * beta
+                old = np.float32(out[c, yu, xu])
+                value = old + (face - old) * alpha + np.float32(0.5)
+                out[c, yu, xu] = min(max(value, np.float32(0.0)), np.float32(255.0))
+        elif n_channels == 1:  # (the Y plane: the commonest case, without the channel loop)
+            value = _bilinear(src, zero, iv, iu, jv, ju, fu, fv) + np.float32(0.5)
+            out[zero, yu, xu] = min(max(value, np.float32(0.0)), np.float32(255.0))
+        else:
+            for c in range(np.uint64(n_channels)):
+                value = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + np.float32(0.5)
+                out[c, yu, xu] = min(max(value, np.float32(0.0)), np.float32(255.0))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
 def _warp_kernel(src, src_points, dst_points, triangles, out, blend, offsets):
     """``src`` (C, hs, ws) uint8/float32 into ``out`` (C, h, w) uint8 (any strides), in place.
     ``blend``: ``src`` has one more plane, alpha; the warped value plus ``offsets[c]`` x
     (1 - alpha) is mixed into what ``out`` holds with weight alpha."""
-    n_channels, h, w = out.shape
-    hs, ws = src.shape[1], src.shape[2]
-    u_max, v_max = ws - 1.0, hs - 1.0
-    iu_max, iv_max = max(ws - 2, 0), max(hs - 2, 0)
-    step_u, step_v = min(ws - 1, 1), min(hs - 1, 1)
+    _, h, w = out.shape
+    u_max, v_max = src.shape[2] - 1.0, src.shape[1] - 1.0
     bound = np.empty((2, 3, 2))  # [left/right, edge, (x at y = 0, dx/dy)]
     for t in range(triangles.shape[0]):
         i0, i1, i2 = triangles[t, 0], triangles[t, 1], triangles[t, 2]
@@ -101,26 +139,20 @@ def _warp_kernel(src, src_points, dst_points, triangles, out, blend, offsets):
             else:
                 x_lo = max(int(math.ceil(left - _EPS)), 0)
                 x_hi = min(int(math.floor(right + _EPS)), w - 1)
+            if x_hi < x_lo:
+                continue
+            # the source positions at the span's ends: inside the source there, inside it
+            # throughout (the map is affine), and the per-pixel clamp is skipped
             u_row, v_row = uy * y + uc, vy * y + vc
-            for x in range(x_lo, x_hi + 1):
-                # bilinear sample of the source at (u, v), clamped to its border
-                u = min(max(ux * x + u_row, 0.0), u_max)
-                v = min(max(vx * x + v_row, 0.0), v_max)
-                iu, iv = min(int(u), iu_max), min(int(v), iv_max)
-                fu, fv = np.float32(u - iu), np.float32(v - iv)
-                ju, jv = iu + step_u, iv + step_v
-                if blend:
-                    alpha = _bilinear(src, n_channels, iv, iu, jv, ju, fu, fv)
-                    beta = np.float32(1.0) - alpha
-                    for c in range(n_channels):
-                        face = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + offsets[c] * beta
-                        old = np.float32(out[c, y, x])
-                        value = old + (face - old) * alpha + np.float32(0.5)
-                        out[c, y, x] = min(max(value, np.float32(0.0)), np.float32(255.0))
-                    continue
-                for c in range(n_channels):
-                    value = _bilinear(src, c, iv, iu, jv, ju, fu, fv) + np.float32(0.5)
-                    out[c, y, x] = min(max(value, np.float32(0.0)), np.float32(255.0))
+            u_a, u_b = ux * x_lo + u_row, ux * x_hi + u_row
+            v_a, v_b = vx * x_lo + v_row, vx * x_hi + v_row
+            clamp = not (
+                min(u_a, u_b) >= 0.0
+                and max(u_a, u_b) <= u_max
+                and min(v_a, v_b) >= 0.0
+                and max(v_a, v_b) <= v_max
+            )
+            _span(src, out, y, x_lo, x_hi, u_a, v_a, ux, vx, clamp, blend, offsets)
 
 
 def warp_triangles(
