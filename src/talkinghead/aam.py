@@ -1581,7 +1581,7 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
     solid, edge = scene["solid"], scene["edge"]
-    chunk = 256  # frames whose mesh points and band pixels are placed at once (lazy for long inputs)
+    chunk = 256  # frames whose mesh points and band pixels are placed at once (long inputs lazy)
     for i in range(len(codes)):
         k = i % chunk
         if k == 0:
