@@ -166,6 +166,54 @@ def test_outside_the_face_is_the_plate_when_the_shape_is_the_plates(model):
         assert np.abs(frame.astype(int) - expected)[deep].mean() > 0.5  # the AAM's face
 
 
+def _full_frame_render(model, codes, poses, yuv: bool) -> list[np.ndarray]:
+    """The plate renderer done plainly, as the reference for its fast path: every frame the
+    whole plate warped over all its triangles, then the whole face blended over it."""
+    scene = aam._plate_scene(model, SIZE, yuv)
+    shapes = aam.decode_landmarks(model, codes, placement=poses)
+    points = aam._extended_points(model, scene, shapes)
+    triangles = plate.extended_triangles(scene["points"])
+    _, _, mean, modes = aam._decoder_arrays(model, "yuv" if yuv else "rgb")
+    frames = []
+    for i, code in enumerate(codes):
+        texture = mean + code[model.n_shape :].astype(np.float32) @ modes
+        height, width = SIZE
+        frame = np.zeros((height * 3 // 2, width) if yuv else (height, width, 3), np.uint8)
+        start = 0
+        for group in scene["groups"]:
+            out = aam._group_view(frame, group, SIZE)
+            grid = group.feather.shape[1:]
+            stop = start + group.n_planes * grid[0] * grid[1]
+            face = texture[start:stop].reshape(group.n_planes, -1)
+            start = stop
+            src, dst = (aam._group_points(group, p) for p in (scene["points"], points[i]))
+            aam.warp_planes(group.plate, src, dst, triangles, out)
+            shape = aam._group_points(group, shapes[i])
+            offset = plate.band_mean(out, group.band_map @ shape) - face[:, group.band].mean(1)
+            planes = np.concatenate([face.reshape(group.n_planes, *grid), group.feather])
+            aam.warp_planes(
+                planes, group.ref_points, shape, model.triangles, out, blend=True, offsets=offset
+            )
+        frames.append(frame)
+    return frames
+
+
+@pytest.mark.parametrize("pixel_format", ["rgb24", "yuv420p"])
+def test_fast_plate_renderer_draws_the_full_frame_render(model, pixel_format):
+    """The renderer draws per frame only what moves (the cached base, the plain paste deep in
+    the face, the band pixels placed per chunk): the same frames as the plain full-frame
+    render, up to 1 grey level of rounding, at the mean pose and with the pose moving."""
+    codes = np.random.default_rng(7).normal(0.0, 1.0, (6, model.n_code))
+    poses = np.tile(model.mean_pose, (6, 1))
+    poses[3, 2:] += [3.0, -2.0]  # the pose moves (the cached base is redrawn), then comes back
+    poses[4, :2] *= 1.05
+    fast = list(aam.iter_decode(model, codes, placement=poses, pixel_format=pixel_format))
+    plain = _full_frame_render(model, codes, poses, pixel_format == "yuv420p")
+    for got, expected in zip(fast, plain, strict=True):
+        diff = np.abs(got.astype(int) - expected)
+        assert diff.max() <= 1 and np.mean(diff > 0) < 0.01
+
+
 def test_renderers_and_bad_arguments(model):
     codes = np.zeros((2, model.n_code))
     plate_frames = aam.decode(model, codes)

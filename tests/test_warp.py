@@ -61,6 +61,22 @@ def test_planes_and_interleaved_agree_and_bad_shapes_are_refused():
         warp_planes(np.moveaxis(image, -1, 0), SQUARE, dst, FAN, np.zeros((2, 64, 64), np.uint8))
 
 
+def test_source_positions_off_the_image_are_clamped_to_its_border():
+    """A map that reaches past the source's edges on some rows (and stays inside on others):
+    every pixel is the bilinear sample at its position clamped to the source."""
+    image = _ramp(40, 48)
+    matrix = np.array([[1.3, 0.2, -20.0], [0.1, 1.1, -14.0]])  # frame -> source
+    dst = SQUARE
+    src = dst @ matrix[:, :2].T + matrix[:, 2]
+    out = warp_triangles(image, src, dst, FAN, np.zeros((64, 64, 3), np.uint8))
+    ys, xs = np.mgrid[10:51, 10:51]
+    u = np.clip(matrix[0, 0] * xs + matrix[0, 1] * ys + matrix[0, 2], 0, 47)
+    v = np.clip(matrix[1, 0] * xs + matrix[1, 1] * ys + matrix[1, 2], 0, 39)
+    assert (u == 0).any() and (u == 47).any() and (v == 0).any() and (v == 39).any()
+    expected = np.stack([2 * u + 1.5 * v + 20 * c for c in range(3)], axis=-1)  # (linear)
+    np.testing.assert_allclose(out[10:51, 10:51], np.round(expected), atol=1.0)
+
+
 def test_blend_mixes_the_warped_value_in_by_alpha_with_a_fading_offset():
     value = np.full((1, 64, 64), 200.0, np.float32)
     alpha = np.tile(np.linspace(0.0, 1.0, 64, dtype=np.float32), (64, 1))[None]

@@ -1487,12 +1487,13 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
             ),
         ]
     # triangles of anchors and border only move with the pose: drawn once per pose; triangles
-    # of face and band points at least a band deep inside the face lie under it: drawn unmoved
+    # of face and band points at least a band and the chroma footprint (3 px: a 2x2 block's
+    # alpha, sampled bilinearly) deep inside the face lie under it: drawn unmoved
     n_follow = len(following)
     static = np.all(triangles >= n_follow, axis=1)
     depth = plate.hull_depth(following, plate_shape)
     depth = np.where(triangles < n_follow, depth[np.minimum(triangles, n_follow - 1)], -1.0)
-    hidden = depth.min(axis=1) >= band_px
+    hidden = depth.min(axis=1) >= band_px + 3.0
     # the face's own triangles where alpha is 1 throughout (vertices a band and the bilinear and
     # chroma footprint deep) are pasted plainly, the others blended
     face_depth = plate.hull_depth(ref_points, ref_points)[tris].min(axis=1) * scale
@@ -1558,6 +1559,13 @@ def _extended_points(model: FaceModel, scene: dict, shapes: np.ndarray) -> np.nd
     return out
 
 
+def _texture(weights, mean, modes, product, out) -> np.ndarray:
+    """The texture ``mean + weights @ modes`` ``(D,)`` of one appearance code into ``out``,
+    through the scratch buffer ``product`` (no allocation: twice as fast as the expression)."""
+    np.matmul(weights, modes, out=product)
+    return np.add(mean, product, out=out)
+
+
 def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     """Frames of the plate renderer (see :func:`iter_decode`)."""
     scene = _plate_scene(model, size, yuv)
@@ -1578,6 +1586,7 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
         src = _group_points(group, scene["points"])
         work.append((group, buffer, buffer[: stop - start], part, band_model, src))
         start = stop
+    product = np.empty(max(len(texture) for _, _, texture, *_ in work), np.float32)
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
     solid, edge = scene["solid"], scene["edge"]
@@ -1601,7 +1610,7 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
             work, bands, strict=True
         ):
             out = _group_view(frame, group, size)
-            texture[:] = part_mean + weights[i] @ part_modes  # (np.dot(out=) is slow here)
+            _texture(weights[i], part_mean, part_modes, product[: len(texture)], texture)
             warp_planes(group.plate, src, _group_points(group, dst), scene["moving"], out)
             # the colour offset that brings the face to the warped plate on the band
             # (the face's own mean there is linear in the code)
@@ -1634,8 +1643,9 @@ def _iter_mask(model, codes, shapes, size, yuv, background) -> Iterator[np.ndarr
         ref_half = (ref_points - 0.5) / 2.0
         chroma_size = (ref_h // 2, ref_w // 2)
         n_y = height * width
+    texture, product = np.empty_like(mean), np.empty_like(mean)
     for i in range(len(codes)):
-        texture = mean + weights[i] @ modes
+        _texture(weights[i], mean, modes, product, texture)
         frame = back.copy()
         if not yuv:
             planes = texture.reshape(3, ref_h, ref_w)
