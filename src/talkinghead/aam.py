@@ -1509,6 +1509,7 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
         "moving": triangles[~static & ~hidden],
         "groups": groups,
         "base": None,  # (anchors, frame with the static and hidden triangles drawn)
+        "textures": None,  # per group: texture model, band model, points (_plate_textures)
     }
     model._cache[key] = scene
     return scene
@@ -1566,26 +1567,43 @@ def _texture(weights, mean, modes, product, out) -> np.ndarray:
     return np.add(mean, product, out=out)
 
 
+def _plate_textures(model: FaceModel, scene: dict, yuv: bool) -> list[tuple]:
+    """Per group of ``scene``: its slice of the texture model (mean ``(D,)``, modes
+    ``(K, D)``), that model's mean over the band (``(C,)``, ``(K, C)``: linear in the code) and
+    the plate's mesh points in its planes -- cached on the scene, so that decoding a few frames
+    a call (the streaming mode) does not prepare them again."""
+    if scene.get("textures") is None:
+        _, _, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
+        textures, start = [], 0
+        for group in scene["groups"]:
+            n_grid = group.feather[0].size
+            stop = start + group.n_planes * n_grid
+            part = (
+                np.ascontiguousarray(mean[start:stop]),
+                np.ascontiguousarray(modes[:, start:stop]),
+            )
+            band = (np.arange(group.n_planes)[:, None] * n_grid + group.band).ravel()
+            n_band = len(group.band)
+            band_model = tuple(
+                m[..., band].reshape(*m.shape[:-1], group.n_planes, n_band).mean(-1) for m in part
+            )
+            textures.append((part, band_model, _group_points(group, scene["points"])))
+            start = stop
+        scene["textures"] = textures
+    return scene["textures"]
+
+
 def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     """Frames of the plate renderer (see :func:`iter_decode`)."""
     scene = _plate_scene(model, size, yuv)
-    _, _, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
     # per group: a buffer of its texture planes then its feather planes, its slice of the
-    # texture model, and that model's mean over the band (linear in the code)
-    work, start = [], 0
-    for group in scene["groups"]:
-        n_grid = group.feather[0].size
-        stop = start + group.n_planes * n_grid
-        buffer = np.concatenate([np.zeros(stop - start, np.float32), group.feather.ravel()])
-        part = (np.ascontiguousarray(mean[start:stop]), np.ascontiguousarray(modes[:, start:stop]))
-        band = (np.arange(group.n_planes)[:, None] * n_grid + group.band).ravel()
-        n_band = len(group.band)
-        band_model = [
-            m[..., band].reshape(*m.shape[:-1], group.n_planes, n_band).mean(-1) for m in part
-        ]
-        src = _group_points(group, scene["points"])
-        work.append((group, buffer, buffer[: stop - start], part, band_model, src))
-        start = stop
+    # texture model and that model's mean over the band, the plate's points
+    work = []
+    for group, (part, band_model, src) in zip(
+        scene["groups"], _plate_textures(model, scene, yuv), strict=True
+    ):
+        buffer = np.concatenate([np.empty(len(part[0]), np.float32), group.feather.ravel()])
+        work.append((group, buffer, buffer[: len(part[0])], part, band_model, src))
     product = np.empty(max(len(texture) for _, _, texture, *_ in work), np.float32)
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
