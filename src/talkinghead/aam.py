@@ -1282,10 +1282,7 @@ def decode_landmarks(
     poses = _placement(model, placement, len(codes), size)
     s0, comps, eig = model._shape_arrays()
     local = s0 + np.tensordot(codes[:, : model.n_shape] * np.sqrt(eig), comps, axes=1)
-    out = np.empty((len(codes), N_POINTS, 2))
-    for i, (pose, shape) in enumerate(zip(poses, local, strict=True)):
-        out[i] = apply_similarity(pose, shape)
-    return out
+    return apply_similarity(poses.T[..., None], local)  # (each frame its own pose)
 
 
 def _decoder_arrays(model: FaceModel, colour: str):
