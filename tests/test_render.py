@@ -214,6 +214,17 @@ def test_fast_plate_renderer_draws_the_full_frame_render(model, pixel_format):
         assert diff.max() <= 1 and np.mean(diff > 0) < 0.01
 
 
+def test_frames_one_call_each_equal_frames_in_one_call(model):
+    """What is placed once per call or per chunk of 256 frames (the band pixels, the texture
+    models) gives the same frames as decoding one frame a call, as the streaming mode does."""
+    codes = np.random.default_rng(8).normal(0.0, 1.0, (260, model.n_code))
+    together = list(aam.iter_decode(model, codes, pixel_format="yuv420p"))
+    for i in (0, 1, 255, 256, 259):
+        alone = next(aam.iter_decode(model, codes[i : i + 1], pixel_format="yuv420p"))
+        np.testing.assert_array_equal(alone, together[i])
+    assert np.abs(together[256].astype(int) - together[255]).max() > 10  # (frames differ)
+
+
 def test_renderers_and_bad_arguments(model):
     codes = np.zeros((2, model.n_code))
     plate_frames = aam.decode(model, codes)
