@@ -1282,10 +1282,7 @@ def decode_landmarks(
     poses = _placement(model, placement, len(codes), size)
     s0, comps, eig = model._shape_arrays()
     local = s0 + np.tensordot(codes[:, : model.n_shape] * np.sqrt(eig), comps, axes=1)
-    out = np.empty((len(codes), N_POINTS, 2))
-    for i, (pose, shape) in enumerate(zip(poses, local, strict=True)):
-        out[i] = apply_similarity(pose, shape)
-    return out
+    return apply_similarity(poses.T[..., None], local)  # (each frame its own pose)
 
 
 def _decoder_arrays(model: FaceModel, colour: str):
@@ -1487,12 +1484,13 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
             ),
         ]
     # triangles of anchors and border only move with the pose: drawn once per pose; triangles
-    # of face and band points at least a band deep inside the face lie under it: drawn unmoved
+    # of face and band points at least a band and the chroma footprint (3 px: a 2x2 block's
+    # alpha, sampled bilinearly) deep inside the face lie under it: drawn unmoved
     n_follow = len(following)
     static = np.all(triangles >= n_follow, axis=1)
     depth = plate.hull_depth(following, plate_shape)
     depth = np.where(triangles < n_follow, depth[np.minimum(triangles, n_follow - 1)], -1.0)
-    hidden = depth.min(axis=1) >= band_px
+    hidden = depth.min(axis=1) >= band_px + 3.0
     # the face's own triangles where alpha is 1 throughout (vertices a band and the bilinear and
     # chroma footprint deep) are pasted plainly, the others blended
     face_depth = plate.hull_depth(ref_points, ref_points)[tris].min(axis=1) * scale
@@ -1508,6 +1506,7 @@ def _plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
         "moving": triangles[~static & ~hidden],
         "groups": groups,
         "base": None,  # (anchors, frame with the static and hidden triangles drawn)
+        "textures": None,  # per group: texture model, band model, points (_plate_textures)
     }
     model._cache[key] = scene
     return scene
@@ -1558,43 +1557,81 @@ def _extended_points(model: FaceModel, scene: dict, shapes: np.ndarray) -> np.nd
     return out
 
 
+def _texture(weights, mean, modes, product, out) -> np.ndarray:
+    """The texture ``mean + weights @ modes`` ``(D,)`` of one appearance code into ``out``,
+    through the scratch buffer ``product`` (no allocation: twice as fast as the expression)."""
+    np.matmul(weights, modes, out=product)
+    return np.add(mean, product, out=out)
+
+
+def _plate_textures(model: FaceModel, scene: dict, yuv: bool) -> list[tuple]:
+    """Per group of ``scene``: its slice of the texture model (mean ``(D,)``, modes
+    ``(K, D)``), that model's mean over the band (``(C,)``, ``(K, C)``: linear in the code) and
+    the plate's mesh points in its planes -- cached on the scene, so that decoding a few frames
+    a call (the streaming mode) does not prepare them again."""
+    if scene.get("textures") is None:
+        _, _, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
+        textures, start = [], 0
+        for group in scene["groups"]:
+            n_grid = group.feather[0].size
+            stop = start + group.n_planes * n_grid
+            part = (
+                np.ascontiguousarray(mean[start:stop]),
+                np.ascontiguousarray(modes[:, start:stop]),
+            )
+            band = (np.arange(group.n_planes)[:, None] * n_grid + group.band).ravel()
+            n_band = len(group.band)
+            band_model = tuple(
+                m[..., band].reshape(*m.shape[:-1], group.n_planes, n_band).mean(-1) for m in part
+            )
+            textures.append((part, band_model, _group_points(group, scene["points"])))
+            start = stop
+        scene["textures"] = textures
+    return scene["textures"]
+
+
 def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     """Frames of the plate renderer (see :func:`iter_decode`)."""
     scene = _plate_scene(model, size, yuv)
-    _, _, mean, modes = _decoder_arrays(model, "yuv" if yuv else "rgb")
     # per group: a buffer of its texture planes then its feather planes, its slice of the
-    # texture model, and that model's mean over the band (linear in the code)
-    work, start = [], 0
-    for group in scene["groups"]:
-        n_grid = group.feather[0].size
-        stop = start + group.n_planes * n_grid
-        buffer = np.concatenate([np.zeros(stop - start, np.float32), group.feather.ravel()])
-        part = (np.ascontiguousarray(mean[start:stop]), np.ascontiguousarray(modes[:, start:stop]))
-        band = (np.arange(group.n_planes)[:, None] * n_grid + group.band).ravel()
-        n_band = len(group.band)
-        band_model = [
-            m[..., band].reshape(*m.shape[:-1], group.n_planes, n_band).mean(-1) for m in part
-        ]
-        src = _group_points(group, scene["points"])
-        work.append((group, buffer, buffer[: stop - start], part, band_model, src))
-        start = stop
+    # texture model and that model's mean over the band, the plate's points
+    work = []
+    for group, (part, band_model, src) in zip(
+        scene["groups"], _plate_textures(model, scene, yuv), strict=True
+    ):
+        buffer = np.concatenate([np.empty(len(part[0]), np.float32), group.feather.ravel()])
+        work.append((group, buffer, buffer[: len(part[0])], part, band_model, src))
+    product = np.empty(max(len(texture) for _, _, texture, *_ in work), np.float32)
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
     solid, edge = scene["solid"], scene["edge"]
-    chunk = 256  # frames whose mesh points are placed at once (long inputs stay lazy)
+    chunk = 256  # frames whose mesh points and band pixels are placed at once (long inputs lazy)
     for i in range(len(codes)):
-        if i % chunk == 0:
-            extended = _extended_points(model, scene, shapes[i : i + chunk])
-        dst = extended[i % chunk]
+        k = i % chunk
+        if k == 0:
+            part = slice(i, i + chunk)
+            extended = _extended_points(model, scene, shapes[part])
+            # per group: the pixels nearest the band's positions in each frame
+            bands = [
+                plate.nearest_pixels(
+                    np.matmul(group.band_map, _group_points(group, shapes[part])),
+                    group.plate.shape[1:],
+                )
+                for group, *_ in work
+            ]
+        dst = extended[k]
         frame = _plate_base(model, scene, dst[anchors], size, yuv).copy()
-        for group, buffer, texture, (part_mean, part_modes), (band_mean, band_modes), src in work:
+        for (group, buffer, texture, (part_mean, part_modes), band_model, src), band in zip(
+            work, bands, strict=True
+        ):
             out = _group_view(frame, group, size)
-            texture[:] = part_mean + weights[i] @ part_modes  # (np.dot(out=) is slow here)
+            _texture(weights[i], part_mean, part_modes, product[: len(texture)], texture)
             warp_planes(group.plate, src, _group_points(group, dst), scene["moving"], out)
             # the colour offset that brings the face to the warped plate on the band
+            # (the face's own mean there is linear in the code)
+            face_mean = band_model[0] + weights[i] @ band_model[1]
+            offset = out[:, band[0][k], band[1][k]].mean(axis=1, dtype=np.float32) - face_mean
             shape = _group_points(group, shapes[i])
-            at = group.band_map @ shape
-            offset = plate.band_mean(out, at) - (band_mean + weights[i] @ band_modes)
             planes = buffer.reshape(-1, *group.feather.shape[1:])
             warp_planes(planes[:-1], group.ref_points, shape, solid, out)
             warp_planes(planes, group.ref_points, shape, edge, out, blend=True, offsets=offset)
@@ -1621,8 +1658,9 @@ def _iter_mask(model, codes, shapes, size, yuv, background) -> Iterator[np.ndarr
         ref_half = (ref_points - 0.5) / 2.0
         chroma_size = (ref_h // 2, ref_w // 2)
         n_y = height * width
+    texture, product = np.empty_like(mean), np.empty_like(mean)
     for i in range(len(codes)):
-        texture = mean + weights[i] @ modes
+        _texture(weights[i], mean, modes, product, texture)
         frame = back.copy()
         if not yuv:
             planes = texture.reshape(3, ref_h, ref_w)
