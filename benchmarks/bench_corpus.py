@@ -28,8 +28,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from talkinghead.synthetic import clip_paths, generate_clip, plan_corpus  # noqa: E402
-from talkinghead.synthetic.corpus import _similarity  # noqa: E402
-from talkinghead.synthetic.face import face_basis, takeo  # noqa: E402
+from talkinghead.synthetic.face import anchor_depths, project_head, takeo  # noqa: E402
 from talkinghead.synthetic.prosody import retime  # noqa: E402
 from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout  # noqa: E402
 from talkinghead.synthetic.speech import festival_phones  # noqa: E402
@@ -38,12 +37,12 @@ from talkinghead.synthetic.speech import festival_phones  # noqa: E402
 def bench_render(gt_path: Path, n_frames: int, size: tuple[int, int]) -> float:
     """Frames per second of FaceRenderer.render over a clip's true landmarks (looped)."""
     gt = np.load(gt_path)
-    landmarks, head = gt["landmarks"].astype(float), gt["head_pose"].astype(float)
+    landmarks = gt["landmarks"].astype(float)
     photo, points = takeo()
     canvas, neutral = build_canvas(photo, points, face_layout(points, size))
     renderer = FaceRenderer(canvas, neutral)
-    pivot = face_basis(neutral).pivot
-    anchors = [_similarity(renderer.anchors, h, pivot) for h in head]
+    depth = anchor_depths(neutral, renderer.anchors, gt["point_depth"], gt["head_pivot"])
+    anchors = project_head(renderer.anchors, depth, gt["head_pose"], gt["head_pivot"])
     for i in range(min(20, len(landmarks))):  # warm-up
         renderer.render(landmarks[i], anchors[i])
     best = 0.0

@@ -20,6 +20,13 @@ synthetic:
   annotated_frames_per_clip: 50
   annotator_noise_px: 0.7
   sentences: full
+  # one affect per utterance drives voice and face; rho fixed in advance (issue 13)
+  affect:
+    coupling: 0.7
+    head_prosody: 0.7
+    prosodic_events: true
+    loudness_jaw: true
+    blinks_in_pauses: true
 
 split:
   seed: 0

@@ -57,6 +57,39 @@ properties:
         enum: [full, short]
         default: full
         description: "full: SAVEE-like sentences of 2-4 s; short: clips of about a second (tests)."
+      affect:
+        type: object
+        additionalProperties: false
+        description: >-
+          One affect state per utterance drives voice and face (talkinghead.synthetic.affect);
+          how the face follows the voice beyond the phones and the label.
+        properties:
+          coupling:
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.7
+            description: >-
+              rho: face affect = rho * shared + sqrt(1 - rho^2) * independent (0: the face's
+              affect is independent of the voice's; 1: identical). Fixed in advance at 0.7.
+          head_prosody:
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.7
+            description: Correlation of head pitch and yaw with the F0 and energy contours.
+          prosodic_events:
+            type: boolean
+            default: true
+            description: Brow raises on F0 rises and nods on pitch accents (false - at random times).
+          loudness_jaw:
+            type: boolean
+            default: true
+            description: Louder speech opens the jaw and lips wider.
+          blinks_in_pauses:
+            type: boolean
+            default: true
+            description: Blinks fall preferentially in pauses (false - uniformly).
   split:
     type: object
     additionalProperties: false

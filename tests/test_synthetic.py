@@ -68,8 +68,9 @@ def tiny(tmp_path_factory) -> dict:
         "stressed": plan_clip(TEXT, "happiness", number=1, stressed_words=(STRESSED,), **SHORT),
         "plain": plan_clip(TEXT, "happiness", number=2, stressed_words=(), **SHORT),
         "other_seed": plan_clip(TEXT, "happiness", number=1, seed=7, **SHORT),
-        "anger": plan_clip(TEXT, "anger", number=1, stressed_words=(), **SHORT),
-        "sadness": plan_clip(TEXT, "sadness", number=1, stressed_words=(), **SHORT),
+        # the categories' typical voices (affect 0: no within-category intensity shift)
+        "anger": plan_clip(TEXT, "anger", number=1, stressed_words=(), affect=0.0, **SHORT),
+        "sadness": plan_clip(TEXT, "sadness", number=1, stressed_words=(), affect=0.0, **SHORT),
     }
     roots = {"other_seed": root / "seed7"}
     summaries = {}
@@ -281,20 +282,21 @@ def test_landmarks_stay_inside_the_frame(tiny):
 
 
 def test_warp_never_folds_over(tiny):
-    from talkinghead.synthetic.corpus import _similarity
-    from talkinghead.synthetic.face import face_basis, takeo
+    from talkinghead.synthetic.face import anchor_depths, project_head, takeo
     from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout
 
     photo, points = takeo()
     canvas, neutral = build_canvas(photo, points, face_layout(points, SIZE))
     renderer = FaceRenderer(canvas, neutral)
-    pivot = face_basis(neutral).pivot
     reference = np.sign(renderer.signed_areas(renderer.source))
     for name, plan in tiny["plans"].items():
         gt = np.load(clip_paths(_root(tiny, name), plan)["ground_truth"])
-        for shape, head in zip(gt["landmarks"], gt["head_pose"], strict=True):
-            anchors = _similarity(renderer.anchors, head.astype(float), pivot)
-            areas = renderer.signed_areas(renderer.points(shape.astype(float), anchors))
+        depth = anchor_depths(
+            gt["neutral_shape"], renderer.anchors, gt["point_depth"], gt["head_pivot"]
+        )
+        anchors = project_head(renderer.anchors, depth, gt["head_pose"], gt["head_pivot"])
+        for shape, moved in zip(gt["landmarks"], anchors, strict=True):
+            areas = renderer.signed_areas(renderer.points(shape.astype(float), moved))
             assert np.all(np.sign(areas) == reference), name
 
 
@@ -403,3 +405,157 @@ def test_audio_covers_every_frame_at_a_fractional_rate(tmp_path):
         if round(n * 16000 / FPS) < n * 16000 / FPS:  # the case that fell short
             return
     pytest.fail("no clip with a frame count that rounds down")
+
+
+# ------------------------------------------------------------------------------ affect, head
+
+
+def _fake_voice(rng: np.random.Generator, n: int = 150, fps: float = FPS) -> dict:
+    """What a face hears from a voice, made up (no synthesis): pauses at both ends, a
+    voiced middle with an F0 contour that rises three times, loudness following it."""
+    times = (np.arange(n) + 0.5) / fps
+    span = (0.3, times[-1] - 0.3)
+    speech = (times >= span[0]) & (times <= span[1])
+    f0 = np.where(speech, 120 * 2 ** (2 * np.sin(2 * np.pi * 1.2 * times) / 12), 0.0)
+    loud = np.where(speech, -30 + 3 * np.sin(2 * np.pi * 1.7 * times), -66.0)
+    edges = np.linspace(span[0], span[1], 7)
+    names = ("pau", "b", "aa", "t", "iy", "s", "ow", "pau")
+    starts = np.concatenate([[0.0], edges])
+    ends = np.concatenate([edges, [n / fps]])
+    return {
+        "loudness_db": loud.astype(np.float32),
+        "loudness_lead_db": loud.astype(np.float32),
+        "f0_hz": f0.astype(np.float32),
+        "affect_shared": np.zeros(n, np.float32),
+        "phone_names": np.array(names),
+        "phone_starts": starts,
+        "phone_ends": ends,
+        "speech_span": np.array(span),
+        "stressed_vowel_times": np.array([0.5 * (edges[1] + edges[2])]),
+        "fps": np.array(fps),
+    }
+
+
+def _faces(rho: float, n_clips: int = 150) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(voice affect, face affect, head pose) of ``n_clips`` planned clips over fake voices."""
+    from talkinghead.synthetic import Couplings, clip_face
+    from talkinghead.synthetic.affect import affect_track, draw_drift
+    from talkinghead.synthetic.face import face_basis, takeo
+    from talkinghead.synthetic.render import build_canvas, face_layout
+
+    photo, points = takeo()
+    basis = face_basis(build_canvas(photo, points, face_layout(points, SIZE))[1])
+    plans = plan_corpus(n_per_emotion=20, n_neutral=30, sentences="short", n_val=1, n_test=1)
+    voices, faces, heads = [], [], []
+    for plan in plans[:n_clips]:
+        voice = _fake_voice(np.random.default_rng(plan.seed))
+        times = (np.arange(voice["f0_hz"].size) + 0.5) / FPS
+        drift = draw_drift(np.random.default_rng([plan.seed, 4]), float(times[-1]))
+        shared = affect_track(times, plan.affect, drift, voice["stressed_vowel_times"])
+        voice["affect_shared"] = shared.astype(np.float32)
+        motion = clip_face(plan, basis, voice, Couplings(affect=rho))
+        voices.append(voice["affect_shared"].astype(float))
+        faces.append(motion.tracks.affect)
+        heads.append(motion.head)
+    return np.array(voices), np.array(faces), np.array(heads)
+
+
+def test_face_affect_follows_the_coupling():
+    voice0, face0, _ = _faces(0.0)
+    voice1, face1, _ = _faces(1.0)
+    # rho = 1: the face's affect is the voice's, frame for frame
+    np.testing.assert_array_equal(face1, voice1)
+    # rho = 0: independent over many clips (the utterance means and every frame pooled)
+    assert abs(np.corrcoef(voice0.mean(axis=1), face0.mean(axis=1))[0, 1]) < 0.2
+    assert abs(np.corrcoef(voice0.ravel(), face0.ravel())[0, 1]) < 0.2
+    # and the independent part has the shared one's spread
+    assert 0.7 < face0.mean(axis=1).std() / voice0.mean(axis=1).std() < 1.4
+    voice7, face7, _ = _faces(0.7)
+    assert 0.5 < np.corrcoef(voice7.mean(axis=1), face7.mean(axis=1))[0, 1] < 0.85
+
+
+def test_head_projection_is_in_plane_without_pitch_and_yaw():
+    from talkinghead.synthetic.face import POINT_DEPTH, project_head, takeo
+
+    _, points = takeo()
+    rng = np.random.default_rng(0)
+    pivot = np.array([150.0, 230.0, -40.0])
+    head = np.stack([rng.normal(0, 0.05, 20), 1 + rng.normal(0, 0.01, 20),
+                     rng.normal(0, 3, 20), rng.normal(0, 3, 20), np.zeros(20), np.zeros(20)],
+                    axis=1)  # fmt: skip
+    moved = project_head(points, POINT_DEPTH * 50, head, pivot)
+    for frame, (roll, scale, tx, ty, _, _) in zip(moved, head, strict=True):
+        c, s = np.cos(roll) * scale, np.sin(roll) * scale
+        rel = points - pivot[:2]
+        in_plane = np.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], 1)
+        np.testing.assert_array_equal(frame, in_plane + pivot[:2] + np.array([tx, ty]))
+    # A nod changes the shape in a way no similarity transform removes.
+    from talkinghead.aam import apply_similarity, similarity_align
+
+    nod = project_head(points, POINT_DEPTH * 50, np.array([[0, 1, 0, 0, 0.1, 0.0]]), pivot)[0]
+    back = apply_similarity(similarity_align(nod, points), nod)
+    assert np.abs(back - points).max() > 1.0
+
+
+def test_head_pitch_follows_f0():
+    _, _, heads = _faces(0.7, n_clips=60)
+    voice = _fake_voice(np.random.default_rng(0))
+    from talkinghead.synthetic.face import f0_excursion_st
+
+    times = (np.arange(voice["f0_hz"].size) + 0.5) / FPS
+    speech = (times >= voice["speech_span"][0]) & (times <= voice["speech_span"][1])
+    exc = f0_excursion_st(voice["f0_hz"].astype(float), speech, 1 / FPS)
+    r = [np.corrcoef(h[:, 4], exc)[0, 1] for h in heads]
+    assert 0.4 < np.median(r) < 0.9
+
+
+def test_brow_raises_fall_on_f0_rises_at_the_literature_rates():
+    from talkinghead.synthetic.face import _brow_events
+
+    rng = np.random.default_rng(0)
+    times = np.arange(600) / FPS
+    rises = np.arange(40, 560, 50)  # 11 rises, 0.83 s apart
+    on = off = 0
+    for _ in range(300):
+        brow, _ = _brow_events(times, rises, (0.3, 9.7), np.zeros(600), np.zeros(600), rng, True)
+        starts = np.flatnonzero(np.diff((brow > 1e-6).astype(int)) == 1) + 1
+        near = np.abs(starts[:, None] - (rises[None, :] - 0.06 * FPS)).min(axis=1) <= 1
+        on, off = on + near.sum(), off + (~near).sum()
+    assert on / (300 * rises.size) == pytest.approx(0.38, abs=0.05)
+    assert on / (on + off) == pytest.approx(0.71, abs=0.06)
+
+
+def test_blinks_prefer_pauses():
+    from talkinghead.synthetic.face import blink_closure
+
+    rng = np.random.default_rng(1)
+    times = np.arange(1200) / FPS  # 20 s, pauses 0-2 s, 9-11 s, 18-20 s
+    pauses = np.array([[0, 2], [9, 11], [18, 20]], float)
+    in_pause = np.zeros(times.size, bool)
+    for a, b in pauses:
+        in_pause |= (times >= a) & (times < b)
+    closure = np.mean([blink_closure(times, rng, 0.3, pauses) for _ in range(100)], axis=0)
+    assert closure[in_pause].mean() > 2 * closure[~in_pause].mean()
+    plain = np.mean([blink_closure(times, rng, 0.3) for _ in range(100)], axis=0)
+    assert closure.mean() == pytest.approx(plain.mean(), rel=0.25)
+
+
+def test_affect_moves_the_voice_in_the_category_direction():
+    plans = plan_corpus(n_per_emotion=40, n_neutral=40, n_val=1, n_test=1, sentences="short")
+    for code, sign in (("a", 1), ("h", 1), ("sa", -1)):
+        sel = [p for p in plans if p.emotion_code == code]
+        affect = np.array([p.affect for p in sel])
+        f0 = np.array([np.log(p.prosody.f0_mean_hz) for p in sel])
+        gain = np.array([p.prosody.gain_db for p in sel])
+        assert sign * np.corrcoef(affect, f0)[0, 1] > 0.5, code
+        assert sign * np.corrcoef(affect, gain)[0, 1] > 0.5, code
+
+
+def test_stored_drivers_rebuild_the_landmarks(tiny):
+    from talkinghead.synthetic import face_at_couplings, rebuild_landmarks
+
+    for name, plan in tiny["plans"].items():
+        gt = np.load(clip_paths(_root(tiny, name), plan)["ground_truth"])
+        np.testing.assert_allclose(rebuild_landmarks(gt), gt["landmarks"], atol=1e-3)
+        again = face_at_couplings(gt, plan, plan.couplings).landmarks
+        np.testing.assert_allclose(again, gt["landmarks"], atol=1e-3)

@@ -25,10 +25,19 @@ import numpy as np
 
 from talkinghead.audio import resample, write_wav
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_times
 from talkinghead.landmarks import write_pts
 from talkinghead.savee import EMOTION_CODES, EMOTIONS, split_clips
 from talkinghead.synthetic import face as face_mod
+from talkinghead.synthetic.affect import (
+    AFFECT_STEP_S,
+    Couplings,
+    affect_track,
+    draw_drift,
+    pseudo_accents,
+)
 from talkinghead.synthetic.prosody import (
+    AFFECT_VOICE,
     Prosody,
     design_f0,
     draw_prosody,
@@ -67,8 +76,10 @@ class ClipPlan:
     clip_id: SAVEE video name (``a1``); emotion_code: ``a`` ... ``su``; number:
     1-based; text: the sentence; group: ``common``, ``specific:<code>`` or
     ``generic``; stressed_words: indices into :attr:`words`; prosody: the clip's
-    prosody; expression_intensity: peak intensity of the facial expression (0 for
-    neutral); seed: the clip's own seed; split: ``train``, ``val`` or ``test``.
+    prosody; affect: the utterance's affect level shared by voice and face (standard
+    normal within the emotion, :mod:`talkinghead.synthetic.affect`); face_affect: the
+    level of the face's independent affect (never heard); couplings: how the face
+    follows the voice; seed: the clip's own seed; split: ``train``, ``val`` or ``test``.
     """
 
     speaker: str
@@ -79,7 +90,9 @@ class ClipPlan:
     group: str
     stressed_words: tuple[int, ...]
     prosody: Prosody
-    expression_intensity: float
+    affect: float
+    face_affect: float
+    couplings: Couplings
     seed: int
     split: str
 
@@ -154,6 +167,7 @@ def _check_silences(lead_silence_s: float, trail_silence_s: float) -> None:
 def _make_plan(
     speaker: str, code: str, number: int, text: str, group: str, seed: int, split: str,
     lead_silence_s: float, trail_silence_s: float, stressed_words: tuple[int, ...] | None,
+    couplings: Couplings | None = None, affect: float | None = None,
 ) -> ClipPlan:  # fmt: skip
     clip_id = f"{code}{number}"
     own_seed = clip_seed(seed, speaker, clip_id)
@@ -164,10 +178,12 @@ def _make_plan(
     stress = _choose_stress(words, rng) if stressed_words is None else tuple(stressed_words)
     if any(not 0 <= i < len(words) for i in stress):
         raise InputError(f"stressed_words={stress}: indices must lie in 0..{len(words) - 1}")
-    prosody = draw_prosody(EMOTIONS[code], rng, lead_silence_s, trail_silence_s)
-    intensity = 0.0 if code == "n" else float(rng.uniform(0.6, 1.0))
-    return ClipPlan(speaker, clip_id, code, number, text, group, stress, prosody, intensity,
-                    own_seed, split)  # fmt: skip
+    affect_rng = np.random.default_rng([own_seed, 5])
+    drawn, face_affect = (float(v) for v in affect_rng.standard_normal(2))
+    affect = drawn if affect is None else float(affect)
+    prosody = draw_prosody(EMOTIONS[code], rng, lead_silence_s, trail_silence_s, affect)
+    return ClipPlan(speaker, clip_id, code, number, text, group, stress, prosody, affect,
+                    face_affect, couplings or Couplings(), own_seed, split)  # fmt: skip
 
 
 def plan_corpus(
@@ -182,6 +198,7 @@ def plan_corpus(
     lead_silence_s: float = LEAD_SILENCE_S,
     trail_silence_s: float = TRAIL_SILENCE_S,
     sentences: str = "full",
+    couplings: Couplings | None = None,
 ) -> list[ClipPlan]:
     """Lay out a SAVEE-shaped corpus: ``n_per_emotion`` clips of each of six emotions and
     ``n_neutral`` neutral ones (SAVEE: 15 and 30, 120 in all). Cheap: no synthesis.
@@ -192,7 +209,9 @@ def plan_corpus(
     of each clip does not depend on ``seed``; stress and prosody do. The split
     comes from :func:`talkinghead.savee.split_clips` (``split_seed``, ``n_val``,
     ``n_test``). ``sentences="short"`` uses the packaged sentences of about a second
-    (the first two shared by all emotions) for tiny test corpora.
+    (the first two shared by all emotions) for tiny test corpora. ``couplings``: how
+    the face follows the voice (default :class:`Couplings`: rho 0.7); every other draw
+    of the plan is the same at any couplings.
     """
     if not isinstance(speaker, str) or not re.fullmatch(r"[A-Za-z0-9_]+", speaker):
         raise InputError(f"speaker={speaker!r}: use letters, digits and underscores")
@@ -231,7 +250,8 @@ def plan_corpus(
         for k, (text, group) in enumerate(texts[code]):
             clip_id = f"{code}{k + 1}"
             plan.append(_make_plan(speaker, code, k + 1, text, group, seed, splits[clip_id],
-                                   lead_silence_s, trail_silence_s, None))  # fmt: skip
+                                   lead_silence_s, trail_silence_s, None,
+                                   couplings))  # fmt: skip
     return plan
 
 
@@ -246,8 +266,11 @@ def plan_clip(
     split: str = "train",
     lead_silence_s: float = LEAD_SILENCE_S,
     trail_silence_s: float = TRAIL_SILENCE_S,
+    couplings: Couplings | None = None,
+    affect: float | None = None,
 ) -> ClipPlan:
-    """Plan one clip of any text (e.g. short test clips); ``stressed_words=()`` stresses none."""
+    """Plan one clip of any text (e.g. short test clips); ``stressed_words=()`` stresses none;
+    ``affect`` sets the shared affect level (default: drawn, standard normal)."""
     code = _emotion_code(emotion)
     if split not in ("train", "val", "test"):
         raise InputError(f"split={split!r}: must be train, val or test")
@@ -255,7 +278,7 @@ def plan_clip(
         raise InputError(f"number={number!r}: must be a whole number from 1 to 99")
     _check_silences(lead_silence_s, trail_silence_s)
     return _make_plan(speaker, code, int(number), text, "custom", seed, split, lead_silence_s,
-                      trail_silence_s, stressed_words)  # fmt: skip
+                      trail_silence_s, stressed_words, couplings, affect)  # fmt: skip
 
 
 def write_transcripts(root: str | os.PathLike, plan: list[ClipPlan]) -> Path:
@@ -342,14 +365,6 @@ def measure_f0(signal: np.ndarray, sr: int, times: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- one clip
 
 
-def _similarity(points: np.ndarray, head: np.ndarray, pivot: np.ndarray) -> np.ndarray:
-    roll, scale, tx, ty = head
-    c, s = np.cos(roll) * scale, np.sin(roll) * scale
-    rel = points - pivot
-    out = np.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], axis=1)
-    return out + pivot + np.array([tx, ty])
-
-
 def _check_generate_args(fps, size, sr, annotate_frames, annotator_noise_px, face_height):
     if not (isinstance(fps, int | float) and 1 <= fps <= 240):
         raise InputError(f"fps={fps!r}: must be a frame rate from 1 to 240")
@@ -390,6 +405,101 @@ def clip_paths(root: str | os.PathLike, plan: ClipPlan) -> dict[str, Path]:
     }
 
 
+def clip_face(
+    plan: ClipPlan,
+    basis: face_mod.FaceBasis,
+    voice: dict,
+    couplings: Couplings | None = None,
+    *,
+    mouth_lead_s: float = 0.04,
+    blink_rate_hz: float = 0.3,
+    head_motion: float = 1.0,
+) -> face_mod.FaceMotion:
+    """The clip's face from what its voice gave: ``voice`` holds (as the ground truth stores
+    them) ``loudness_db``, ``loudness_lead_db``, ``f0_hz``, ``affect_shared`` (F,),
+    ``phone_names``/``phone_starts``/``phone_ends``, ``speech_span``,
+    ``stressed_vowel_times`` and ``fps``. Its random draws come from the clip's own face
+    stream alone, so the same clip's face at other ``couplings`` (default: the plan's)
+    rebuilds from the stored ground truth without synthesising the voice again.
+    """
+    couplings = plan.couplings if couplings is None else couplings
+    rng = np.random.default_rng([plan.seed, 3])
+    f64 = {k: np.asarray(voice[k], dtype=np.float64) for k in
+           ("loudness_db", "loudness_lead_db", "f0_hz", "affect_shared")}  # fmt: skip
+    times = frame_times(f64["f0_hz"].size, float(voice["fps"]))
+    speech = tuple(float(v) for v in voice["speech_span"])
+    accents = np.asarray(voice["stressed_vowel_times"], dtype=float)
+    drift = draw_drift(rng, float(times[-1]) + 0.5)
+    independent = affect_track(times, plan.face_affect, drift,
+                               pseudo_accents(rng, accents.size, speech))  # fmt: skip
+    names = tuple(str(n) for n in voice["phone_names"])
+    return face_mod.face_motion(
+        basis,
+        emotion=plan.emotion,
+        times=times,
+        phones=(names, np.asarray(voice["phone_starts"]), np.asarray(voice["phone_ends"])),
+        speech=speech,
+        loudness_db_lead=f64["loudness_lead_db"],
+        loudness_db=f64["loudness_db"],
+        f0_hz=f64["f0_hz"],
+        stressed_centres=accents,
+        affect_shared=f64["affect_shared"],
+        affect_independent=independent,
+        couplings=couplings,
+        articulation=plan.prosody.articulation,
+        rng=rng,
+        mouth_lead_s=mouth_lead_s,
+        loudness_ref_db=LOUDNESS_REF_DB,
+        blink_rate_hz=blink_rate_hz,
+        head_motion=head_motion,
+    )
+
+
+#: Ground-truth fields that hold what the face heard from the voice (:func:`clip_face`).
+VOICE_FIELDS = (
+    "loudness_db",
+    "loudness_lead_db",
+    "f0_hz",
+    "affect_shared",
+    "phone_names",
+    "phone_starts",
+    "phone_ends",
+    "speech_span",
+    "stressed_vowel_times",
+    "fps",
+)
+
+
+def truth_tracks(truth) -> face_mod.FaceTracks:
+    """The face's drivers as ``GroundTruth/<spk>/<clip>.npz`` (``truth``, loaded) stores them."""
+    return face_mod.FaceTracks(
+        phone_visemes=np.asarray(truth["phone_visemes"], dtype=float),
+        articulation=float(truth["articulation"]),
+        loudness_gain=np.asarray(truth["loudness_gain"], dtype=float),
+        affect=np.asarray(truth["affect"], dtype=float),
+        envelope=np.asarray(truth["expression_envelope"], dtype=float),
+        brow=np.asarray(truth["brow_raise"], dtype=float),
+        blink=np.asarray(truth["blink"], dtype=float),
+        head=np.asarray(truth["head_pose"], dtype=float),
+    )
+
+
+def rebuild_landmarks(truth, tracks: face_mod.FaceTracks | None = None, field=None) -> np.ndarray:
+    """Landmarks ``(F, 68, 2)`` px from stored drivers (``tracks``: default the stored ones;
+    ``field``: the expression at full intensity, default the clip's emotion's)."""
+    basis = face_mod.face_basis(np.asarray(truth["neutral_shape"], dtype=float))
+    if field is None:
+        field = face_mod.expression_field(basis, str(truth["emotion"]))
+    tracks = truth_tracks(truth) if tracks is None else tracks
+    return face_mod.compose(basis, field, tracks, np.asarray(truth["point_depth"]))[0]
+
+
+def face_at_couplings(truth, plan: ClipPlan, couplings: Couplings) -> face_mod.FaceMotion:
+    """The clip's face at other ``couplings`` (e.g. another rho), from its stored voice."""
+    basis = face_mod.face_basis(np.asarray(truth["neutral_shape"], dtype=float))
+    return clip_face(plan, basis, {k: truth[k] for k in VOICE_FIELDS}, couplings)
+
+
 def generate_clip(
     root: str | os.PathLike,
     plan: ClipPlan,
@@ -421,7 +531,7 @@ def generate_clip(
     pro = plan.prosody
     rng = np.random.default_rng([plan.seed, 1])
 
-    # Speech: Festival front end, prosodic timing and F0, resynthesis, loudness.
+    # Speech: Festival front end, prosodic timing, the shared affect, F0, resynthesis, loudness.
     phones, targets = festival_phones(plan.text, pro.duration_stretch)
     n_written = len(plan.words)
     n_spoken = int(phones.word.max()) + 1 if (phones.word >= 0).any() else 0
@@ -433,9 +543,17 @@ def generate_clip(
         [[timing.starts[timing.word == w][0], timing.ends[timing.word == w][-1]]
          for w in range(n_spoken)]
     ).reshape(-1, 2)  # fmt: skip
-    f0_times, f0_hz = design_f0(timing, targets, phones.ends, pro, rng)
+    shared_drift = draw_drift(np.random.default_rng([plan.seed, 4]), float(timing.ends[-1]))
+    grid = np.arange(shared_drift.size) * AFFECT_STEP_S
+    moving = affect_track(grid, plan.affect, shared_drift, timing.stressed_vowel) - plan.affect
+    spread = AFFECT_VOICE[plan.emotion]
+    f0_times, f0_hz = design_f0(
+        timing, targets, phones.ends, pro, rng, affect_st=(grid, spread.f0_st * moving)
+    )
     wave16 = festival_resynth(timing.names, timing.ends, f0_times, f0_hz)
-    envelope = gain_envelope_db(timing, pro, rng, wave16.size, FESTIVAL_SR)
+    envelope = gain_envelope_db(
+        timing, pro, rng, wave16.size, FESTIVAL_SR, affect_db=(grid, spread.gain_db * moving)
+    )
     voice16 = shape_voice(wave16, envelope, pro.tilt)
     n_frames = int(round(timing.ends[-1] * fps))
     # whole frames of audio: rounding down at a rate with a fractional number of samples per
@@ -447,34 +565,33 @@ def generate_clip(
     audio += (10 ** (NOISE_FLOOR_DB / 20) * rng.standard_normal(n_samples)).astype(np.float32)
     audio = np.clip(audio, -1.0, 1.0)
 
-    # Measured prosody at the frame times (centres of frames, as the project's convention).
-    times = (np.arange(n_frames) + 0.5) / fps
-    loudness = rms_db(audio, sr, times)
-    loudness_lead = rms_db(audio, sr, times + mouth_lead_s)
-    f0 = measure_f0(audio, sr, times)
+    # What the face hears, at the frame times (centres of frames, the project's convention),
+    # rounded as stored so that the face rebuilds exactly from the ground truth.
+    times = frame_times(n_frames, fps)
+    as_stored = {
+        "loudness_db": rms_db(audio, sr, times),
+        "loudness_lead_db": rms_db(audio, sr, times + mouth_lead_s),
+        "f0_hz": measure_f0(audio, sr, times),
+        "affect_shared": affect_track(times, plan.affect, shared_drift, timing.stressed_vowel),
+    }
+    voice = {k: v.astype(np.float32) for k, v in as_stored.items()}
+    voice |= {
+        "phone_names": np.array(timing.names, dtype=str),
+        "phone_starts": timing.starts,
+        "phone_ends": timing.ends,
+        "speech_span": np.array(timing.speech_span),
+        "stressed_vowel_times": timing.stressed_vowel,
+        "fps": np.array(fps),
+    }
 
     # Face: landmarks for every frame, then the rendered video.
     photo, photo_points = face_mod.takeo()
     layout = face_layout(photo_points, (width, height), face_height=face_height)
     canvas, neutral = build_canvas(photo, photo_points, layout)
     basis = face_mod.face_basis(neutral)
-    motion = face_mod.face_motion(
-        basis,
-        emotion=plan.emotion,
-        times=times,
-        phones=(timing.names, timing.starts, timing.ends),
-        speech=timing.speech_span,
-        loudness_db_lead=loudness_lead,
-        f0_hz=f0,
-        stressed_centres=timing.stressed_vowel,
-        intensity=plan.expression_intensity,
-        articulation=pro.articulation,
-        rng=rng,
-        mouth_lead_s=mouth_lead_s,
-        loudness_ref_db=LOUDNESS_REF_DB,
-        blink_rate_hz=blink_rate_hz,
-        head_motion=head_motion,
-    )
+    options = {"mouth_lead_s": mouth_lead_s, "blink_rate_hz": blink_rate_hz,
+               "head_motion": head_motion}  # fmt: skip
+    motion = clip_face(plan, basis, voice, **options)
     landmarks = motion.landmarks
     inside = (landmarks[..., 0] >= 0) & (landmarks[..., 0] <= width - 1)
     inside &= (landmarks[..., 1] >= 0) & (landmarks[..., 1] <= height - 1)
@@ -484,11 +601,14 @@ def generate_clip(
             f"or head_motion)"
         )
     renderer = FaceRenderer(canvas, neutral)
+    depth = face_mod.POINT_DEPTH * basis.u
+    pivot = face_mod.head_pivot(basis)
+    anchor_depth = face_mod.anchor_depths(neutral, renderer.anchors, depth, pivot)
+    anchors = face_mod.project_head(renderer.anchors, anchor_depth, motion.head, pivot)
 
     def frames():
         for i in range(n_frames):
-            anchors = _similarity(renderer.anchors, motion.head[i], basis.pivot)
-            yield renderer.render(landmarks[i], anchors)
+            yield renderer.render(landmarks[i], anchors[i])
 
     paths = clip_paths(root, plan)
     write_wav(paths["audio"], audio, sr)
@@ -509,18 +629,38 @@ def generate_clip(
         _replace_dir(paths["landmarks"], write_annotations)
     elif paths["landmarks"].exists():
         shutil.rmtree(paths["landmarks"])
+    tracks = motion.tracks
     write_npz(
         paths["ground_truth"],
-        {
+        voice
+        | {
             "landmarks": landmarks.astype(np.float32),
             "times": times.astype(np.float32),
-            "loudness_db": loudness.astype(np.float32),
-            "f0_hz": f0.astype(np.float32),
             "visemes": motion.visemes.astype(np.float32),
             "expression_intensity": motion.expression.astype(np.float32),
-            "blink": motion.blink.astype(np.float32),
-            "brow_raise": motion.brow.astype(np.float32),
-            "head_pose": motion.head.astype(np.float32),
+            "blink": tracks.blink,
+            "brow_raise": tracks.brow,
+            "head_pose": tracks.head,
+            "phone_visemes": tracks.phone_visemes,
+            "articulation": np.array(tracks.articulation),
+            "loudness_gain": tracks.loudness_gain,
+            "affect": tracks.affect,
+            "affect_voice": motion.affect_voice,
+            "affect_unheard": motion.affect_unheard,
+            "expression_envelope": tracks.envelope,
+            "brow_voice": motion.brow_voice,
+            "head_label": motion.head_label,
+            "head_voice": motion.head_voice,
+            "neutral_shape": neutral,
+            "point_depth": depth,
+            "head_pivot": pivot,
+            "affect_level": np.array(plan.affect),
+            "face_affect_level": np.array(plan.face_affect),
+            "coupling": np.array(plan.couplings.affect),
+            "head_prosody": np.array(plan.couplings.head_prosody),
+            "prosodic_events": np.array(plan.couplings.prosodic_events),
+            "loudness_jaw": np.array(plan.couplings.loudness_jaw),
+            "blinks_in_pauses": np.array(plan.couplings.blinks_in_pauses),
             "stressed_word_times": timing.stressed.astype(np.float32),
             "stressed_word_index": np.array(stressed, dtype=np.int32),
             "word_times": word_times.astype(np.float32),
@@ -530,7 +670,6 @@ def generate_clip(
             "annotated_frames": np.asarray(chosen, dtype=np.int32),
             "emotion": np.array(plan.emotion),
             "text": np.array(plan.text),
-            "fps": np.array(fps),
             "sr": np.array(sr),
         },
     )
@@ -576,4 +715,5 @@ def plan_from_config(
         n_val=split["n_val"],
         n_test=split["n_test"],
         sentences=synthetic.get("sentences", "full"),
+        couplings=Couplings.from_config(synthetic.get("affect")),
     )

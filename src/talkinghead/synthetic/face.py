@@ -1,17 +1,26 @@
 """Facial motion of the synthetic speaker: 68 landmarks per video frame.
 
 shape(t) = neutral + visemes(t) + prosody(t) + expression(t) + blinks(t), then a
-small head motion (similarity transform about the neck). Units inside this module
-are the neutral face's interocular distance ``u`` (outer eye corners) unless a
-name says pixels.
+3-D head motion: the points get a generic face's depths, turn by pitch, yaw and roll
+about a centre behind the chin and are projected orthographically (:func:`project_head`).
+Units inside this module are the neutral face's interocular distance ``u`` (outer eye
+corners) unless a name says pixels. Every driver is kept (:class:`FaceTracks`) and
+:func:`compose` rebuilds the landmarks from them.
 
 - visemes: each phone has a target of four articulatory parameters (jaw opening,
   lip opening, rounding, spreading), blended over time with Cohen-Massaro
   dominance functions; the mouth leads the sound by ``mouth_lead_s``;
-- prosody: jaw and lip opening scale with the measured loudness, the brows rise
-  with measured F0 excursions, the head nods on stressed words;
+- prosody: jaw and lip opening scale with the measured loudness (Schulman 1989);
+  brow raises are events, 71 % of them on F0 rises and carried by 38 % of the rises
+  (Cave et al. 1996); head pitch and yaw follow F0 and energy at a correlation of
+  about 0.7 plus free drift (Busso et al. 2007; Yehia et al. 2002), with a nod on each
+  pitch accent (Graf et al. 2002); blinks fall preferentially in pauses (Nakano and
+  Kitazawa 2010);
+- affect: the face's affect (:mod:`talkinghead.synthetic.affect`) sets the
+  expression's intensity, the jaw and lip gain, the odds of a brow raise and the
+  head-motion energy;
 - expression: a prototype per emotion built from FACS action units, its
-  intensity ramping up over the clip with slow variation.
+  intensity ramping up over the clip.
 """
 
 from __future__ import annotations
@@ -268,13 +277,31 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3 - 2 * x)
 
 
-def blink_closure(times: np.ndarray, rng: np.random.Generator, rate_hz: float) -> np.ndarray:
-    """Eyelid closure in [0, 1] at ``times`` (s): Poisson blinks, fast close, slower open."""
+def blink_closure(
+    times: np.ndarray,
+    rng: np.random.Generator,
+    rate_hz: float,
+    pauses: np.ndarray | None = None,
+    speech_weight: float = 0.35,
+) -> np.ndarray:
+    """Eyelid closure in [0, 1] at ``times`` (s): blinks at ``rate_hz`` on average, fast close,
+    slower open. With ``pauses`` ((K, 2) start/end s) a candidate blink inside speech is kept
+    with probability ``speech_weight`` and one in a pause always (blinks cluster at pauses:
+    Nakano and Kitazawa 2010), the candidate rate raised so the mean rate stays ``rate_hz``."""
     total = float(times[-1]) + 0.5
+    in_pause = np.zeros(times.size, bool)
+    if pauses is not None:
+        for a, b in np.asarray(pauses, dtype=float).reshape(-1, 2):
+            in_pause |= (times >= a) & (times < b)
+    keep_speech = 1.0 if pauses is None else float(speech_weight)
+    mean_keep = in_pause.mean() + (1 - in_pause.mean()) * keep_speech
+    rate = rate_hz / max(mean_keep, 1e-3)
     onsets, t = [], float(rng.uniform(-0.5, 1.0))
     while t < total:
-        onsets.append(t)
-        t += 0.6 + rng.exponential(1.0 / rate_hz)
+        pause = bool(np.interp(t, times, in_pause.astype(float)) > 0.5)
+        if rng.random() < (1.0 if pause else keep_speech):
+            onsets.append(t)
+        t += 0.6 * rate_hz / rate + rng.exponential(1.0 / rate)
     closure = np.zeros_like(times)
     for t0 in onsets:
         dt = times - t0
@@ -284,32 +311,199 @@ def blink_closure(times: np.ndarray, rng: np.random.Generator, rate_hz: float) -
     return closure
 
 
-def expression_intensity(
-    times: np.ndarray, speech: tuple[float, float], peak: float, rng: np.random.Generator
+EXPRESSION_PEAK = 0.8  # expression intensity of an emotional clip at affect 0
+K_EXPRESSION = 0.25  # relative change of expression intensity per unit of face affect
+K_ARTICULATION = 0.08  # log change of jaw and lip movement per unit of face affect
+K_HEAD = 0.25  # log change of head-motion energy per unit of the face's affect level
+K_BROW = 0.8  # change of the log-odds of a brow raise on an F0 rise per unit of face affect
+BROW_ON_RISE = 0.38  # share of F0 rises that carry a brow raise (Cave et al. 1996)
+BROW_SHARE_ON_RISES = 0.71  # share of rapid brow movements that fall on F0 rises (ibid.)
+BROW_AMPLITUDE = 0.6  # peak raise (units of the brow field) of a mean raise
+PITCH_SD_DEG, YAW_SD_DEG, ROLL_SD_DEG = 2.5, 2.5, 1.0  # head rotation (Busso et al. 2007)
+NOD_DEG = 2.5  # chin-down nod on a pitch accent (Graf et al. 2002)
+PIVOT_DEPTH_U = 0.9  # the head turns about a point this far behind the outer eye corners
+
+# Generic depth of the 68 points (units of u, towards the camera, 0 at the outer eye corners):
+# an average adult face's relief (nose tip about 0.3 u ahead, the jaw's ends about 0.55 u
+# behind), enough for out-of-plane rotation to change the projected shape plausibly. The
+# eyelids share one depth, so that a turn never folds a closing eye.
+_DEPTH_LEFT = {
+    0: -0.55, 1: -0.52, 2: -0.45, 3: -0.36, 4: -0.25, 5: -0.14, 6: -0.05, 7: 0.02, 8: 0.05,
+    17: -0.05, 18: 0.04, 19: 0.09, 20: 0.12, 21: 0.13, 27: 0.12, 28: 0.18, 29: 0.25, 30: 0.32,
+    31: 0.12, 32: 0.17, 33: 0.22, 36: 0.0, 37: 0.05, 38: 0.05, 39: 0.06, 40: 0.05, 41: 0.05,
+    48: 0.02, 49: 0.09, 50: 0.13, 51: 0.15, 57: 0.13, 58: 0.12, 59: 0.08, 60: 0.03, 61: 0.10,
+    62: 0.12, 66: 0.11, 67: 0.09,
+}  # fmt: skip
+POINT_DEPTH = np.zeros(68)
+for _i, _z in _DEPTH_LEFT.items():
+    POINT_DEPTH[_i] = POINT_DEPTH[_MIRROR[_i]] = _z
+
+
+def head_pivot(basis: FaceBasis) -> np.ndarray:
+    """The head's rotation centre ``(3,)`` (x, y, depth) in pixels: below the chin, behind
+    the face."""
+    return np.array([basis.pivot[0], basis.pivot[1], -PIVOT_DEPTH_U * basis.u])
+
+
+def anchor_depths(
+    neutral: np.ndarray, anchors: np.ndarray, depth: np.ndarray, pivot: np.ndarray
 ) -> np.ndarray:
-    """Emotion intensity ``(F,)``: ramps up around speech onset, eases at the end, varies."""
-    onset = _smoothstep((times - (speech[0] - 0.3)) / 0.7)
-    offset = _smoothstep((times - speech[1]) / 0.6)
-    step = float(times[1] - times[0]) if times.size > 1 else 1 / 60
-    wobble = smooth_noise(rng, times.size, step, 0.8)
-    return peak * (0.35 + 0.65 * onset) * (1 - 0.25 * offset) * np.clip(1 + 0.15 * wobble, 0, 2)
+    """Depth ``(N,)`` of extra points ``anchors`` (N, 2): that of the nearest landmark, or
+    the rotation centre's (``pivot`` (3,)) for points below the chin (the neck, which
+    stays put when the head nods or turns)."""
+    anchors, neutral = np.asarray(anchors), np.asarray(neutral)
+    dist = np.linalg.norm(anchors[:, None] - neutral[None], axis=2)
+    out = np.asarray(depth, dtype=float)[np.argmin(dist, axis=1)]
+    return np.where(anchors[:, 1] > neutral[8, 1], float(pivot[2]), out)
+
+
+def project_head(
+    points: np.ndarray, depth: np.ndarray, head: np.ndarray, pivot: np.ndarray
+) -> np.ndarray:
+    """Rotate 3-D points by the head pose and project them orthographically: ``(F, N, 2)``.
+
+    ``points`` (N, 2) or (F, N, 2) pixels with ``depth`` (N,) pixels towards the camera;
+    ``head`` (F, 6): roll (rad), scale, tx, ty (px), pitch (rad, > 0 chin down), yaw (rad,
+    > 0 face turning to the image right); ``pivot`` (3,) the rotation centre. Yaw, then
+    pitch, then the in-plane roll, scale and shift: with pitch = yaw = 0 this is exactly
+    the in-plane similarity transform about the pivot.
+    """
+    head = np.asarray(head, dtype=float).reshape(-1, 6)
+    roll, scale, tx, ty, pitch, yaw = head.T[:, :, None]
+    rel = np.asarray(points, dtype=float) - pivot[:2]
+    x, y = rel[..., 0], rel[..., 1]
+    z = np.asarray(depth, dtype=float) - pivot[2]
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    x1 = cy * x + sy * z
+    z1 = cy * z - sy * x
+    y1 = np.cos(pitch) * y + np.sin(pitch) * z1
+    c, s = np.cos(roll) * scale, np.sin(roll) * scale
+    out = np.stack([c * x1 - s * y1, s * x1 + c * y1], axis=-1)
+    return out + pivot[:2] + np.stack([tx, ty], axis=-1)
+
+
+def f0_rises(exc_st: np.ndarray, step_s: float, min_rise_st: float = 1.0) -> np.ndarray:
+    """Frames ``(R,)`` where the F0 excursion (:func:`f0_excursion_st`) rises by at least
+    ``min_rise_st`` within 0.3 s to a local peak: the middle of each rise."""
+    k = max(1, int(round(0.3 / step_s)))
+    out = []
+    for i in range(1, exc_st.size - 1):
+        if not (exc_st[i] >= exc_st[i - 1] and exc_st[i] > exc_st[i + 1]):
+            continue
+        lo = max(0, i - k)
+        j = lo + int(np.argmin(exc_st[lo : i + 1]))
+        if exc_st[i] - exc_st[j] >= min_rise_st:
+            out.append((i + j) // 2)
+    return np.array(out, dtype=int)
+
+
+def _raise(times: np.ndarray, onset: float) -> np.ndarray:
+    """One brow raise starting at ``onset`` (s): up in 0.12 s, held 0.1 s, down in 0.3 s."""
+    dt = times - onset
+    return _smoothstep(dt / 0.12) * (1 - _smoothstep((dt - 0.22) / 0.3))
+
+
+def _bump(times: np.ndarray, centre: float, width: float) -> np.ndarray:
+    return np.exp(-0.5 * ((times - centre) / width) ** 2)
+
+
+@dataclass(frozen=True)
+class FaceTracks:
+    """What drives the face, per frame: enough to rebuild its landmarks (:func:`compose`).
+
+    phone_visemes (F, 4): jaw, lip opening, rounding, spreading from the phones alone;
+    articulation: the emotion's factor on them; loudness_gain (F,): Schulman's jaw and
+    lip gain from the measured loudness (1 when uncoupled); affect (F,): the face's
+    affect; envelope (F,): expression intensity at affect 0 (0 for neutral); brow (F,):
+    brow raise; blink (F,): eyelid closure; head (F, 6): roll, scale, tx, ty, pitch, yaw.
+    """
+
+    phone_visemes: np.ndarray
+    articulation: float
+    loudness_gain: np.ndarray
+    affect: np.ndarray
+    envelope: np.ndarray
+    brow: np.ndarray
+    blink: np.ndarray
+    head: np.ndarray
+
+
+def expression_of(envelope: np.ndarray, affect: np.ndarray) -> np.ndarray:
+    """Expression intensity ``(F,)``: the envelope moved by the face's affect."""
+    return envelope * np.maximum(0.0, 1.0 + K_EXPRESSION * affect)
+
+
+def compose(
+    basis: FaceBasis, field: np.ndarray, tracks: FaceTracks, depth: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Landmarks ``(F, 68, 2)`` px and the scaled visemes ``(F, 4)`` from the tracks.
+
+    ``field`` (68, 2) is the emotion's expression at full intensity
+    (:func:`expression_field`); ``depth`` (68,) px the points' depths.
+    """
+    vis = np.array(tracks.phone_visemes, dtype=float)
+    gain = np.exp(K_ARTICULATION * np.asarray(tracks.affect, dtype=float))
+    mouth = tracks.articulation * gain * tracks.loudness_gain
+    vis[:, 0] *= mouth
+    vis[:, 1] = np.where(vis[:, 1] > 0, vis[:, 1] * mouth, vis[:, 1])
+    vis[:, 2:] *= (tracks.articulation * gain)[:, None]
+    expr = expression_of(tracks.envelope, tracks.affect)
+    shapes = (
+        basis.neutral[None]
+        + vis[:, 0, None, None] * basis.jaw[None]
+        + vis[:, 1, None, None] * basis.lip_open[None]
+        + vis[:, 2, None, None] * basis.rounding[None]
+        + vis[:, 3, None, None] * basis.spreading[None]
+        + np.asarray(tracks.brow)[:, None, None] * basis.brows[None]
+        + expr[:, None, None] * field[None]
+    )
+    # Lips never cross: each lower inner-lip point stays just below its upper neighbours
+    # (so the closed mouth's sliver triangles keep their orientation).
+    for low, ups in ((67, [60, 61, 62]), (66, [61, 62, 63]), (65, [62, 63, 64])):
+        floor = shapes[:, ups, 1].max(axis=1) + 0.25
+        shapes[:, low, 1] = np.maximum(shapes[:, low, 1], floor)
+    blink = np.asarray(tracks.blink)
+    for up, low in ((37, 41), (38, 40), (43, 47), (44, 46)):
+        gap = shapes[:, low, 1] - shapes[:, up, 1]
+        shapes[:, up, 1] += blink * 0.9 * gap
+        shapes[:, low, 1] -= blink * 0.05 * gap
+    return project_head(shapes, depth, tracks.head, head_pivot(basis)), vis
 
 
 @dataclass(frozen=True)
 class FaceMotion:
     """Per-frame ground truth of the face: landmarks (F, 68, 2) px and what drove them.
 
-    visemes (F, 4): jaw, lip opening, rounding, spreading after loudness scaling;
-    expression (F,): emotion intensity; blink (F,): eyelid closure; brow (F,): prosodic
-    brow raise; head (F, 4): roll (rad), scale, tx, ty (px).
+    tracks: the drivers (:class:`FaceTracks`); visemes (F, 4) after all gains;
+    expression (F,) the realised intensity; affect_voice / affect_unheard (F,): the
+    parts ``rho * shared`` and ``sqrt(1 - rho**2) * independent`` of the face's affect;
+    brow_voice (F,): the brow raise the voice predicts (the chance of a raise on each F0
+    rise times a mean raise; 0 when uncoupled); head_label (F, 6): the emotion's posture
+    alone; head_voice (F, 6): the head motion the voice predicts (posture plus the
+    F0- and energy-following rotation and the nods on accents).
     """
 
     landmarks: np.ndarray
+    tracks: FaceTracks
     visemes: np.ndarray
     expression: np.ndarray
-    blink: np.ndarray
-    brow: np.ndarray
-    head: np.ndarray
+    affect_voice: np.ndarray
+    affect_unheard: np.ndarray
+    brow_voice: np.ndarray
+    head_label: np.ndarray
+    head_voice: np.ndarray
+
+    @property
+    def blink(self) -> np.ndarray:
+        return self.tracks.blink
+
+    @property
+    def brow(self) -> np.ndarray:
+        return self.tracks.brow
+
+    @property
+    def head(self) -> np.ndarray:
+        return self.tracks.head
 
 
 def loudness_gain(loudness_db: np.ndarray, ref_db: float) -> np.ndarray:
@@ -332,6 +526,46 @@ def f0_excursion_st(f0_hz: np.ndarray, speech_mask: np.ndarray, step_s: float) -
     return exc
 
 
+def _standardised(x: np.ndarray) -> np.ndarray:
+    """``x`` minus its mean over its own standard deviation, limited to +-2.5."""
+    sd = float(np.std(x))
+    return np.clip((x - np.mean(x)) / sd, -2.5, 2.5) if sd > 1e-9 else np.zeros_like(x)
+
+
+def _brow_events(
+    times, rises, speech, affect, affect_voice, rng, coupled
+) -> tuple[np.ndarray, np.ndarray]:
+    """Realised brow raise ``(F,)`` and the one the voice predicts ``(F,)``.
+
+    Each F0 rise carries a raise with probability :data:`BROW_ON_RISE` (log-odds moved by
+    the face's affect); further raises at random times make the rises' share of all raises
+    :data:`BROW_SHARE_ON_RISES` on average. Uncoupled, the same numbers of raises fall at
+    random times. The draws do not depend on the affect's values (same stream at any rho).
+    """
+    logit0 = np.log(BROW_ON_RISE / (1 - BROW_ON_RISE))
+    lo, hi = speech
+    n_rises = len(rises)
+    u = rng.random(n_rises)
+    amp = rng.uniform(0.7, 1.0, n_rises)
+    n_off = rng.poisson(BROW_ON_RISE * n_rises * (1 - BROW_SHARE_ON_RISES) / BROW_SHARE_ON_RISES)
+    off_times = rng.uniform(lo, hi, n_off)
+    off_amp = rng.uniform(0.7, 1.0, n_off)
+    moved = rng.uniform(lo, hi, n_rises)  # where the on-rise raises fall when uncoupled
+    brow, expected = np.zeros_like(times), np.zeros_like(times)
+    for k, frame in enumerate(rises):
+        onset = float(times[frame]) - 0.06
+        p = 1 / (1 + np.exp(-(logit0 + K_BROW * affect[frame])))
+        if u[k] < p:
+            at = onset if coupled else float(moved[k])
+            brow = np.maximum(brow, BROW_AMPLITUDE * amp[k] * _raise(times, at))
+        if coupled:
+            p_voice = 1 / (1 + np.exp(-(logit0 + K_BROW * affect_voice[frame])))
+            expected = expected + p_voice * BROW_AMPLITUDE * 0.85 * _raise(times, onset)
+    for t0, a in zip(off_times, off_amp, strict=True):
+        brow = np.maximum(brow, BROW_AMPLITUDE * a * _raise(times, float(t0)))
+    return brow, expected
+
+
 def face_motion(
     basis: FaceBasis,
     *,
@@ -340,9 +574,12 @@ def face_motion(
     phones: tuple[tuple[str, ...], np.ndarray, np.ndarray],
     speech: tuple[float, float],
     loudness_db_lead: np.ndarray,
+    loudness_db: np.ndarray,
     f0_hz: np.ndarray,
     stressed_centres: np.ndarray,
-    intensity: float,
+    affect_shared: np.ndarray,
+    affect_independent: np.ndarray,
+    couplings,
     articulation: float,
     rng: np.random.Generator,
     mouth_lead_s: float = 0.04,
@@ -350,61 +587,109 @@ def face_motion(
     blink_rate_hz: float = 0.3,
     head_motion: float = 1.0,
 ) -> FaceMotion:
-    """Landmarks for every frame time in ``times`` (s).
+    """Landmarks for every frame time in ``times`` (s) and every driver behind them.
 
     ``phones`` is (names, starts, ends) in seconds; ``loudness_db_lead`` (F,) the
-    measured loudness at ``times + mouth_lead_s`` and ``f0_hz`` (F,) the measured F0
-    at ``times`` (0 = unvoiced); ``stressed_centres`` (S,) the stressed vowels (s).
+    measured loudness at ``times + mouth_lead_s``, ``loudness_db`` (F,) at ``times``,
+    ``f0_hz`` (F,) the measured F0 at ``times`` (0 = unvoiced); ``stressed_centres``
+    (S,) the stressed vowels (s); ``affect_shared`` (F,) the affect the voice carries,
+    ``affect_independent`` (F,) the face's own, mixed by ``couplings.affect``
+    (:class:`talkinghead.synthetic.affect.Couplings`). ``rng`` is the face's own stream:
+    its draws never depend on the couplings' values, so a clip's face can be rebuilt at
+    any rho from the same voice.
     """
+    from talkinghead.synthetic.affect import mix_affect
+
     names, starts, ends = phones
     n = times.size
     step = float(times[1] - times[0]) if n > 1 else 1 / 60
-    vis = coarticulate(names, starts, ends, times + mouth_lead_s)
-    gain = loudness_gain(loudness_db_lead, loudness_ref_db)
-    vis[:, 0] *= articulation * gain
-    vis[:, 1] = np.where(vis[:, 1] > 0, vis[:, 1] * articulation * gain, vis[:, 1])
-    vis[:, 2:] *= articulation
+    rho = float(couplings.affect)
+    affect_voice = mix_affect(affect_shared, np.zeros(n), rho)
+    affect_unheard = mix_affect(np.zeros(n), affect_independent, rho)
+    affect = affect_voice + affect_unheard
+    # utterance levels (the tracks' means over the speech) set the head-motion energy
     speech_mask = (times >= speech[0]) & (times <= speech[1])
-    brow = np.clip(f0_excursion_st(f0_hz, speech_mask, step) / 6.0, -0.3, 1.2) * 0.6
-    expr = expression_intensity(times, speech, intensity, rng)
-    field = expression_field(basis, emotion)
-    shapes = (
-        basis.neutral[None]
-        + vis[:, 0, None, None] * basis.jaw[None]
-        + vis[:, 1, None, None] * basis.lip_open[None]
-        + vis[:, 2, None, None] * basis.rounding[None]
-        + vis[:, 3, None, None] * basis.spreading[None]
-        + brow[:, None, None] * basis.brows[None]
-        + expr[:, None, None] * field[None]
+    level = float(np.mean(affect[speech_mask])) if speech_mask.any() else 0.0
+    level_voice = float(np.mean(affect_voice[speech_mask])) if speech_mask.any() else 0.0
+
+    phone_vis = coarticulate(names, starts, ends, times + mouth_lead_s)
+    if couplings.loudness_jaw:
+        lgain = loudness_gain(loudness_db_lead, loudness_ref_db)
+    else:
+        lgain = np.ones(n)
+    onset = _smoothstep((times - (speech[0] - 0.3)) / 0.7)
+    offset = _smoothstep((times - speech[1]) / 0.6)
+    peak = 0.0 if emotion == "neutral" else EXPRESSION_PEAK
+    envelope = peak * (0.35 + 0.65 * onset) * (1 - 0.25 * offset)
+
+    exc = f0_excursion_st(f0_hz, speech_mask, step)
+    rises = f0_rises(exc, step)
+    brow, brow_voice = _brow_events(
+        times, rises, speech, affect, affect_voice, rng, couplings.prosodic_events
     )
-    # Lips never cross: each lower inner-lip point stays just below its upper neighbours
-    # (so the closed mouth's sliver triangles keep their orientation).
-    for low, ups in ((67, [60, 61, 62]), (66, [61, 62, 63]), (65, [62, 63, 64])):
-        floor = shapes[:, ups, 1].max(axis=1) + 0.25
-        shapes[:, low, 1] = np.maximum(shapes[:, low, 1], floor)
-    blink = blink_closure(times, rng, blink_rate_hz)
-    for up, low in ((37, 41), (38, 40), (43, 47), (44, 46)):
-        gap = shapes[:, low, 1] - shapes[:, up, 1]
-        shapes[:, up, 1] += blink * 0.9 * gap
-        shapes[:, low, 1] -= blink * 0.05 * gap
-    # Head: slow drift, a nod on each stressed vowel, the emotion's posture.
+    pauses = [(a, b) for a, b, p in zip(starts, ends, names, strict=True) if p == "pau"]
+    blink = blink_closure(
+        times, rng, blink_rate_hz, np.array(pauses) if couplings.blinks_in_pauses else None
+    )
+
+    # Head: the emotion's posture, slow drift, pitch and yaw following F0 and energy (Busso
+    # et al. 2007, canonical correlation about 0.7), a nod on each pitch accent.
     u = basis.u
+    r = float(couplings.head_prosody)
+    drift = np.stack([smooth_noise(rng, n, step, c) for c in (0.4, 0.3, 0.3, 0.4, 0.5, 0.5)])
+    nod_times = np.asarray(stressed_centres, dtype=float) + 0.02
+    moved_nods = rng.uniform(speech[0], speech[1], nod_times.size)
+    if not couplings.prosodic_events:
+        nod_times = np.sort(moved_nods)
+    nods = sum((_bump(times, c, 0.07) for c in nod_times), np.zeros(n))
+    smooth_k = max(1, int(round(0.1 / step)))
+    kernel = np.ones(2 * smooth_k + 1) / (2 * smooth_k + 1)
+    energy_db = np.where(speech_mask, np.maximum(loudness_db, loudness_db.max() - 30), 0.0)
+    z_f0 = _standardised(exc)
+    z_energy = _standardised(np.convolve(np.pad(energy_db, smooth_k, "edge"), kernel, "valid"))
     roll_deg, dscale, dx, dy = POSTURE[emotion]
-    post = expr / max(intensity, 1e-6) if intensity > 0 else np.zeros(n)
-    roll = np.deg2rad(head_motion * 1.0 * smooth_noise(rng, n, step, 0.4) + roll_deg * post)
-    scale = 1.0 + head_motion * 0.008 * smooth_noise(rng, n, step, 0.3) + dscale * post
-    tx = head_motion * 0.02 * u * smooth_noise(rng, n, step, 0.3) + dx * u * post
-    ty = head_motion * 0.012 * u * smooth_noise(rng, n, step, 0.4) + dy * u * post
-    for c in stressed_centres:
-        ty = ty + head_motion * 0.035 * u * np.exp(-0.5 * ((times - c - 0.02) / 0.07) ** 2)
-    cos, sin = np.cos(roll) * scale, np.sin(roll) * scale
-    rel = shapes - basis.pivot
-    landmarks = np.empty_like(shapes)
-    landmarks[..., 0] = cos[:, None] * rel[..., 0] - sin[:, None] * rel[..., 1]
-    landmarks[..., 1] = sin[:, None] * rel[..., 0] + cos[:, None] * rel[..., 1]
-    landmarks += basis.pivot + np.stack([tx, ty], axis=1)[:, None, :]
-    head = np.stack([roll, scale, tx, ty], axis=1)
-    return FaceMotion(landmarks, vis, expr, blink, brow, head)
+    post = envelope / EXPRESSION_PEAK
+    head_label = np.stack(
+        [np.deg2rad(roll_deg) * post, 1.0 + dscale * post, dx * u * post, dy * u * post,
+         np.zeros(n), np.zeros(n)], axis=1,
+    )  # fmt: skip
+
+    def voice_part(energy: float) -> np.ndarray:
+        part = np.zeros((n, 6))
+        part[:, 4] = energy * np.deg2rad(PITCH_SD_DEG) * r * z_f0
+        part[:, 5] = energy * np.deg2rad(YAW_SD_DEG) * r * z_energy
+        if couplings.prosodic_events:
+            part[:, 4] += energy * np.deg2rad(NOD_DEG) * nods
+        return part
+
+    energy = head_motion * float(np.exp(K_HEAD * level))
+    free = np.sqrt(1 - r * r)
+    head = head_label + voice_part(energy)
+    head[:, 0] += energy * np.deg2rad(ROLL_SD_DEG) * drift[0]
+    head[:, 1] += energy * 0.008 * drift[1]
+    head[:, 2] += energy * 0.02 * u * drift[2]
+    head[:, 3] += energy * 0.012 * u * drift[3]
+    head[:, 4] += energy * np.deg2rad(PITCH_SD_DEG) * free * drift[4]
+    head[:, 5] += energy * np.deg2rad(YAW_SD_DEG) * free * drift[5]
+    if not couplings.prosodic_events:
+        head[:, 4] += energy * np.deg2rad(NOD_DEG) * nods
+    head_voice = head_label + voice_part(head_motion * float(np.exp(K_HEAD * level_voice)))
+
+    tracks = FaceTracks(phone_vis, float(articulation), lgain, affect, envelope, brow, blink,
+                        head)  # fmt: skip
+    landmarks, vis = compose(basis, expression_field(basis, emotion), tracks,
+                             POINT_DEPTH * u)  # fmt: skip
+    return FaceMotion(
+        landmarks=landmarks,
+        tracks=tracks,
+        visemes=vis,
+        expression=expression_of(envelope, affect),
+        affect_voice=affect_voice,
+        affect_unheard=affect_unheard,
+        brow_voice=brow_voice,
+        head_label=head_label,
+        head_voice=head_voice,
+    )
 
 
 @functools.lru_cache(maxsize=1)

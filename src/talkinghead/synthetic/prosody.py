@@ -64,6 +64,38 @@ EMOTION_RULES: dict[str, EmotionRule] = {
     "surprise": EmotionRule(4.5, 1.8, 0.97, 2.0, 1.3, 1.2, 7.0, 0.10, 0.2, 1.10),
 }
 
+
+@dataclass(frozen=True)
+class VoiceSpread:
+    """What one unit of affect does to the voice of an emotion category.
+
+    f0_st: mean F0 (semitones); f0_range: log factor on F0 excursions; gain_db:
+    loudness (dB); rate: log factor on speaking rate (``duration_stretch`` divided
+    by ``exp(rate)``); tilt: spectral tilt (vocal effort, > 0 tenser and brighter).
+    """
+
+    f0_st: float
+    f0_range: float
+    gain_db: float
+    rate: float
+    tilt: float
+
+
+#: One unit of within-category affect per emotion (see :mod:`talkinghead.synthetic.affect`):
+#: about half the F0 and energy difference of Banse and Scherer's (1996) within-family
+#: variants (hot/cold anger, elation/happiness, panic/anxiety, despair/sadness), in the
+#: directions of Juslin and Laukka's (2003) meta-analysis (arousal: higher, wider, louder,
+#: faster, tenser; sadness and disgust further down). Approximate figures.
+AFFECT_VOICE: dict[str, VoiceSpread] = {
+    "neutral": VoiceSpread(0.8, 0.06, 1.2, 0.03, 0.05),
+    "anger": VoiceSpread(2.0, 0.12, 2.5, 0.04, 0.15),
+    "happiness": VoiceSpread(1.8, 0.12, 2.0, 0.03, 0.10),
+    "sadness": VoiceSpread(-1.0, -0.10, -2.0, -0.05, -0.10),
+    "fear": VoiceSpread(2.0, 0.10, 1.5, 0.05, 0.10),
+    "disgust": VoiceSpread(-1.0, 0.06, -1.5, -0.04, -0.05),
+    "surprise": VoiceSpread(2.0, 0.12, 2.0, 0.02, 0.10),
+}
+
 NEUTRAL_F0_HZ = 105.0  # the kal voice's own mean pitch
 F0_STEP_S = 0.005
 SPEECH_LEVEL = 0.5  # linear gain on Festival's output (neutral vowels near -30 dBFS)
@@ -73,8 +105,9 @@ SPEECH_LEVEL = 0.5  # linear gain on Festival's output (neutral vowels near -30 
 class Prosody:
     """Concrete prosody of one clip (drawn per clip from its emotion's rule).
 
-    f0_mean_hz, f0_range, duration_stretch, gain_db, terminal_st, jitter_st, tilt,
-    articulation: as in :class:`EmotionRule`, with per-clip variation; accent_st:
+    f0_mean_hz, f0_range, duration_stretch, gain_db, terminal_st, jitter_st, tilt:
+    as in :class:`EmotionRule`, moved by the clip's affect and varied per clip;
+    articulation: the emotion's factor on mouth movements; accent_st:
     pitch accent of a stressed word (semitones); accent_width: its width factor;
     stress_gain_db: extra loudness on a stressed word; stress_stretch: its
     lengthening factor; lead_s / trail_s: silence before and after the speech.
@@ -96,35 +129,49 @@ class Prosody:
     trail_s: float
 
 
-def draw_prosody(emotion: str, rng: np.random.Generator, lead_s: float, trail_s: float) -> Prosody:
-    """Per-clip prosody: the emotion's rule plus random variation (Gaussian, small)."""
-    rule = EMOTION_RULES[emotion]
+def draw_prosody(
+    emotion: str, rng: np.random.Generator, lead_s: float, trail_s: float, affect: float = 0.0
+) -> Prosody:
+    """Per-clip prosody: the emotion's rule, moved by ``affect`` units of within-category
+    affect (:data:`AFFECT_VOICE`), plus small Gaussian variation the face never sees."""
+    rule, spread = EMOTION_RULES[emotion], AFFECT_VOICE[emotion]
+    a = float(affect)
     return Prosody(
-        f0_mean_hz=float(NEUTRAL_F0_HZ * 2 ** ((rule.f0_shift_st + rng.normal(0, 0.7)) / 12)),
-        f0_range=float(rule.f0_range * np.exp(rng.normal(0, 0.12))),
-        duration_stretch=float(rule.duration_stretch * np.exp(rng.normal(0, 0.04))),
-        gain_db=float(rule.gain_db + rng.normal(0, 1.0)),
+        f0_mean_hz=float(
+            NEUTRAL_F0_HZ * 2 ** ((rule.f0_shift_st + spread.f0_st * a + rng.normal(0, 0.7)) / 12)
+        ),
+        f0_range=float(rule.f0_range * np.exp(spread.f0_range * a + rng.normal(0, 0.12))),
+        duration_stretch=float(
+            rule.duration_stretch * np.exp(-spread.rate * a + rng.normal(0, 0.04))
+        ),
+        gain_db=float(rule.gain_db + spread.gain_db * a + rng.normal(0, 1.0)),
         accent_st=float(rule.accent * rng.uniform(3.0, 4.5)),
         accent_width=float(rule.accent_width),
         stress_gain_db=float(rng.uniform(4.0, 6.0)),
         stress_stretch=float(rng.uniform(1.12, 1.22)),
         terminal_st=float(rule.terminal_st + rng.normal(0, 1.0)),
         jitter_st=float(rule.jitter_st),
-        tilt=float(rule.tilt),
-        articulation=float(rule.articulation * np.exp(rng.normal(0, 0.05))),
+        tilt=float(rule.tilt + spread.tilt * a),
+        articulation=float(rule.articulation),
         lead_s=float(max(0.05, lead_s + rng.uniform(-0.05, 0.05))),
         trail_s=float(max(0.05, trail_s + rng.uniform(-0.05, 0.05))),
     )
 
 
 def smooth_noise(rng: np.random.Generator, n: int, step_s: float, cutoff_hz: float) -> np.ndarray:
-    """Unit-variance low-pass noise ``(n,)`` sampled every ``step_s`` seconds."""
-    white = rng.standard_normal(n + 64)
+    """Stationary unit-variance low-pass noise ``(n,)`` sampled every ``step_s`` seconds.
+
+    White noise through a one-pole low-pass forwards and backwards (zero phase), padded
+    by five time constants on each side and scaled by the filter's own gain, so that the
+    variance is 1 at every length (a short clip is not inflated to unit sample variance).
+    """
     alpha = float(np.exp(-2 * np.pi * cutoff_hz * step_s))
+    pad = int(np.ceil(5.0 / (1.0 - alpha)))
+    white = rng.standard_normal(n + 2 * pad)
     smooth = lfilter([1 - alpha], [1, -alpha], white)
-    smooth = lfilter([1 - alpha], [1, -alpha], smooth[::-1])[::-1][32 : 32 + n]
-    std = smooth.std()
-    return smooth / std if std > 0 else smooth
+    smooth = lfilter([1 - alpha], [1, -alpha], smooth[::-1])[::-1][pad : pad + n]
+    lag0 = (1 - alpha) ** 2 / (1 - alpha**2)  # autocorrelation of the one-pole response
+    return smooth / np.sqrt(lag0**2 * (1 + alpha**2) / (1 - alpha**2))
 
 
 @dataclass(frozen=True)
@@ -211,12 +258,14 @@ def design_f0(
     old_ends: np.ndarray,
     prosody: Prosody,
     rng: np.random.Generator,
+    affect_st: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """F0 track for pass 2: ``(times (n,), hz (n,))`` every 5 ms over the whole clip.
 
     Festival's intonation targets (moved to the new timing) give the base shape;
     the emotion sets level and range; stressed words get a pitch accent; the last
-    word gets the terminal contour; fast jitter and slow drift add variation.
+    word gets the terminal contour; fast jitter and slow drift add variation;
+    ``affect_st`` (times (G,) s, semitones (G,)) adds the affect's own movement.
     """
     total = float(timing.ends[-1])
     times = np.arange(0.0, total + F0_STEP_S / 2, F0_STEP_S)
@@ -239,14 +288,22 @@ def design_f0(
         st = st + prosody.terminal_st * ramp**1.5
     st = st + prosody.jitter_st * smooth_noise(rng, times.size, F0_STEP_S, 18.0)
     st = st + 0.5 * smooth_noise(rng, times.size, F0_STEP_S, 1.0)
+    if affect_st is not None:
+        st = st + np.interp(times, *affect_st)
     hz = np.clip(NEUTRAL_F0_HZ * 2 ** (st / 12), 55.0, 350.0)
     return times, hz
 
 
 def gain_envelope_db(
-    timing: Timing, prosody: Prosody, rng: np.random.Generator, n: int, sr: int
+    timing: Timing,
+    prosody: Prosody,
+    rng: np.random.Generator,
+    n: int,
+    sr: int,
+    affect_db: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Loudness envelope ``(n,)`` in dB: emotion level, stressed words, declination, drift."""
+    """Loudness envelope ``(n,)`` in dB: emotion level, stressed words, declination, drift,
+    and ``affect_db`` (times (G,) s, dB (G,)), the affect's own movement."""
     t = np.arange(n) / sr
     env = np.full(n, prosody.gain_db)
     ramp = 0.04
@@ -260,6 +317,8 @@ def gain_envelope_db(
     step = 0.01
     drift = smooth_noise(rng, int(np.ceil(n / sr / step)) + 2, step, 1.5)
     env += 0.7 * np.interp(t, np.arange(drift.size) * step, drift)
+    if affect_db is not None:
+        env += np.interp(t, *affect_db)
     return env
 
 
