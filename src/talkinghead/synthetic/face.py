@@ -319,8 +319,9 @@ K_BROW = 0.8  # change of the log-odds of a brow raise on an F0 rise per unit of
 BROW_ON_RISE = 0.38  # share of F0 rises that carry a brow raise (Cave et al. 1996)
 BROW_SHARE_ON_RISES = 0.71  # share of rapid brow movements that fall on F0 rises (ibid.)
 BROW_AMPLITUDE = 0.6  # peak raise (units of the brow field) of a mean raise
-PITCH_SD_DEG, YAW_SD_DEG, ROLL_SD_DEG = 2.5, 2.5, 1.0  # head rotation (Busso et al. 2007)
-NOD_DEG = 2.5  # chin-down nod on a pitch accent (Graf et al. 2002)
+PITCH_SD_DEG, YAW_SD_DEG, ROLL_SD_DEG = 2.0, 2.0, 1.0  # head rotation (Busso et al. 2007)
+NOD_DEG = 2.0  # chin-down nod on a pitch accent (Graf et al. 2002)
+TURN_LIMIT_DEG = 8.0  # pitch and yaw saturate softly here (the face stays inside the frame)
 PIVOT_DEPTH_U = 0.9  # the head turns about a point this far behind the outer eye corners
 
 # Generic depth of the 68 points (units of u, towards the camera, 0 at the outer eye corners):
@@ -426,6 +427,28 @@ class FaceTracks:
     brow: np.ndarray
     blink: np.ndarray
     head: np.ndarray
+
+
+def expression_envelope(
+    times: np.ndarray, speech: tuple[float, float], emotion: str
+) -> np.ndarray:
+    """Expression intensity ``(F,)`` at affect 0: ramps up around speech onset, eases at the
+    end (0 throughout for neutral)."""
+    if emotion == "neutral":
+        return np.zeros(np.shape(times))
+    onset = _smoothstep((times - (speech[0] - 0.3)) / 0.7)
+    offset = _smoothstep((times - speech[1]) / 0.6)
+    return EXPRESSION_PEAK * (0.35 + 0.65 * onset) * (1 - 0.25 * offset)
+
+
+def posture_head(emotion: str, envelope: np.ndarray, u: float) -> np.ndarray:
+    """The emotion's head posture ``(F, 6)`` (roll, scale, tx, ty, pitch, yaw), following the
+    expression envelope (:data:`POSTURE`)."""
+    roll_deg, dscale, dx, dy = POSTURE[emotion]
+    post = np.asarray(envelope, dtype=float) / EXPRESSION_PEAK
+    zero = np.zeros_like(post)
+    cols = [np.deg2rad(roll_deg) * post, 1.0 + dscale * post, dx * u * post, dy * u * post]
+    return np.stack(cols + [zero, zero], axis=1)
 
 
 def expression_of(envelope: np.ndarray, affect: np.ndarray) -> np.ndarray:
@@ -617,10 +640,7 @@ def face_motion(
         lgain = loudness_gain(loudness_db_lead, loudness_ref_db)
     else:
         lgain = np.ones(n)
-    onset = _smoothstep((times - (speech[0] - 0.3)) / 0.7)
-    offset = _smoothstep((times - speech[1]) / 0.6)
-    peak = 0.0 if emotion == "neutral" else EXPRESSION_PEAK
-    envelope = peak * (0.35 + 0.65 * onset) * (1 - 0.25 * offset)
+    envelope = expression_envelope(times, speech, emotion)
 
     exc = f0_excursion_st(f0_hz, speech_mask, step)
     rises = f0_rises(exc, step)
@@ -647,12 +667,7 @@ def face_motion(
     energy_db = np.where(speech_mask, np.maximum(loudness_db, loudness_db.max() - 30), 0.0)
     z_f0 = _standardised(exc)
     z_energy = _standardised(np.convolve(np.pad(energy_db, smooth_k, "edge"), kernel, "valid"))
-    roll_deg, dscale, dx, dy = POSTURE[emotion]
-    post = envelope / EXPRESSION_PEAK
-    head_label = np.stack(
-        [np.deg2rad(roll_deg) * post, 1.0 + dscale * post, dx * u * post, dy * u * post,
-         np.zeros(n), np.zeros(n)], axis=1,
-    )  # fmt: skip
+    head_label = posture_head(emotion, envelope, u)
 
     def voice_part(energy: float) -> np.ndarray:
         part = np.zeros((n, 6))
@@ -662,7 +677,7 @@ def face_motion(
             part[:, 4] += energy * np.deg2rad(NOD_DEG) * nods
         return part
 
-    energy = head_motion * float(np.exp(K_HEAD * level))
+    energy = head_motion * float(np.exp(K_HEAD * np.clip(level, -2.5, 2.5)))
     free = np.sqrt(1 - r * r)
     head = head_label + voice_part(energy)
     head[:, 0] += energy * np.deg2rad(ROLL_SD_DEG) * drift[0]
@@ -673,7 +688,12 @@ def face_motion(
     head[:, 5] += energy * np.deg2rad(YAW_SD_DEG) * free * drift[5]
     if not couplings.prosodic_events:
         head[:, 4] += energy * np.deg2rad(NOD_DEG) * nods
-    head_voice = head_label + voice_part(head_motion * float(np.exp(K_HEAD * level_voice)))
+    head_voice = head_label + voice_part(
+        head_motion * float(np.exp(K_HEAD * np.clip(level_voice, -2.5, 2.5)))
+    )
+    limit = np.deg2rad(TURN_LIMIT_DEG)
+    for pose in (head, head_voice):
+        pose[:, 4:] = limit * np.tanh(pose[:, 4:] / limit)
 
     tracks = FaceTracks(phone_vis, float(articulation), lgain, affect, envelope, brow, blink,
                         head)  # fmt: skip

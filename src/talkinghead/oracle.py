@@ -1,0 +1,246 @@
+"""The oracle budget of a synthetic corpus: what drives the facial codes, and the best CORR
+any predictor could reach from given information (issue 13).
+
+Everything comes from the generator's ground truth (``GroundTruth/<spk>/<clip>.npz``),
+whose stored drivers rebuild the stored landmarks
+(:func:`talkinghead.synthetic.rebuild_landmarks`). Codes are formed from landmarks by an
+``encode`` function ``(F, 68, 2) -> (F, D)``; the workflow uses the AAM's shape model
+(:func:`talkinghead.aam.shape_code_from_landmarks`: pose removed by a similarity
+transform, projected on the shape modes, whitened), so the budget describes the shape
+half of the codes the networks learn.
+
+Variance shares (:func:`variance_shares`): for each driver, the landmarks are rebuilt
+with that driver alone switched off; its share is the variance (summed over code
+dimensions, over every frame of every clip) of the codes' change, over the variance of
+the true codes. Drivers (:data:`DRIVERS`): ``phones`` (the visemes), ``label`` (the
+emotion's expression, posture and articulation), ``voice_affect`` (the part
+``rho * shared`` of the face's affect and the loudness gain of jaw and lips: what the
+voice carries of the affect), ``head_brow`` (all head motion beyond the posture, and the
+brow raises), ``unheard_affect`` (``sqrt(1 - rho**2) * independent``), ``blinks``. Drivers
+interact (a head turn moves an expression), so the shares need not add up to 1.
+
+Oracles (:data:`ORACLES`), each a prediction of every clip's codes:
+
+- ``label_only``: the mean training code of the clip's emotion
+  (:func:`talkinghead.evaluation.label_only_codes`);
+- ``phones_label``: the face rebuilt from the true phones and label with every other
+  driver at its mean (affect 0, loudness gain 1, head at the emotion's posture, no
+  brow raise, no blink);
+- ``phones_only``: the ``phones_label`` codes averaged over the emotions, weighted by
+  their share of the training clips (the label unknown);
+- ``voice_all``: ``phones_label`` plus everything the voice carries: the face's affect
+  as far as the voice predicts it (``rho * shared``), the loudness gain, the head
+  motion the F0 and energy predict (and the nods on accents), the expected brow raise
+  on each F0 rise. Unpredictable parts stay at their means.
+
+With every prosody coupling off (``Couplings.off()``) the voice predicts nothing more
+of the face, and ``voice_all`` equals ``phones_label``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+
+from talkinghead.errors import InputError
+from talkinghead.evaluation import label_only_codes
+from talkinghead.metrics import corr_frame, corr_time
+from talkinghead.savee import EMOTIONS, parse_clip_id
+from talkinghead.synthetic import face as face_mod
+from talkinghead.synthetic.corpus import rebuild_landmarks, truth_tracks
+from talkinghead.synthetic.prosody import EMOTION_RULES
+
+DRIVERS = ("phones", "label", "voice_affect", "head_brow", "unheard_affect", "blinks")
+ORACLES = ("label_only", "phones_only", "phones_label", "voice_all")
+_REST = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])  # head pose at rest
+
+Encoder = Callable[[np.ndarray], np.ndarray]
+
+
+def _arr(truth: Mapping, key: str) -> np.ndarray:
+    if key not in truth:
+        raise InputError(f"ground truth lacks {key!r} (made by an older generator?)")
+    return np.asarray(truth[key], dtype=float)
+
+
+def without(truth: Mapping, driver: str) -> face_mod.FaceTracks:
+    """The clip's stored drivers with one of :data:`DRIVERS` switched off."""
+    t = truth_tracks(truth)
+    n = len(t.affect)
+    if driver == "phones":
+        return replace(t, phone_visemes=np.zeros_like(t.phone_visemes))
+    if driver == "label":
+        head = t.head - _arr(truth, "head_label") + _REST
+        return replace(t, envelope=np.zeros(n), head=head, articulation=1.0)
+    if driver == "voice_affect":
+        return replace(t, affect=_arr(truth, "affect_unheard"), loudness_gain=np.ones(n))
+    if driver == "head_brow":
+        return replace(t, head=_arr(truth, "head_label"), brow=np.zeros(n))
+    if driver == "unheard_affect":
+        return replace(t, affect=_arr(truth, "affect_voice"))
+    if driver == "blinks":
+        return replace(t, blink=np.zeros(n))
+    raise InputError(f"driver {driver!r}: use one of {', '.join(DRIVERS)}")
+
+
+def _basis(truth: Mapping) -> face_mod.FaceBasis:
+    return face_mod.face_basis(_arr(truth, "neutral_shape"))
+
+
+def label_tracks(truth: Mapping, emotion: str) -> face_mod.FaceTracks:
+    """The face a predictor knowing the phones and the label ``emotion`` expects: every
+    other driver at its mean (affect 0, loudness gain 1, posture only, no brow or blink)."""
+    t = truth_tracks(truth)
+    n = len(t.affect)
+    times = (np.arange(n) + 0.5) / float(truth["fps"])
+    speech = tuple(float(v) for v in _arr(truth, "speech_span"))
+    envelope = face_mod.expression_envelope(times, speech, emotion)
+    head = face_mod.posture_head(emotion, envelope, _basis(truth).u)
+    zero = np.zeros(n)
+    return face_mod.FaceTracks(
+        t.phone_visemes, float(EMOTION_RULES[emotion].articulation), np.ones(n), zero,
+        envelope, zero, zero, head,
+    )  # fmt: skip
+
+
+def voice_tracks(truth: Mapping) -> face_mod.FaceTracks:
+    """The face a predictor expects from the phones, the label and everything the voice
+    carries (see the module's docstring)."""
+    base = label_tracks(truth, str(truth["emotion"]))
+    return replace(
+        base,
+        affect=_arr(truth, "affect_voice"),
+        loudness_gain=_arr(truth, "loudness_gain"),
+        brow=_arr(truth, "brow_voice"),
+        head=_arr(truth, "head_voice"),
+    )
+
+
+def _landmarks(truth: Mapping, tracks: face_mod.FaceTracks, emotion: str | None = None):
+    field = None
+    if emotion is not None:
+        field = face_mod.expression_field(_basis(truth), emotion)
+    return rebuild_landmarks(truth, tracks, field)
+
+
+def true_codes(truths: Mapping[str, Mapping], encode: Encoder) -> dict[str, np.ndarray]:
+    """Codes ``(F, D)`` of every clip's stored landmarks."""
+    return {c: np.asarray(encode(np.asarray(t["landmarks"], float))) for c, t in truths.items()}
+
+
+def variance_shares(
+    truths: Mapping[str, Mapping], encode: Encoder, codes: Mapping[str, np.ndarray]
+) -> pd.DataFrame:
+    """Rows ``driver, share``: each driver's share of the code variance (over all clips'
+    frames, summed over dimensions), one driver switched off at a time (the change is
+    taken between two rebuilds, free of the stored landmarks' float32 rounding); a last
+    row ``sum`` adds them up."""
+    clips = list(truths)
+    full = np.concatenate([codes[c] for c in clips])
+    total = float(full.var(axis=0).sum())
+    if total <= 0:
+        raise InputError("variance_shares: the true codes do not vary")
+    rebuilt = {c: encode(rebuild_landmarks(truths[c])) for c in clips}  # float32 rounding off
+    rows = []
+    for driver in DRIVERS:
+        diff = [rebuilt[c] - encode(_landmarks(truths[c], without(truths[c], driver))) for c in clips]
+        rows.append((driver, float(np.concatenate(diff).var(axis=0).sum()) / total))
+    rows.append(("sum", sum(r[1] for r in rows)))
+    return pd.DataFrame(rows, columns=["driver", "share"])
+
+
+def oracle_codes(
+    truths: Mapping[str, Mapping],
+    encode: Encoder,
+    codes: Mapping[str, np.ndarray],
+    train_clips: Sequence[str],
+) -> dict[str, dict[str, np.ndarray]]:
+    """``{oracle: {clip: (F, D) predicted codes}}`` for :data:`ORACLES` over every clip."""
+    emotions = [EMOTIONS[parse_clip_id(c).emotion] for c in train_clips]
+    weights = {e: emotions.count(e) / len(emotions) for e in dict.fromkeys(emotions)}
+    out: dict[str, dict[str, np.ndarray]] = {o: {} for o in ORACLES}
+    out["label_only"] = label_only_codes(codes, train_clips, list(truths))
+    for clip, truth in truths.items():
+        own = str(truth["emotion"])
+        per_emotion = {}
+        for e in dict.fromkeys([own, *weights]):
+            per_emotion[e] = encode(_landmarks(truth, label_tracks(truth, e), e))
+        out["phones_label"][clip] = per_emotion[own]
+        out["phones_only"][clip] = sum(w * per_emotion[e] for e, w in weights.items())
+        out["voice_all"][clip] = encode(_landmarks(truth, voice_tracks(truth)))
+    return out
+
+
+def ceilings(
+    predictions: Mapping[str, Mapping[str, np.ndarray]],
+    codes: Mapping[str, np.ndarray],
+    train_clips: Sequence[str],
+    clip_sets: Mapping[str, Sequence[str]],
+) -> pd.DataFrame:
+    """Rows ``oracle, clips, n_clips, corr_frame, corr_time``: both readings of CORR of each
+    oracle against the true codes, standardised with the training clips' statistics,
+    over each named set of clips (e.g. ``{"test": [...], "all": [...]}``)."""
+    train = np.concatenate([codes[c] for c in train_clips])
+    mean, std = train.mean(axis=0), train.std(axis=0)
+    std = np.where(std > 0, std, 1.0)
+    rows = []
+    for oracle, pred in predictions.items():
+        for name, clips in clip_sets.items():
+            p, t = [pred[c] for c in clips], [codes[c] for c in clips]
+            rows.append({
+                "oracle": oracle, "clips": name, "n_clips": len(clips),
+                "corr_frame": corr_frame(p, t, mean=mean, std=std),
+                "corr_time": corr_time(p, t, mean=mean, std=std),
+            })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def oracle_budget(
+    truths: Mapping[str, Mapping],
+    encode: Encoder,
+    train_clips: Sequence[str],
+    clip_sets: Mapping[str, Sequence[str]],
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``(variance shares, ceilings)``: :func:`variance_shares` and :func:`ceilings`."""
+    if not truths:
+        raise InputError("oracle_budget: no ground truth")
+    missing = [c for c in train_clips if c not in truths]
+    if missing:
+        raise InputError(f"oracle_budget: training clips without ground truth: {missing[:5]}")
+    codes = true_codes(truths, encode)
+    shares = variance_shares(truths, encode, codes)
+    predictions = oracle_codes(truths, encode, codes, train_clips)
+    return shares, ceilings(predictions, codes, train_clips, clip_sets)
+
+
+def plot_budget(shares: pd.DataFrame, table: pd.DataFrame, title: str = ""):
+    """Figure: the drivers' variance shares (left) and each oracle's CORR (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    part = shares[shares["driver"] != "sum"]
+    left.barh(part["driver"], part["share"], color="tab:blue")
+    left.invert_yaxis()
+    left.set_xlabel("share of shape-code variance")
+    left.set_title("what drives the codes")
+    width = 0.2
+    groups = list(dict.fromkeys(table["clips"]))
+    oracles = list(dict.fromkeys(table["oracle"]))
+    x = np.arange(len(oracles))
+    for k, (group, score) in enumerate([(g, s) for g in groups for s in ("corr_frame", "corr_time")]):
+        rows = table[table["clips"] == group].set_index("oracle").loc[oracles]
+        right.bar(x + (k - 1.5) * width, rows[score], width, label=f"{score} ({group})")
+    right.set_xticks(x, oracles, rotation=15)
+    right.set_ylim(0, 1)
+    right.set_ylabel("CORR")
+    right.set_title("best possible CORR from given information")
+    right.legend(fontsize=7, loc="lower right")
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
