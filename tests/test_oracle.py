@@ -78,7 +78,8 @@ def test_shares_and_ceilings_are_in_range(corpora):
     assert ((shares["share"] >= 0) & (shares["share"] < 2)).all()
     assert shares.set_index("driver").loc["phones", "share"] > 0.05
     assert set(table["oracle"]) == set(oracle.ORACLES)
-    assert ((table[["corr_frame", "corr_time"]] <= 1) & (table[["corr_frame", "corr_time"]] >= -1)).all().all()
+    scores = table[["corr_frame", "corr_time"]].to_numpy()
+    assert np.all((scores >= -1) & (scores <= 1))
 
 
 def test_bad_input_is_named(corpora):

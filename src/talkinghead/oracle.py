@@ -146,7 +146,8 @@ def variance_shares(
     rebuilt = {c: encode(rebuild_landmarks(truths[c])) for c in clips}  # float32 rounding off
     rows = []
     for driver in DRIVERS:
-        diff = [rebuilt[c] - encode(_landmarks(truths[c], without(truths[c], driver))) for c in clips]
+        diff = [rebuilt[c] - encode(_landmarks(truths[c], without(truths[c], driver)))
+                for c in clips]  # fmt: skip
         rows.append((driver, float(np.concatenate(diff).var(axis=0).sum()) / total))
     rows.append(("sum", sum(r[1] for r in rows)))
     return pd.DataFrame(rows, columns=["driver", "share"])
@@ -233,9 +234,11 @@ def plot_budget(shares: pd.DataFrame, table: pd.DataFrame, title: str = ""):
     groups = list(dict.fromkeys(table["clips"]))
     oracles = list(dict.fromkeys(table["oracle"]))
     x = np.arange(len(oracles))
-    for k, (group, score) in enumerate([(g, s) for g in groups for s in ("corr_frame", "corr_time")]):
+    bars = [(g, s) for g in groups for s in ("corr_frame", "corr_time")]
+    for k, (group, score) in enumerate(bars):
         rows = table[table["clips"] == group].set_index("oracle").loc[oracles]
-        right.bar(x + (k - 1.5) * width, rows[score], width, label=f"{score} ({group})")
+        shift = (k - (len(bars) - 1) / 2) * width
+        right.bar(x + shift, rows[score], width, label=f"{score} ({group})")
     right.set_xticks(x, oracles, rotation=15)
     right.set_ylim(0, 1)
     right.set_ylabel("CORR")

@@ -429,9 +429,7 @@ class FaceTracks:
     head: np.ndarray
 
 
-def expression_envelope(
-    times: np.ndarray, speech: tuple[float, float], emotion: str
-) -> np.ndarray:
+def expression_envelope(times: np.ndarray, speech: tuple[float, float], emotion: str) -> np.ndarray:
     """Expression intensity ``(F,)`` at affect 0: ramps up around speech onset, eases at the
     end (0 throughout for neutral)."""
     if emotion == "neutral":
