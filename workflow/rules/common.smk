@@ -132,6 +132,7 @@ def all_targets():
         "FEATURE_TARGETS",
         "TRAIN_TARGETS",
         "EVAL_TARGETS",
+        "ORACLE_TARGETS",
         "STIMULI_TARGETS",
         "SYNTH_TARGETS",
         "REPORT_TARGETS",
