@@ -23,6 +23,7 @@ wildcard_constraints:
     inp="acoustic|phonetic|phones",
     seed=r"\d+",
     stem="(sa|su|a|d|f|h|n)[0-9]{2}",
+    rho=r"[0-9]+\.[0-9]+",
 
 
 include: "workflow/rules/corpus.smk"
@@ -33,6 +34,7 @@ include: "workflow/rules/features.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/oracle.smk"
+include: "workflow/rules/sweep.smk"
 include: "workflow/rules/stimuli.smk"
 include: "workflow/rules/synthesize.smk"
 include: "workflow/rules/report.smk"

@@ -91,6 +91,13 @@ train:
     # streaming look-ahead 83 ms - 16.7 ms each (low-latency mode, 60 fps)
     input_delay: 2
 
+# issue 13's coupling sweep (its own target: snakemake --cores 2 coupling_sweep); the grid is
+# fixed in advance by the issue
+coupling_sweep:
+  rho: [0.0, 0.25, 0.5, 0.75, 1.0]
+  seeds: [0, 1, 2]
+  arch: BBF
+
 evaluate:
   bootstrap: 1000
   headline: corr_time

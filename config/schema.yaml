@@ -90,6 +90,25 @@ properties:
             type: boolean
             default: true
             description: Blinks fall preferentially in pauses (false - uniformly).
+  coupling_sweep:
+    type: object
+    additionalProperties: false
+    description: "The coupling sweep of issue 13 (target coupling_sweep; default corpus only)."
+    properties:
+      rho:
+        type: array
+        minItems: 1
+        items: {type: number, minimum: 0, maximum: 1}
+        description: Couplings rho at which the faces are rebuilt (the issue fixes 0, 0.25, 0.5, 0.75, 1).
+      seeds:
+        type: array
+        minItems: 1
+        items: {type: integer, minimum: 0}
+      arch:
+        type: string
+        enum: [FBF, BFF, BBF]
+        default: BBF
+    required: [rho, seeds]
   split:
     type: object
     additionalProperties: false

@@ -559,3 +559,17 @@ def test_stored_drivers_rebuild_the_landmarks(tiny):
         np.testing.assert_allclose(rebuild_landmarks(gt), gt["landmarks"], atol=1e-3)
         again = face_at_couplings(gt, plan, plan.couplings).landmarks
         np.testing.assert_allclose(again, gt["landmarks"], atol=1e-3)
+
+
+def test_truth_at_the_own_couplings_is_the_stored_truth(tiny):
+    from talkinghead.synthetic import Couplings, truth_at_couplings
+
+    plan = tiny["plans"]["stressed"]
+    gt = dict(np.load(clip_paths(tiny["root"], plan)["ground_truth"]))
+    same = truth_at_couplings(gt, plan, plan.couplings)
+    np.testing.assert_allclose(same["landmarks"], gt["landmarks"], atol=1e-3)
+    np.testing.assert_array_equal(same["phone_visemes"], gt["phone_visemes"])
+    other = truth_at_couplings(gt, plan, Couplings(affect=0.0))
+    np.testing.assert_array_equal(other["affect_voice"], 0.0)
+    np.testing.assert_array_equal(other["f0_hz"], gt["f0_hz"])  # the voice is untouched
+    assert float(other["coupling"]) == 0.0

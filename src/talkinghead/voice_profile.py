@@ -81,8 +81,8 @@ def voice_profile(per_clip: pd.DataFrame) -> pd.DataFrame:
             }
         rows.append(row)
     order = {e: k for k, e in enumerate(["neutral", *EXPECTED, "disgust"])}
-    return pd.DataFrame(rows).sort_values("emotion", key=lambda s: s.map(order)).reset_index(
-        drop=True
+    return (
+        pd.DataFrame(rows).sort_values("emotion", key=lambda s: s.map(order)).reset_index(drop=True)
     )
 
 

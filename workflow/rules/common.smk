@@ -270,3 +270,40 @@ def network_input_delay(wildcards):
     if wildcards.arch in TRAIN["widths"][input_features(wildcards.inp)]:
         return 0
     return TRAIN["causal"]["input_delay"]
+
+
+def sweep_rho(rho):
+    """A rho of the coupling sweep as its paths write it (``0.25``, ``1.0``)."""
+    from talkinghead.sweep import rho_name
+
+    return rho_name(rho)
+
+
+def sweep_training_data(wildcards):
+    """Inputs of one sweep network: the corpus's features and stats, the rho's codes, the
+    learning rate chosen for the feature set (shared with the paper's networks)."""
+    features = input_features(wildcards.inp)
+    out = {
+        "features": expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=CLIPS),
+        "stats": f"{RESULTS}/features/{features}_stats.npz",
+        "codes": f"{RESULTS}/sweep/rho{wildcards.rho}/codes",
+    }
+    if TRAIN["select_lr"]:
+        out["lr"] = f"{RESULTS}/train/lr_{features}.tsv"
+    return out
+
+
+def sweep_results(wildcards=None):
+    """Every sweep network's predictions and every rho's codes and oracle ceilings."""
+    sweep = config["coupling_sweep"]
+    rhos = [sweep_rho(r) for r in sweep["rho"]]
+    return {
+        "predictions": expand(
+            f"{RESULTS}/sweep/rho{{rho}}/{{inp}}_{sweep['arch']}_s{{seed}}.npz",
+            rho=rhos,
+            inp=["acoustic", "phonetic"],
+            seed=sweep["seeds"],
+        ),
+        "codes": expand(f"{RESULTS}/sweep/rho{{rho}}/codes", rho=rhos),
+        "ceilings": expand(f"{RESULTS}/sweep/rho{{rho}}/ceilings.tsv", rho=rhos),
+    }

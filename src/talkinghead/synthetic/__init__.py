@@ -37,6 +37,7 @@ from talkinghead.synthetic.corpus import (
     rebuild_landmarks,
     rms_db,
     split_words,
+    truth_at_couplings,
     truth_tracks,
     write_transcripts,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "rebuild_landmarks",
     "rms_db",
     "split_words",
+    "truth_at_couplings",
     "truth_tracks",
     "write_transcripts",
 ]

@@ -500,6 +500,40 @@ def face_at_couplings(truth, plan: ClipPlan, couplings: Couplings) -> face_mod.F
     return clip_face(plan, basis, {k: truth[k] for k in VOICE_FIELDS}, couplings)
 
 
+def face_truth(motion: face_mod.FaceMotion, couplings: Couplings) -> dict[str, np.ndarray]:
+    """The ground-truth fields of a clip's face: landmarks and every driver behind them."""
+    tracks = motion.tracks
+    return {
+        "landmarks": motion.landmarks.astype(np.float32),
+        "visemes": motion.visemes.astype(np.float32),
+        "expression_intensity": motion.expression.astype(np.float32),
+        "blink": tracks.blink,
+        "brow_raise": tracks.brow,
+        "head_pose": tracks.head,
+        "phone_visemes": tracks.phone_visemes,
+        "articulation": np.array(tracks.articulation),
+        "loudness_gain": tracks.loudness_gain,
+        "affect": tracks.affect,
+        "affect_voice": motion.affect_voice,
+        "affect_unheard": motion.affect_unheard,
+        "expression_envelope": tracks.envelope,
+        "brow_voice": motion.brow_voice,
+        "head_label": motion.head_label,
+        "head_voice": motion.head_voice,
+        "coupling": np.array(couplings.affect),
+        "head_prosody": np.array(couplings.head_prosody),
+        "prosodic_events": np.array(couplings.prosodic_events),
+        "loudness_jaw": np.array(couplings.loudness_jaw),
+        "blinks_in_pauses": np.array(couplings.blinks_in_pauses),
+    }
+
+
+def truth_at_couplings(truth, plan: ClipPlan, couplings: Couplings) -> dict[str, np.ndarray]:
+    """The clip's ground truth as the generator would write it at other ``couplings`` (the
+    same voice; the face rebuilt by :func:`face_at_couplings`), without rendering."""
+    return dict(truth) | face_truth(face_at_couplings(truth, plan, couplings), couplings)
+
+
 def generate_clip(
     root: str | os.PathLike,
     plan: ClipPlan,
@@ -629,38 +663,17 @@ def generate_clip(
         _replace_dir(paths["landmarks"], write_annotations)
     elif paths["landmarks"].exists():
         shutil.rmtree(paths["landmarks"])
-    tracks = motion.tracks
     write_npz(
         paths["ground_truth"],
         voice
+        | face_truth(motion, plan.couplings)
         | {
-            "landmarks": landmarks.astype(np.float32),
             "times": times.astype(np.float32),
-            "visemes": motion.visemes.astype(np.float32),
-            "expression_intensity": motion.expression.astype(np.float32),
-            "blink": tracks.blink,
-            "brow_raise": tracks.brow,
-            "head_pose": tracks.head,
-            "phone_visemes": tracks.phone_visemes,
-            "articulation": np.array(tracks.articulation),
-            "loudness_gain": tracks.loudness_gain,
-            "affect": tracks.affect,
-            "affect_voice": motion.affect_voice,
-            "affect_unheard": motion.affect_unheard,
-            "expression_envelope": tracks.envelope,
-            "brow_voice": motion.brow_voice,
-            "head_label": motion.head_label,
-            "head_voice": motion.head_voice,
             "neutral_shape": neutral,
             "point_depth": depth,
             "head_pivot": pivot,
             "affect_level": np.array(plan.affect),
             "face_affect_level": np.array(plan.face_affect),
-            "coupling": np.array(plan.couplings.affect),
-            "head_prosody": np.array(plan.couplings.head_prosody),
-            "prosodic_events": np.array(plan.couplings.prosodic_events),
-            "loudness_jaw": np.array(plan.couplings.loudness_jaw),
-            "blinks_in_pauses": np.array(plan.couplings.blinks_in_pauses),
             "stressed_word_times": timing.stressed.astype(np.float32),
             "stressed_word_index": np.array(stressed, dtype=np.int32),
             "word_times": word_times.astype(np.float32),

@@ -1,0 +1,39 @@
+"""One rho of the coupling sweep: the faces rebuilt at that rho, their codes, the oracle."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from talkinghead import aam, oracle, synthetic
+from talkinghead import experiment as ex
+from talkinghead.io import write_npz
+from talkinghead.runlog import rule_log
+
+with rule_log(snakemake) as log:
+    syn, rho = snakemake.params.synthetic, float(snakemake.wildcards.rho)
+    planned = synthetic.plan_from_config(syn, snakemake.params.split, snakemake.params.speaker)
+    plans = {p.clip_id: p for p in planned}
+    couplings = replace(synthetic.Couplings.from_config(syn.get("affect")), affect=rho)
+    model = aam.load_model(snakemake.input.model)
+
+    def encode(shapes):
+        return aam.shape_code_from_landmarks(model, shapes).astype(np.float64)
+
+    truths = {}
+    for path in snakemake.input.truth:
+        clip = ex.clip_of(path)
+        truths[clip] = synthetic.truth_at_couplings(dict(np.load(path)), plans[clip], couplings)
+    codes = oracle.true_codes(truths, encode)
+    out = Path(snakemake.output.codes)
+    for clip, c in codes.items():
+        write_npz(out / f"{clip}.npz", {"codes": c.astype(np.float32)})
+    split = snakemake.params.clip_split
+    train = [c for c in truths if split[c] == "train"]
+    sets = {"test": [c for c in truths if split[c] == "test"], "all": list(truths)}
+    shares = oracle.variance_shares(truths, encode, codes)
+    predicted = oracle.oracle_codes(truths, encode, codes, train)
+    ceilings = oracle.ceilings(predicted, codes, train, sets)
+    shares.to_csv(snakemake.output.shares, sep="\t", index=False, float_format="%.4f")
+    ceilings.to_csv(snakemake.output.ceilings, sep="\t", index=False, float_format="%.4f")
+    log.info("rho %g\n%s\n%s", rho, shares.to_string(index=False), ceilings.to_string(index=False))
