@@ -41,7 +41,7 @@ def bench_render(gt_path: Path, n_frames: int, size: tuple[int, int]) -> float:
     photo, points = takeo()
     canvas, neutral = build_canvas(photo, points, face_layout(points, size))
     renderer = FaceRenderer(canvas, neutral)
-    depth = anchor_depths(neutral, renderer.anchors, gt["point_depth"], gt["head_pivot"])
+    depth = anchor_depths(neutral, renderer.anchors, gt["point_depth"])
     anchors = project_head(renderer.anchors, depth, gt["head_pose"], gt["head_pivot"])
     for i in range(min(20, len(landmarks))):  # warm-up
         renderer.render(landmarks[i], anchors[i])

@@ -291,9 +291,7 @@ def test_warp_never_folds_over(tiny):
     reference = np.sign(renderer.signed_areas(renderer.source))
     for name, plan in tiny["plans"].items():
         gt = np.load(clip_paths(_root(tiny, name), plan)["ground_truth"])
-        depth = anchor_depths(
-            gt["neutral_shape"], renderer.anchors, gt["point_depth"], gt["head_pivot"]
-        )
+        depth = anchor_depths(gt["neutral_shape"], renderer.anchors, gt["point_depth"])
         anchors = project_head(renderer.anchors, depth, gt["head_pose"], gt["head_pivot"])
         for shape, moved in zip(gt["landmarks"], anchors, strict=True):
             areas = renderer.signed_areas(renderer.points(shape.astype(float), moved))

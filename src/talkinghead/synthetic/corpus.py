@@ -637,7 +637,7 @@ def generate_clip(
     renderer = FaceRenderer(canvas, neutral)
     depth = face_mod.POINT_DEPTH * basis.u
     pivot = face_mod.head_pivot(basis)
-    anchor_depth = face_mod.anchor_depths(neutral, renderer.anchors, depth, pivot)
+    anchor_depth = face_mod.anchor_depths(neutral, renderer.anchors, depth)
     anchors = face_mod.project_head(renderer.anchors, anchor_depth, motion.head, pivot)
 
     def frames():

@@ -322,7 +322,11 @@ BROW_AMPLITUDE = 0.6  # peak raise (units of the brow field) of a mean raise
 PITCH_SD_DEG, YAW_SD_DEG, ROLL_SD_DEG = 2.0, 2.0, 1.0  # head rotation (Busso et al. 2007)
 NOD_DEG = 2.0  # chin-down nod on a pitch accent (Graf et al. 2002)
 TURN_LIMIT_DEG = 8.0  # pitch and yaw saturate softly here (the face stays inside the frame)
-PIVOT_DEPTH_U = 0.9  # the head turns about a point this far behind the outer eye corners
+# The head turns about a point this far behind the outer eye corners. A real neck's axis
+# lies further back; that would add a larger 2-D shift of the whole face (which the codes'
+# similarity alignment removes anyway) and push the face out of the frame. The change of
+# shape from the face's relief, which the codes keep, does not depend on this depth.
+PIVOT_DEPTH_U = 0.3
 
 # Generic depth of the 68 points (units of u, towards the camera, 0 at the outer eye corners):
 # an average adult face's relief (nose tip about 0.3 u ahead, the jaw's ends about 0.55 u
@@ -346,16 +350,10 @@ def head_pivot(basis: FaceBasis) -> np.ndarray:
     return np.array([basis.pivot[0], basis.pivot[1], -PIVOT_DEPTH_U * basis.u])
 
 
-def anchor_depths(
-    neutral: np.ndarray, anchors: np.ndarray, depth: np.ndarray, pivot: np.ndarray
-) -> np.ndarray:
-    """Depth ``(N,)`` of extra points ``anchors`` (N, 2): that of the nearest landmark, or
-    the rotation centre's (``pivot`` (3,)) for points below the chin (the neck, which
-    stays put when the head nods or turns)."""
-    anchors, neutral = np.asarray(anchors), np.asarray(neutral)
-    dist = np.linalg.norm(anchors[:, None] - neutral[None], axis=2)
-    out = np.asarray(depth, dtype=float)[np.argmin(dist, axis=1)]
-    return np.where(anchors[:, 1] > neutral[8, 1], float(pivot[2]), out)
+def anchor_depths(neutral: np.ndarray, anchors: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """Depth ``(N,)`` of extra points ``anchors`` (N, 2): that of the nearest landmark."""
+    dist = np.linalg.norm(np.asarray(anchors)[:, None] - np.asarray(neutral)[None], axis=2)
+    return np.asarray(depth, dtype=float)[np.argmin(dist, axis=1)]
 
 
 def project_head(
@@ -450,8 +448,13 @@ def posture_head(emotion: str, envelope: np.ndarray, u: float) -> np.ndarray:
 
 
 def expression_of(envelope: np.ndarray, affect: np.ndarray) -> np.ndarray:
-    """Expression intensity ``(F,)``: the envelope moved by the face's affect."""
-    return envelope * np.maximum(0.0, 1.0 + K_EXPRESSION * affect)
+    """Expression intensity ``(F,)``: the envelope moved by the face's affect, by
+    :data:`K_EXPRESSION` per unit, saturating smoothly so that it never passes the
+    prototype's full intensity (1)."""
+    factor = 1.0 + K_EXPRESSION * np.asarray(affect, dtype=float)
+    room = 1.0 / EXPRESSION_PEAK - 1.0
+    over = 1.0 + room * np.tanh((factor - 1.0) / room)
+    return envelope * np.where(factor > 1.0, over, np.maximum(factor, 0.0))
 
 
 def compose(
@@ -464,7 +467,8 @@ def compose(
     """
     vis = np.array(tracks.phone_visemes, dtype=float)
     gain = np.exp(K_ARTICULATION * np.asarray(tracks.affect, dtype=float))
-    mouth = tracks.articulation * gain * tracks.loudness_gain
+    # loudness and affect together open the mouth at most as far as loudness alone may
+    mouth = tracks.articulation * np.clip(gain * tracks.loudness_gain, 0.35, 1.8)
     vis[:, 0] *= mouth
     vis[:, 1] = np.where(vis[:, 1] > 0, vis[:, 1] * mouth, vis[:, 1])
     vis[:, 2:] *= (tracks.articulation * gain)[:, None]

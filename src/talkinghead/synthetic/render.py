@@ -35,7 +35,7 @@ def face_layout(
     photo_points: np.ndarray,
     size: tuple[int, int],
     face_height: float = 0.5,
-    face_centre_y: float = 0.62,
+    face_centre_y: float = 0.60,
 ) -> Layout:
     """Scale and place the face: brow-to-chin height is ``face_height`` of the frame height,
     centred horizontally on the eyes, its vertical centre at ``face_centre_y`` of the height."""
@@ -58,12 +58,12 @@ def head_anchors(neutral: np.ndarray) -> np.ndarray:
     centre_x = 0.5 * (neutral[0, 0] + neutral[16, 0])
     forehead = brows + np.array([0.0, -0.45 * u])
     spread = (brows[:, 0] - centre_x) * 1.15 + centre_x
-    hair = np.stack([spread, brows[:, 1] - 1.0 * u], axis=1)
+    hair = np.stack([spread, brows[:, 1] - 0.9 * u], axis=1)
     sides = []
     for i in (0, 2, 4, 12, 14, 16):
         direction = np.sign(neutral[i, 0] - centre_x)
         sides.append(neutral[i] + np.array([direction * 0.18 * u, 0.0]))
-    neck = neutral[5:12] + np.array([0.0, 0.28 * u])
+    neck = neutral[5:12] + np.array([0.0, 0.31 * u])
     return np.concatenate([forehead, hair, np.array(sides), neck])
 
 
