@@ -32,6 +32,18 @@ def test_corpus_and_paired_frames(tiny_run):
     assert f"{manifest['n_frames'].sum()} paired frames in total" in log
 
 
+def test_oracle_budget_and_voice_profile(tiny_run):
+    from talkinghead.oracle import DRIVERS, ORACLES
+
+    shares = pd.read_csv(tiny_run / R / "oracle/budget.tsv", sep="\t")
+    assert list(shares["driver"]) == [*DRIVERS, "sum"]
+    ceilings = pd.read_csv(tiny_run / R / "oracle/ceilings.tsv", sep="\t")
+    assert set(ceilings["oracle"]) == set(ORACLES) and set(ceilings["clips"]) == {"test", "all"}
+    assert (tiny_run / R / "oracle/budget.png").stat().st_size > 0
+    profile = pd.read_csv(tiny_run / R / "oracle/voice_profile.tsv", sep="\t")
+    assert profile["emotion"].iloc[0] == "neutral" and len(profile) == 7
+
+
 def test_every_frame_has_features_and_a_code(tiny_run):
     manifest = read_manifest(tiny_run / R / "manifest.tsv")
     phones = (tiny_run / R / "features/phones.txt").read_text().split()

@@ -240,10 +240,11 @@ def plot_budget(shares: pd.DataFrame, table: pd.DataFrame, title: str = ""):
         shift = (k - (len(bars) - 1) / 2) * width
         right.bar(x + shift, rows[score], width, label=f"{score} ({group})")
     right.set_xticks(x, oracles, rotation=15)
-    right.set_ylim(0, 1)
+    right.set_ylim(0, 1.25)
+    right.set_yticks(np.linspace(0, 1, 6))
     right.set_ylabel("CORR")
     right.set_title("best possible CORR from given information")
-    right.legend(fontsize=7, loc="lower right")
+    right.legend(fontsize=7, loc="upper left", ncol=2)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig

@@ -27,6 +27,6 @@ with rule_log(snakemake) as log:
     table = sweep.sweep_table(per_clip, ceilings, n_boot=snakemake.params.bootstrap)
     per_clip.to_csv(snakemake.output.per_clip, sep="\t", index=False, float_format="%.4f")
     table.to_csv(snakemake.output.table, sep="\t", index=False, float_format="%.4f")
-    title = f"{arch}, {len(snakemake.params.seeds)} seeds: codes from the true landmarks"
+    title = f"{arch}, seeds {snakemake.params.seeds}: trained on codes from the true landmarks"
     sweep.plot_sweep(table, title).savefig(snakemake.output.figure, dpi=110)
     log.info("\n%s", table.to_string(index=False))
