@@ -408,7 +408,7 @@ def test_audio_covers_every_frame_at_a_fractional_rate(tmp_path):
 # ------------------------------------------------------------------------------ affect, head
 
 
-def _fake_voice(rng: np.random.Generator, n: int = 150, fps: float = FPS) -> dict:
+def _fake_voice(n: int = 150, fps: float = FPS) -> dict:
     """What a face hears from a voice, made up (no synthesis): pauses at both ends, a
     voiced middle with an F0 contour that rises three times, loudness following it."""
     times = (np.arange(n) + 0.5) / fps
@@ -446,7 +446,7 @@ def _faces(rho: float, n_clips: int = 150) -> tuple[np.ndarray, np.ndarray, np.n
     plans = plan_corpus(n_per_emotion=20, n_neutral=30, sentences="short", n_val=1, n_test=1)
     voices, faces, heads = [], [], []
     for plan in plans[:n_clips]:
-        voice = _fake_voice(np.random.default_rng(plan.seed))
+        voice = _fake_voice()
         times = (np.arange(voice["f0_hz"].size) + 0.5) / FPS
         drift = draw_drift(np.random.default_rng([plan.seed, 4]), float(times[-1]))
         shared = affect_track(times, plan.affect, drift, voice["stressed_vowel_times"])
@@ -497,7 +497,7 @@ def test_head_projection_is_in_plane_without_pitch_and_yaw():
 
 def test_head_pitch_follows_f0():
     _, _, heads = _faces(0.7, n_clips=60)
-    voice = _fake_voice(np.random.default_rng(0))
+    voice = _fake_voice()
     from talkinghead.synthetic.face import f0_excursion_st
 
     times = (np.arange(voice["f0_hz"].size) + 0.5) / FPS

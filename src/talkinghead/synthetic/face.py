@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from talkinghead.synthetic.affect import Couplings, mix_affect
 from talkinghead.synthetic.prosody import smooth_noise
 
 # Image-left/right mirror pairs of the 68-point markup (self-mirrored points omitted).
@@ -604,7 +605,7 @@ def face_motion(
     stressed_centres: np.ndarray,
     affect_shared: np.ndarray,
     affect_independent: np.ndarray,
-    couplings,
+    couplings: Couplings,
     articulation: float,
     rng: np.random.Generator,
     mouth_lead_s: float = 0.04,
@@ -618,13 +619,10 @@ def face_motion(
     measured loudness at ``times + mouth_lead_s``, ``loudness_db`` (F,) at ``times``,
     ``f0_hz`` (F,) the measured F0 at ``times`` (0 = unvoiced); ``stressed_centres``
     (S,) the stressed vowels (s); ``affect_shared`` (F,) the affect the voice carries,
-    ``affect_independent`` (F,) the face's own, mixed by ``couplings.affect``
-    (:class:`talkinghead.synthetic.affect.Couplings`). ``rng`` is the face's own stream:
-    its draws never depend on the couplings' values, so a clip's face can be rebuilt at
-    any rho from the same voice.
+    ``affect_independent`` (F,) the face's own, mixed by ``couplings.affect``. ``rng`` is
+    the face's own stream: its draws never depend on the couplings' values, so a clip's
+    face can be rebuilt at any rho from the same voice.
     """
-    from talkinghead.synthetic.affect import mix_affect
-
     names, starts, ends = phones
     n = times.size
     step = float(times[1] - times[0]) if n > 1 else 1 / 60
