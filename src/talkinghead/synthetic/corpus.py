@@ -495,7 +495,9 @@ def rebuild_landmarks(truth, tracks: face_mod.FaceTracks | None = None, field=No
 
 
 def face_at_couplings(truth, plan: ClipPlan, couplings: Couplings) -> face_mod.FaceMotion:
-    """The clip's face at other ``couplings`` (e.g. another rho), from its stored voice."""
+    """The clip's face at other ``couplings`` (e.g. another rho), from its stored voice
+    (with :func:`generate_clip`'s default mouth lead, blink rate and head motion, which the
+    workflow keeps)."""
     basis = face_mod.face_basis(np.asarray(truth["neutral_shape"], dtype=float))
     return clip_face(plan, basis, {k: truth[k] for k in VOICE_FIELDS}, couplings)
 
