@@ -20,6 +20,13 @@ synthetic:
   annotated_frames_per_clip: 50
   annotator_noise_px: 0.7
   sentences: full
+  # one affect per utterance drives voice and face; rho fixed in advance (issue 13)
+  affect:
+    coupling: 0.7
+    head_prosody: 0.7
+    prosodic_events: true
+    loudness_jaw: true
+    blinks_in_pauses: true
 
 split:
   seed: 0
@@ -86,6 +93,13 @@ train:
     # one seed: the causal network is the streaming model, not one of the paper's networks
     # whose ranking needs a seed spread; two more seeds cost about 2 minutes of the 30
     seeds: [0]
+
+# issue 13's coupling sweep (its own target: snakemake --cores 2 coupling_sweep); the grid is
+# fixed in advance by the issue
+coupling_sweep:
+  rho: [0.0, 0.25, 0.5, 0.75, 1.0]
+  seeds: [0, 1, 2]
+  arch: BBF
 
 evaluate:
   bootstrap: 1000
