@@ -139,26 +139,6 @@ def test_random_batching_runs_and_is_deterministic(data):
     assert runs[0] == runs[1]
 
 
-def test_renditions_alternate_by_epoch(data):
-    """Epoch 1 trains on the inputs, epoch 2 on the rendition, epoch 3 on the inputs again:
-    a rendition equal to the inputs changes nothing, another one changes epoch 2 onwards."""
-    tx, ty, vx, vy, *_ = data
-    config = TrainConfig(lr=0.003, max_epochs=3, patience=5, batch_size=7)
-
-    def losses(renditions):
-        model = build_model("FBF", 4, 8, 3, seed=0)
-        result = train(model, tx, ty, vx, vy, config, renditions=renditions)
-        return [r["train_loss"] for r in result.history]
-
-    plain = losses(())
-    assert losses([[x.copy() for x in tx]]) == plain
-    shifted = losses([[x + 0.5 for x in tx]])
-    assert shifted[:2] == plain[:2]  # the untrained network and epoch 1 saw the same inputs
-    assert shifted[2] != plain[2]
-    with pytest.raises(InputError, match="rendition 1"):
-        train(build_model("FBF", 4, 8, 3), tx, ty, vx, vy, config, renditions=[tx[:-1]])
-
-
 def test_early_stopping_keeps_best_epoch(data):
     tx, ty, vx, vy, *_ = data
     # A large rate makes the validation loss wander, so patience ends the run.

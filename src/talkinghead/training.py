@@ -278,26 +278,15 @@ def train(
     val_y: Sequence[np.ndarray],
     config: TrainConfig | None = None,
     log: Callable[[str], None] | None = None,
-    renditions: Sequence[Sequence[np.ndarray]] = (),
 ) -> TrainResult:
     """Train ``model`` in place on standardised clips; keep and restore the best epoch.
 
     train_x/val_x: lists of (frames, n_in); train_y/val_y: lists of (frames, n_out).
-    ``log``, if given, gets one line per epoch. ``renditions``: other versions of the
-    training inputs (lists like ``train_x``: the same clips, each with its frame count, e.g.
-    features of augmented audio); epoch ``e`` (from 1) trains on version ``(e - 1) mod
-    (1 + len(renditions))``, version 0 being ``train_x``, so an epoch has as many sequences
-    as without them and every version is heard in turn.
+    ``log``, if given, gets one line per epoch.
     """
     config = config or TrainConfig()
     _check_pairs(train_x, train_y, "training data")
     _check_pairs(val_x, val_y, "validation data")
-    for k, version in enumerate(renditions, start=1):
-        _check_pairs(version, train_y, f"training rendition {k}")
-        if [x.shape for x in version] != [x.shape for x in train_x]:
-            raise InputError(
-                f"training rendition {k}: its clips' shapes differ from the training inputs'"
-            )
     if train_x[0].shape[1] != model.n_in or train_y[0].shape[1] != model.n_out:
         raise InputError(
             f"training data has {train_x[0].shape[1]} input / {train_y[0].shape[1]} output dims; "
@@ -313,10 +302,10 @@ def train(
             model.parameters(), lr=config.lr, alpha=config.alpha, eps=config.eps
         )
         # Length-sorted batches are padded least; they are built once and reused.
-        versions = [train_x, *renditions]
-        index_batches = bucket_batches([len(x) for x in train_x], config.batch_size)
-        version_batches = [collate_batches(xs, train_y, index_batches, device) for xs in versions]
-        sorted_batches = version_batches[0]
+        train_lengths = [len(x) for x in train_x]
+        sorted_batches = collate_batches(
+            train_x, train_y, bucket_batches(train_lengths, config.batch_size), device
+        )
         val_batches = collate_batches(
             val_x, val_y, bucket_batches([len(x) for x in val_x], config.batch_size), device
         )
@@ -337,13 +326,11 @@ def train(
         diverged = stopped_early = False
         for epoch in range(1, config.max_epochs + 1):
             t0 = time.perf_counter()
-            version = (epoch - 1) % len(versions)
             if config.batching == "bucket":
-                epoch_batches = version_batches[version]
-                batches = [epoch_batches[j] for j in rng.permutation(len(epoch_batches))]
+                batches = [sorted_batches[j] for j in rng.permutation(len(sorted_batches))]
             else:
-                shuffled = random_batches(len(train_x), config.batch_size, rng)
-                batches = collate_batches(versions[version], train_y, shuffled, device)
+                index_batches = random_batches(len(train_x), config.batch_size, rng)
+                batches = collate_batches(train_x, train_y, index_batches, device)
             model.train()
             total, count = 0.0, 0
             for x, lengths, y in batches:
