@@ -39,6 +39,8 @@ acoustic:
   f0_min: 60.0
   f0_max: 400.0
   f0_mode: raw
+  # paper (Table 1, the paper's exact features) or robust (recording-path-robust, acoustic.py)
+  variant: paper
 
 phonetic:
   silence_phone: pau

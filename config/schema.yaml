@@ -82,6 +82,11 @@ properties:
       f0_min: {type: number, exclusiveMinimum: 0, default: 60.0}
       f0_max: {type: number, exclusiveMinimum: 0, default: 400.0}
       f0_mode: {type: string, enum: [raw, log_interp], default: raw}
+      variant:
+        type: string
+        enum: [paper, robust]
+        default: paper
+        description: "paper: HTK's MFCC_E_D_A and F0 as the paper (Table 1); robust: 0-7.6 kHz band, power floor, causal running normalisation (acoustic.py)."
   phonetic:
     type: object
     additionalProperties: false

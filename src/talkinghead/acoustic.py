@@ -68,6 +68,24 @@ once :func:`lookahead_frames` (``2 * delta_window`` = 4) later frames exist, plu
 At 60 fps that is 4 * 16.7 + 16.7 = 83 ms of look-ahead. F0 is not strictly local: SWIPE' uses
 windows up to several periods of ``f0_min`` and RAPT a dynamic programme over the whole signal,
 so streamed F0 only approximates the offline values.
+
+Robust feature set (``variant="robust"``; the paper's exact features are ``variant="paper"``,
+the default). The same 40 columns, made independent of the recording path:
+
+- MFCC band 0 Hz..:data:`ROBUST_HIGH_HZ` (7.6 kHz) instead of 0..Nyquist: every common recording
+  keeps it (16 kHz files, whose resampler rolls off just below 8 kHz, and an 8 kHz low-pass), so
+  the upper cepstra no longer depend on the source's bandwidth;
+- a power floor :data:`ROBUST_FLOOR_DBFS` (-75 dBFS): energy is the log *mean* square of the
+  frame (rate-independent) floored at the floor's power, and each mel channel is the channel's
+  mean magnitude, divided by the window's RMS gain, floored at the same level. Digital silence and
+  +-1 LSB dither (16-bit: 0.6 LSB RMS, 9 dB and more under the floor in every channel) then give
+  the identical frame, whose cepstra are exactly 0 (a flat log-mel vector);
+- causal running normalisation (:class:`RunningNorm`, applied after the deltas, so the local rows
+  stay exact in blocks and streams): cepstra and their deltas by a running mean and variance of
+  the speech frames (cepstral mean/variance normalisation), energy relative to the running mean
+  level of the speech frames (clipped :data:`ROBUST_LEVEL_RANGE_DB` below it, so silence is the same
+  at any recording level), F0 in semitones relative to the running median of the voiced frames
+  (:data:`UNVOICED_ST` where unvoiced). Row t uses rows 0..t only.
 """
 
 from __future__ import annotations
@@ -93,6 +111,26 @@ F0_HOP_S = 0.005
 F0_MAX_SR = 16000
 F0_METHODS = ("swipe", "rapt")
 F0_MODES = ("raw", "log_interp")
+#: Feature sets: the paper's (HTK's MFCC_E_D_A + raw F0) and the recording-path-robust one.
+VARIANTS = ("paper", "robust")
+#: Robust set: upper edge of the mel filterbank, Hz (below the 8 kHz Nyquist rate of 16 kHz audio).
+ROBUST_HIGH_HZ = 7600.0
+#: Robust set: power floor of energy and mel channels, dB relative to full scale (RMS 1.0).
+ROBUST_FLOOR_DBFS = -75.0
+#: Robust set: energy is clipped this many dB below the running speech level.
+ROBUST_LEVEL_RANGE_DB = 25.0
+#: Robust set: frames this many dB above the power floor (and not clipped) update the running
+#: statistics; below it a frame counts as silence.
+ROBUST_GATE_DB = 10.0
+#: Robust set: time constant of the running mean and variance, s (cumulative until then).
+ROBUST_TIME_CONSTANT_S = 10.0
+#: Robust set: voiced frames whose F0 median is the speaker reference, in seconds of voicing.
+ROBUST_F0_MEMORY_S = 5.0
+#: Robust set: variance floor of the cepstral normalisation (HTK cepstral units squared).
+ROBUST_VAR_FLOOR = 1.0
+#: Robust set: F0 column of an unvoiced frame, semitones (voiced frames are clipped to
+#: ``[UNVOICED_ST + 2, 24]`` semitones around the speaker's median).
+UNVOICED_ST = -12.0
 
 
 def _names() -> list[str]:
@@ -236,12 +274,15 @@ def mfcc_energy(
     nfft: int | None = None,
     low_freq: float = 0.0,
     high_freq: float | None = None,
+    floor_dbfs: float | None = None,
     block: int = 2048,
 ) -> np.ndarray:
     """HTK-style MFCC c1..c{n_ceps} and raw log energy: ``(F, n_ceps + 1)`` float64.
 
     Column ``n_ceps`` is the log energy (natural log of the sum of squared 16-bit-scaled samples
     of the raw frame). See the module docstring for the steps and the differences from HTK.
+    ``floor_dbfs`` (the robust set): energy is the log mean square instead, each mel channel its
+    mean magnitude over the window's RMS gain, both floored at ``floor_dbfs`` dB full scale.
     """
     signal = _check_signal(signal, sr, window_s)
     t = _check_times(frame_times)
@@ -257,12 +298,19 @@ def mfcc_energy(
     out = np.empty((t.size, n_ceps + 1))
     for b0 in range(0, t.size, block):
         frames = frame_signal(x, sr, t[b0 : b0 + block], n_win)
-        energy = np.log(np.maximum(np.sum(frames**2, axis=1), 1.0))
         emph = frames.copy()
         emph[:, 1:] -= preemphasis * frames[:, :-1]
         emph[:, 0] *= 1.0 - preemphasis
         mag = np.abs(np.fft.rfft(emph * window, n=nfft, axis=1))
-        logfb = np.log(np.maximum(mag @ fb.T, 1.0))
+        if floor_dbfs is None:
+            energy = np.log(np.maximum(np.sum(frames**2, axis=1), 1.0))
+            logfb = np.log(np.maximum(mag @ fb.T, 1.0))
+        else:
+            floor = INT16_SCALE * 10.0 ** (floor_dbfs / 20.0)  # RMS in 16-bit units
+            energy = np.log(np.maximum(np.mean(frames**2, axis=1), floor**2))
+            # white noise of RMS 1 gives about 0.89 in every channel (Rayleigh mean)
+            gain = np.maximum(fb.sum(axis=1), 1e-12) * np.sqrt(np.sum(window**2))
+            logfb = np.log(np.maximum((mag @ fb.T) / gain, floor))
         ceps = logfb @ dct.T
         # python_speech_features' lifter indexes from c0; prepend a dummy c0 column.
         ceps = _pspf_lifter(np.hstack([np.zeros((len(ceps), 1)), ceps]), lifter)[:, 1:]
@@ -393,6 +441,79 @@ def log_interp(f0_hz: np.ndarray, fill_hz: float = 60.0) -> np.ndarray:
     return np.interp(idx, voiced, np.log(f0_hz[voiced]))
 
 
+def check_variant(variant: str) -> None:
+    """Raise :class:`InputError` unless ``variant`` is one of :data:`VARIANTS`."""
+    if variant not in VARIANTS:
+        raise InputError(f"acoustic feature variant must be one of {VARIANTS}, got {variant!r}")
+
+
+class RunningNorm:
+    """Causal running normalisation of robust feature rows (module docstring), carried across
+    calls: ``norm(rows)`` maps local rows ``(F, 40)`` (from ``acoustic_features(...,
+    variant="robust", normalise=False)``, F0 in Hz) to normalised rows, row by row, each from
+    the statistics of the rows before it and itself. Feeding a sequence in pieces gives the
+    same rows as feeding it whole (the streaming mode relies on it).
+    """
+
+    def __init__(self, fps: float = 60.0):
+        if not fps > 0:
+            raise InputError(f"RunningNorm: fps must be positive, got {fps!r}")
+        self.max_count = max(1.0, ROBUST_TIME_CONSTANT_S * float(fps))
+        self.f0_memory = max(1, int(round(ROBUST_F0_MEMORY_S * float(fps))))
+        floor = INT16_SCALE * 10.0 ** (ROBUST_FLOOR_DBFS / 20.0)
+        self.gate = np.log(floor**2) + ROBUST_GATE_DB * np.log(10.0) / 10.0
+        self.level_range = ROBUST_LEVEL_RANGE_DB * np.log(10.0) / 10.0
+        self.count = 0.0
+        self.mean = np.zeros(N_CEPS + 1)  # c1..c12 and e
+        self.var = np.zeros(N_CEPS)
+        self.voiced: list[float] = []
+
+    def __call__(self, rows: np.ndarray) -> np.ndarray:
+        rows = np.asarray(rows, dtype=np.float64)
+        if rows.ndim != 2 or rows.shape[1] != FEATURE_DIM:
+            raise InputError(f"RunningNorm: rows must be (F, {FEATURE_DIM}), got {rows.shape}")
+        out = np.empty_like(rows)
+        n, e_col = N_CEPS, N_CEPS
+        for i, row in enumerate(rows):
+            e = row[e_col]
+            speech = e > self.gate and (self.count == 0 or e - self.mean[n] > -self.level_range)
+            if speech:
+                self.count = min(self.count + 1.0, self.max_count)
+                alpha = 1.0 / self.count
+                diff = row[: n + 1] - self.mean
+                self.mean += alpha * diff
+                self.var += alpha * ((1.0 - alpha) * diff[:n] ** 2 - self.var)
+            scale = 1.0 / np.sqrt(self.var + ROBUST_VAR_FLOOR)
+            out[i, :n] = (row[:n] - self.mean[:n]) * scale
+            out[i, n] = (
+                max(e - self.mean[n], -self.level_range) if self.count else (-self.level_range)
+            )
+            out[i, n + 1 : 2 * n + 1] = row[n + 1 : 2 * n + 1] * scale
+            out[i, 2 * n + 1] = row[2 * n + 1]
+            out[i, 2 * n + 2 : 3 * n + 2] = row[2 * n + 2 : 3 * n + 2] * scale
+            out[i, 3 * n + 2] = row[3 * n + 2]
+            out[i, -1] = self._semitones(row[-1])
+        return out.astype(np.float32)
+
+    def _semitones(self, f0_hz: float) -> float:
+        if not f0_hz > 0:
+            return UNVOICED_ST
+        self.voiced.append(float(f0_hz))
+        if len(self.voiced) > self.f0_memory:
+            del self.voiced[0]
+        st = 12.0 * np.log2(f0_hz / float(np.median(self.voiced)))
+        return float(np.clip(st, UNVOICED_ST + 2.0, 24.0))
+
+
+def frame_rate_of(frame_times: np.ndarray, default: float = 60.0) -> float:
+    """Frame rate (frames/s) of evenly spaced ``frame_times``; ``default`` for under 2 frames."""
+    t = np.asarray(frame_times, dtype=np.float64)
+    if t.size < 2:
+        return float(default)
+    step = (t[-1] - t[0]) / (t.size - 1)
+    return 1.0 / step if step > 0 else float(default)
+
+
 def acoustic_features(
     signal: np.ndarray,
     sr: int,
@@ -410,17 +531,26 @@ def acoustic_features(
     f0_mode: str = "raw",
     nfft: int | None = None,
     include_f0: bool = True,
+    variant: str = "paper",
+    normalise: bool = True,
 ) -> np.ndarray:
     """The paper's 40-dim input: ``(len(frame_times), 40)`` float32, columns :data:`FEATURE_NAMES`.
 
     ``signal``: ``(samples,)`` (or ``(samples, channels)``, averaged), any rate ``sr`` in Hz.
     ``frame_times``: window centres in seconds (normally :func:`frame_times_for`); deltas treat
     consecutive entries as consecutive frames. ``include_f0=False`` leaves the F0 column 0 and
-    skips its analysis, for callers that track F0 themselves (the streaming mode). Raises
-    :class:`InputError` for audio shorter than one window or non-finite samples.
+    skips its analysis, for callers that track F0 themselves (the streaming mode).
+    ``variant="robust"``: the recording-path-robust set (module docstring; F0 in Hz, raw mode);
+    ``normalise=False`` then returns the local rows before :class:`RunningNorm` (for blocks and
+    streams, which normalise the joined rows). Raises :class:`InputError` for audio shorter
+    than one window or non-finite samples.
     """
     if n_ceps != N_CEPS:
         raise InputError(f"the 40-dim layout needs n_ceps={N_CEPS}, got {n_ceps}")
+    check_variant(variant)
+    robust = variant == "robust"
+    if robust and f0_mode != "raw":
+        raise InputError(f"the robust feature set takes F0 in Hz (f0_mode 'raw'), got {f0_mode!r}")
     base = mfcc_energy(
         signal,
         sr,
@@ -431,23 +561,29 @@ def acoustic_features(
         n_ceps=n_ceps,
         lifter=lifter,
         nfft=nfft,
+        high_freq=min(ROBUST_HIGH_HZ, sr / 2) if robust else None,
+        floor_dbfs=ROBUST_FLOOR_DBFS if robust else None,
     )
     d1 = deltas(base, delta_window)
     d2 = deltas(d1, delta_window)
     if not include_f0:
         check_f0_settings(sr, f0_method, f0_mode, f0_min, f0_max)
-        return np.hstack([base, d1, d2, np.zeros((len(base), 1))]).astype(np.float32)
-    z = f0(
-        signal,
-        sr,
-        frame_times,
-        method=f0_method,
-        f0_min=f0_min,
-        f0_max=f0_max,
-        mode=f0_mode,
-        window_s=window_s,
-    )
-    return np.hstack([base, d1, d2, z[:, None]]).astype(np.float32)
+        z = np.zeros(len(base))
+    else:
+        z = f0(
+            signal,
+            sr,
+            frame_times,
+            method=f0_method,
+            f0_min=f0_min,
+            f0_max=f0_max,
+            mode=f0_mode,
+            window_s=window_s,
+        )
+    rows = np.hstack([base, d1, d2, z[:, None]]).astype(np.float32)
+    if robust and normalise:
+        rows = RunningNorm(frame_rate_of(frame_times))(rows)
+    return rows
 
 
 def acoustic_features_from_file(

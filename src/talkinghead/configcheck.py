@@ -48,6 +48,11 @@ def _check_f0(config: dict) -> None:
         raise InputError(
             f"acoustic.f0_min ({f0_min:g} Hz) must be below acoustic.f0_max ({f0_max:g} Hz)"
         )
+    if f0.get("variant", "paper") == "robust" and f0.get("f0_mode", "raw") != "raw":
+        raise InputError(
+            f"acoustic.variant 'robust' takes F0 in Hz: acoustic.f0_mode must be 'raw', "
+            f"got {f0['f0_mode']!r}"
+        )
     rate = F0_ANALYSIS_RATE
     if config["corpus"]["kind"] == "synthetic":
         rate = min(rate, int(config["synthetic"]["sample_rate"]))

@@ -56,6 +56,7 @@ from talkinghead.synthesize import (
     Bundle,
     FeatureContext,
     _sample_rate,
+    feature_normaliser,
     feature_settings,
     segment_features,
 )
@@ -166,6 +167,7 @@ class Streamer:
         self._frames = 0  # frames emitted (the network's input delay puts them ahead of rows)
         self._state: CausalState = self.model.initial_state()
         self._done = False
+        self._norm = feature_normaliser(self.settings, self.fps)  # robust set: running state
         # low-latency F0: the last analysis (track, its period, where it starts and ends, s)
         self._f0: tuple[np.ndarray, float, float, float] | None = None
         self.f0_analyses = 0
@@ -261,6 +263,8 @@ class Streamer:
         )
         if batched:
             rows[:, -1] = self._low_latency_f0(first, last)
+        if self._norm is not None:
+            rows = self._norm(rows)
         x = self.meta["input_stats"].apply(rows)
         with torch.inference_mode():
             y, self._state = self.model.stream(x, self._state)

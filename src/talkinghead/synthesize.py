@@ -104,6 +104,7 @@ FEATURE_KEYS = (
     "f0_max",
     "f0_mode",
     "nfft",
+    "variant",
 )
 
 
@@ -489,8 +490,18 @@ def segment_features(
     seg = segment
     if seg.size < ctx.n_win:  # shorter than one window (only at the very end): zero-pad
         seg = np.concatenate([seg, np.zeros(ctx.n_win - seg.size, seg.dtype)])
-    rows = acoustic.acoustic_features(seg, ctx.sr, times, include_f0=include_f0, **ctx.settings)
+    rows = acoustic.acoustic_features(
+        seg, ctx.sr, times, include_f0=include_f0, normalise=False, **ctx.settings
+    )
     return rows[first - lo : last - lo + 1]
+
+
+def feature_normaliser(settings: dict, fps: float) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The causal running normalisation the settings' feature set applies to joined local rows
+    (:class:`talkinghead.acoustic.RunningNorm` for the robust set, a fresh state), or None."""
+    if settings.get("variant", "paper") != "robust":
+        return None
+    return acoustic.RunningNorm(fps)
 
 
 def blockwise_features(
@@ -504,8 +515,10 @@ def blockwise_features(
 ) -> np.ndarray:
     """:func:`talkinghead.acoustic.acoustic_features` of frames ``0..n_frames-1`` computed in
     blocks of ``block_frames`` rows, each from the stretch of signal its rows need: ``(F, 40)``
-    float32. ``progress(rows_done)`` is called after each block."""
+    float32 (the robust set normalised over the whole sequence, :func:`feature_normaliser`).
+    ``progress(rows_done)`` is called after each block."""
     ctx = FeatureContext(int(sr), float(fps), dict(settings))
+    norm = feature_normaliser(ctx.settings, ctx.fps)
     out = np.empty((n_frames, acoustic.FEATURE_DIM), np.float32)
     for first in range(0, n_frames, block_frames):
         last = min(first + block_frames, n_frames) - 1
@@ -513,9 +526,8 @@ def blockwise_features(
         end = signal.size if last + ctx.rows >= n_frames - 1 else ctx.samples_needed(last)
         final = end >= signal.size
         seg = signal[start : min(end, signal.size)]
-        out[first : last + 1] = segment_features(
-            seg, start, first, last, n_frames if final else None, ctx
-        )
+        rows = segment_features(seg, start, first, last, n_frames if final else None, ctx)
+        out[first : last + 1] = rows if norm is None else norm(rows)
         if progress is not None:
             progress(last + 1)
     return out

@@ -1,0 +1,111 @@
+"""The recording-path-robust feature set: floor, band, causal running normalisation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from talkinghead import acoustic
+from talkinghead.audio import resample
+from tests.test_synthesize import FPS, SR, speechlike
+
+ROBUST = {"window_s": 1 / 30, "variant": "robust"}
+
+
+def _features(signal, sr=SR, **kw):
+    n = acoustic.n_frames_for(signal.size, sr, FPS)
+    return acoustic.acoustic_features(signal, sr, acoustic.frame_times_for(n, FPS), **kw)
+
+
+def _tpdf_dither(n: int, seed: int = 0) -> np.ndarray:
+    """+-1 LSB (16-bit) triangular dither."""
+    rng = np.random.default_rng(seed)
+    return ((rng.uniform(-0.5, 0.5, n) + rng.uniform(-0.5, 0.5, n)) / 32768.0).astype(np.float32)
+
+
+def test_dither_on_digital_silence_changes_no_robust_feature():
+    silence = np.zeros(SR, np.float32)
+    dithered = silence + _tpdf_dither(silence.size)
+    robust = _features(silence, **ROBUST)
+    np.testing.assert_array_equal(_features(dithered, **ROBUST), robust)
+    assert np.abs(robust[:, :12]).max() < 1e-9  # a floored frame: a flat log-mel vector
+    # the paper's features do move with the dither: the test tells the two apart
+    paper = _features(silence, window_s=1 / 30)
+    assert np.abs(_features(dithered, window_s=1 / 30) - paper).max() > 1.0
+
+
+def test_band_limiting_above_the_upper_edge_leaves_the_robust_features():
+    sr = 44100
+    rng = np.random.default_rng(1)
+    voice = resample(speechlike(rng, 2.0), SR, sr)
+    hiss = np.zeros(voice.size, np.float32)  # broadband noise up to 22 kHz while voiced
+    hiss[np.abs(voice) > 0] = 0.02 * rng.standard_normal(int(np.sum(np.abs(voice) > 0)))
+    full = voice + hiss
+    limited = resample(resample(full, sr, 16000), 16000, sr)[: full.size]  # an 8 kHz low-pass
+    a, b = _features(full, sr, **ROBUST), _features(limited, sr, **ROBUST)
+    paper_a = _features(full, sr, window_s=1 / 30)
+    paper_b = _features(limited, sr, window_s=1 / 30)
+    cep = slice(0, 12)
+    robust_change = np.abs(a[:, cep] - b[:, cep]).mean()
+    paper_change = np.abs(paper_a[:, cep] - paper_b[:, cep]).mean() / paper_a[:, cep].std()
+    assert robust_change / a[:, cep].std() < 0.05
+    assert paper_change > 5 * robust_change / a[:, cep].std()
+
+
+def test_running_normalisation_is_causal_and_chunk_independent():
+    rng = np.random.default_rng(2)
+    signal = speechlike(rng, 3.0)
+    local = _features(signal, variant="robust", normalise=False, window_s=1 / 30)
+    whole = acoustic.RunningNorm(FPS)(local)
+    np.testing.assert_array_equal(whole, _features(signal, **ROBUST))
+    t = len(local) // 2
+    changed = local.copy()
+    changed[t + 1 :] = local[t + 1 :] * 3.0 + 5.0
+    np.testing.assert_array_equal(acoustic.RunningNorm(FPS)(changed)[: t + 1], whole[: t + 1])
+    assert np.abs(acoustic.RunningNorm(FPS)(changed)[t + 1 :] - whole[t + 1 :]).max() > 0.1
+    norm = acoustic.RunningNorm(FPS)
+    pieces = [norm(local[a : a + 37]) for a in range(0, len(local), 37)]
+    np.testing.assert_array_equal(np.concatenate(pieces), whole)
+
+
+def test_robust_features_ignore_the_recording_level_in_speech_and_silence():
+    rng = np.random.default_rng(3)
+    signal = speechlike(rng, 3.0)
+    loud = _features(signal / np.abs(signal).max(), **ROBUST)
+    quiet = _features(0.1 * signal / np.abs(signal).max(), **ROBUST)
+    # weak frames lose channels to the floor 20 dB sooner; the rest stays
+    assert np.median(np.abs(loud[:, :13] - quiet[:, :13])) < 0.05
+    assert np.corrcoef(loud[:, :13].ravel(), quiet[:, :13].ravel())[0, 1] > 0.98
+    # the same with the paper's features: energy moves by log(100)
+    paper = _features(signal, window_s=1 / 30)
+    assert np.abs(_features(0.1 * signal, window_s=1 / 30)[:, 12] - paper[:, 12]).max() > 4
+
+
+def test_an_unknown_variant_is_one_clear_error():
+    from talkinghead.errors import InputError
+
+    with pytest.raises(InputError, match="variant"):
+        _features(np.zeros(SR, np.float32), window_s=1 / 30, variant="fancy")
+
+
+def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(tmp_path_factory):
+    """The running normalisation carries its state across blocks and chunks: blocked, streamed
+    and whole-signal rows agree, and so do the causal network's codes (exact mode)."""
+    from talkinghead.streaming import Streamer, stream_signal
+    from talkinghead.synthesize import blockwise_features, load_bundle, run_network
+    from tests.test_synthesize import make_test_bundle
+
+    bundle = load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
+    model, meta = bundle.network_for(causal=True)
+    meta = dict(meta, features=dict(ROBUST))
+    signal = speechlike(np.random.default_rng(4), 3.0)
+    n = acoustic.n_frames_for(signal.size, SR, FPS)
+    whole = _features(signal, **ROBUST)
+    blocked = blockwise_features(signal, SR, n, FPS, ROBUST, block_frames=50)
+    np.testing.assert_allclose(blocked, whole, rtol=0, atol=1e-4)
+    offline = run_network(model, meta, blocked)
+    frames = list(stream_signal(Streamer(model=model, meta=meta, sample_rate=SR), signal, 800))
+    np.testing.assert_allclose(np.stack([f.features for f in frames]), whole, rtol=0, atol=1e-4)
+    codes = np.stack([f.code for f in frames])
+    np.testing.assert_allclose(codes, offline, rtol=0, atol=1e-4)
+    assert offline.std(axis=0).max() > 0.05
