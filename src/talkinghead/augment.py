@@ -144,9 +144,7 @@ def active_power(signal: np.ndarray, sr: int, range_db: float = 30.0) -> float:
     return float(power[power >= power.max() * 10.0 ** (-range_db / 10.0)].mean())
 
 
-def add_noise(
-    signal: np.ndarray, sr: int, snr_db: float, rng: np.random.Generator
-) -> np.ndarray:
+def add_noise(signal: np.ndarray, sr: int, snr_db: float, rng: np.random.Generator) -> np.ndarray:
     """White Gaussian noise at ``snr_db`` below the active speech power
     (:func:`active_power`); digital silence stays silent. ``(N,)`` float32."""
     x = _check(signal, sr)
