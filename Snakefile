@@ -20,7 +20,7 @@ include: "workflow/rules/common.smk"
 wildcard_constraints:
     clip="|".join(CLIPS),
     arch="[BFU]+",
-    inp="acoustic|phonetic|phones",
+    inp="acoustic|phonetic|phones|robust",
     seed=r"\d+",
     stem="(sa|su|a|d|f|h|n)[0-9]{2}",
 
@@ -30,6 +30,7 @@ include: "workflow/rules/landmarks.smk"
 include: "workflow/rules/aam.smk"
 include: "workflow/rules/render.smk"
 include: "workflow/rules/features.smk"
+include: "workflow/rules/robust.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/stimuli.smk"

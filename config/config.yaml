@@ -101,3 +101,16 @@ questionnaire:
 
 synthesize:
   inputs: inputs
+  # the exported model's features: robust (trained on robust, augmented features) or paper
+  features: robust
+  robust_arch: FBF
+
+# augmentation of the training clips for the robust networks (src/talkinghead/augment.py)
+augment:
+  copies: 1
+  seed: 0
+  pitch_semitones: 4.0
+  warp: 0.12
+  gain_db: [-30.0, 0.0]
+  via_rates: [8000, 16000, 22050, 48000]
+  snr_db: [15.0, 45.0]

@@ -231,6 +231,45 @@ properties:
         type: string
         default: inputs
         description: Folder where NAME.wav placed by a user becomes results/<name>/synthesized/NAME.mp4.
+      features:
+        type: string
+        enum: [paper, robust]
+        default: robust
+        description: "Feature set of the exported model: paper (the Table 1 acoustic network best on validation, and the first causal one) or robust (networks trained on robust, augmented features)."
+      robust_arch:
+        type: string
+        pattern: "^[BF]+$"
+        default: FBF
+        description: "Layout of the bidirectional robust network (trained once, seed 0, width of train.widths.acoustic or train.causal.width); the causal one is train.causal.arch."
+  augment:
+    type: object
+    additionalProperties: false
+    properties:
+      copies:
+        type: integer
+        minimum: 0
+        maximum: 8
+        default: 1
+        description: "Augmented renditions of each training clip, next to the original (validation and test clips are never augmented)."
+      seed: {type: integer, minimum: 0, default: 0}
+      pitch_semitones: {type: number, minimum: 0, maximum: 12, default: 4.0}
+      warp: {type: number, minimum: 0, maximum: 0.3, default: 0.12}
+      gain_db:
+        type: array
+        items: {type: number, maximum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [-30.0, 0.0]
+      via_rates:
+        type: array
+        items: {type: integer, minimum: 8000, maximum: 192000}
+        default: [8000, 16000, 22050, 48000]
+      snr_db:
+        type: array
+        items: {type: number}
+        minItems: 2
+        maxItems: 2
+        default: [15.0, 45.0]
 required: [corpus, synthetic, split, frames, acoustic, phonetic, aam, train, evaluate, stimuli]
 $defs:
   widths:

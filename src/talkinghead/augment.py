@@ -178,11 +178,12 @@ DEFAULT_RANGES = {
 
 
 def augment_clip(
-    signal: np.ndarray, sr: int, seed: int, ranges: dict | None = None
+    signal: np.ndarray, sr: int, seed: int | list[int], ranges: dict | None = None
 ) -> tuple[np.ndarray, dict]:
-    """One seeded rendition of a clip: pitch shift, vocal-tract warp, a recording path, noise
-    (half the time), a level and 16-bit dither, with parameters drawn from ``ranges``
-    (:data:`DEFAULT_RANGES`). ``(signal (N,) float32, the drawn parameters)``."""
+    """One seeded rendition of a clip (``seed``: anything ``numpy.random.default_rng`` takes):
+    pitch shift, vocal-tract warp, a recording path, noise (half the time), a level and 16-bit
+    dither, with parameters drawn from ``ranges`` (:data:`DEFAULT_RANGES`).
+    ``(signal (N,) float32, the drawn parameters)``."""
     r = DEFAULT_RANGES | dict(ranges or {})
     rng = np.random.default_rng(seed)
     x = _check(signal, sr)

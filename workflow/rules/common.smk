@@ -1,5 +1,6 @@
 # Helpers shared by the rule files (paths, the clip list, targets).
 import sys
+from argparse import Namespace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
@@ -103,7 +104,8 @@ def corpus_media(wildcards=None):
 
 def frames_of(clips):
     """The clips' paired-frame records (``frames.load_paired``): frame times, audio windows,
-    where the clip's video and audio are; images are decoded from the video when read."""
+    where the clip's video and audio are; images are decoded from the video when read.
+    """
     return expand(f"{RESULTS}/frames/{{clip}}.npz", clip=clips)
 
 
@@ -168,12 +170,15 @@ def label_path(clip):
     return f"{RESULTS}/labels/{clip}.lab"
 
 
-#: Network inputs: the feature set each reads, and whether it drops the emotion one-hot.
+#: Network inputs: the feature set each reads, and whether it drops the emotion one-hot;
+#: "hyper": the feature set whose widths and learning rate it takes (default: its own).
 NETWORK_INPUTS = {
     "acoustic": {"features": "acoustic", "drop_emotion": False},
     "phonetic": {"features": "phonetic", "drop_emotion": False},
     "phones": {"features": "phonetic", "drop_emotion": True},
+    "robust": {"features": "robust", "drop_emotion": False, "hyper": "acoustic"},
 }
+AUGMENT = config["augment"]
 
 
 def input_features(inp):
@@ -181,11 +186,37 @@ def input_features(inp):
     return NETWORK_INPUTS[inp]["features"]
 
 
+def hyper_features(inp):
+    """The feature set whose widths and learning rate a network input's networks take."""
+    return NETWORK_INPUTS[inp].get("hyper", input_features(inp))
+
+
+def augmented_features(clips):
+    """Robust features of the augmented renditions of ``clips`` (training clips only)."""
+    return expand(
+        f"{RESULTS}/features/robust_aug/{{k}}/{{clip}}.npy",
+        k=range(1, AUGMENT["copies"] + 1),
+        clip=clips,
+    )
+
+
+def acoustic_settings(wildcards):
+    """Acoustic feature settings a network's checkpoint records (what synthesis computes):
+    the config's, at the frame window, with the robust variant for the robust input."""
+    settings = config["acoustic"] | {"window_s": config["frames"]["window_s"]}
+    if input_features(wildcards.inp) == "robust":
+        settings = settings | {"variant": "robust", "f0_mode": "raw"}
+    return settings
+
+
 def training_data(wildcards):
     clips = TRAIN_CLIPS + VAL_CLIPS + TEST_CLIPS
     features = input_features(wildcards.inp)
+    paths = expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=clips)
+    if features == "robust":  # the originals and the augmented training renditions
+        paths = augmented_features(TRAIN_CLIPS) + paths
     return {
-        "features": expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=clips),
+        "features": paths,
         "codes": expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
         "stats": f"{RESULTS}/features/{features}_stats.npz",
     }
@@ -244,7 +275,7 @@ def answer_files(wildcards):
 
 def network_width(wildcards):
     """Units per layer of a network: the paper's table, or the causal network's width."""
-    widths = TRAIN["widths"][input_features(wildcards.inp)]
+    widths = TRAIN["widths"][hyper_features(wildcards.inp)]
     if wildcards.arch in widths:
         return widths[wildcards.arch]
     return TRAIN["causal"]["width"]
@@ -252,6 +283,27 @@ def network_width(wildcards):
 
 def network_input_delay(wildcards):
     """Frames a network reads its input late: the causal network's setting, else 0."""
-    if wildcards.arch in TRAIN["widths"][input_features(wildcards.inp)]:
+    if wildcards.arch in TRAIN["widths"][hyper_features(wildcards.inp)]:
         return 0
     return TRAIN["causal"]["input_delay"]
+
+
+def robust_networks():
+    """The networks trained on robust, augmented features for the exported model (seed 0):
+    ``(bidirectional, causal or None)``."""
+    causal = TRAIN["causal"]
+    return (
+        f"robust_{config['synthesize']['robust_arch']}_s0",
+        f"robust_{causal['arch']}_s0" if causal["enabled"] else None,
+    )
+
+
+def exported_networks():
+    """``(networks the export chooses from, causal networks (at most one))``: the Table 1
+    acoustic networks and the first causal one, or the robust pair
+    (``synthesize.features``)."""
+    if config["synthesize"]["features"] == "robust":
+        net, causal = robust_networks()
+        return [net], [causal] if causal else []
+    acoustic = [n for n in NETWORKS if n.startswith("acoustic_")]
+    return [n for n in acoustic if "U" not in n], [n for n in acoustic if "U" in n][:1]

@@ -1,7 +1,7 @@
 # Paper 2 (the synthesis part, Fig. 1) on anyone's speech: the trained model exported as a
 # bundle the command line uses, and NAME.wav in the inputs folder turned into NAME.mp4.
-ACOUSTIC_NETS = [n for n in NETWORKS if n.startswith("acoustic_") and "U" not in n]
-CAUSAL_NETS = [n for n in NETWORKS if n.startswith("acoustic_") and "U" in n]
+# synthesize.features: robust (networks trained on robust, augmented features) or paper.
+ACOUSTIC_NETS, CAUSAL_NETS = exported_networks()
 SYNTH_IN = config["synthesize"]["inputs"]
 
 
@@ -9,7 +9,7 @@ rule export_model:
     input:
         networks=expand(f"{RESULTS}/train/{{net}}.pt", net=ACOUSTIC_NETS),
         predictions=expand(f"{RESULTS}/predictions/{{net}}.npz", net=ACOUSTIC_NETS),
-        causal=expand(f"{RESULTS}/train/{{net}}.pt", net=CAUSAL_NETS[:1]),
+        causal=expand(f"{RESULTS}/train/{{net}}.pt", net=CAUSAL_NETS),
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TRAIN_CLIPS + VAL_CLIPS),
         aam=f"{RESULTS}/aam/model.npz",
         manifest=f"{RESULTS}/manifest.tsv",

@@ -40,7 +40,7 @@ rule train_network:
     input:
         unpack(training_data),
         lr=lambda wc: (
-            f"{RESULTS}/train/lr_{input_features(wc.inp)}.tsv"
+            f"{RESULTS}/train/lr_{hyper_features(wc.inp)}.tsv"
             if TRAIN["select_lr"]
             else []
         ),
@@ -72,6 +72,8 @@ rule train_network:
         width=network_width,
         input_delay=network_input_delay,
         features=lambda wc: input_features(wc.inp),
+        hyper=lambda wc: hyper_features(wc.inp),
+        acoustic=acoustic_settings,
         drop_emotion=lambda wc: NETWORK_INPUTS[wc.inp]["drop_emotion"],
     script:
         "../scripts/train_network.py"

@@ -18,8 +18,9 @@ with rule_log(snakemake) as log:
     train_x, train_y = ex.standardised(data["train"], x_stats, y_stats)
     val_x, val_y = ex.standardised(data["val"], x_stats, y_stats)
     features = snakemake.params.features
-    lr = ex.chosen_learning_rate(settings, features, snakemake.input.get("lr") or None)
-    config = ex.train_config(settings, features, lr, int(wc.seed), snakemake.threads)
+    hyper = snakemake.params.hyper  # the feature set whose learning rate it takes
+    lr = ex.chosen_learning_rate(settings, hyper, snakemake.input.get("lr") or None)
+    config = ex.train_config(settings, hyper, lr, int(wc.seed), snakemake.threads)
     model = build_model(
         wc.arch,
         train_x[0].shape[1],
@@ -49,8 +50,7 @@ with rule_log(snakemake) as log:
         "parameters": count_parameters(model),
         "input_stats": x_stats,
         "code_stats": y_stats,
-        "features": snakemake.config["acoustic"]
-        | {"window_s": snakemake.config["frames"]["window_s"]},
+        "features": snakemake.params.acoustic,
         "fps": float(snakemake.config["synthetic"]["fps"]),
         "corpus": snakemake.config["corpus"]["name"],
     }
