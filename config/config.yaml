@@ -109,6 +109,7 @@ synthesize:
 augment:
   copies: 1
   seed: 0
+  session_clips: 10
   pitch_semitones: 4.0
   warp: 0.12
   gain_db: [-30.0, 0.0]

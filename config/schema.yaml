@@ -252,6 +252,11 @@ properties:
         default: 1
         description: "Augmented renditions of each training clip, next to the original (validation and test clips are never augmented)."
       seed: {type: integer, minimum: 0, default: 0}
+      session_clips:
+        type: integer
+        minimum: 1
+        default: 10
+        description: "Training clips heard one after the other as one session (one voice and path per augmented session; the running normalisation carried from clip to clip)."
       pitch_semitones: {type: number, minimum: 0, maximum: 12, default: 4.0}
       warp: {type: number, minimum: 0, maximum: 0.3, default: 0.12}
       gain_db:

@@ -28,7 +28,7 @@ def test_dither_on_digital_silence_changes_no_robust_feature():
     dithered = silence + _tpdf_dither(silence.size)
     robust = _features(silence, **ROBUST)
     np.testing.assert_array_equal(_features(dithered, **ROBUST), robust)
-    assert np.abs(robust[:, :12]).max() < 1e-9  # a floored frame: a flat log-mel vector
+    assert np.ptp(robust, axis=0).max() == 0  # every silent frame is the floored frame
     # the paper's features do move with the dither: the test tells the two apart
     paper = _features(silence, window_s=1 / 30)
     assert np.abs(_features(dithered, window_s=1 / 30) - paper).max() > 1.0
@@ -109,3 +109,20 @@ def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(tmp_pat
     codes = np.stack([f.code for f in frames])
     np.testing.assert_allclose(codes, offline, rtol=0, atol=1e-4)
     assert offline.std(axis=0).max() > 0.05
+
+
+def test_a_session_carries_the_normalisation_from_clip_to_clip():
+    rng = np.random.default_rng(6)
+    signals = [speechlike(rng, 1.5), speechlike(rng, 2.0)]
+    clips = [
+        (s, SR, acoustic.frame_times_for(acoustic.n_frames_for(s.size, SR, FPS), FPS))
+        for s in signals
+    ]
+    rows = acoustic.session_features(clips, FPS, **ROBUST)
+    local = [acoustic.acoustic_features(*c, normalise=False, **ROBUST) for c in clips]
+    joined = acoustic.RunningNorm(FPS)(np.concatenate(local))
+    np.testing.assert_array_equal(np.concatenate(rows), joined)
+    # the second clip is not normalised as if heard alone
+    assert np.abs(rows[1] - _features(signals[1], **ROBUST)).max() > 0.1
+    paper = acoustic.session_features(clips, FPS, window_s=1 / 30)
+    np.testing.assert_array_equal(paper[1], _features(signals[1], window_s=1 / 30))

@@ -75,17 +75,23 @@ the default). The same 40 columns, made independent of the recording path:
 - MFCC band 0 Hz..:data:`ROBUST_HIGH_HZ` (7.6 kHz) instead of 0..Nyquist: every common recording
   keeps it (16 kHz files, whose resampler rolls off just below 8 kHz, and an 8 kHz low-pass), so
   the upper cepstra no longer depend on the source's bandwidth;
-- a power floor :data:`ROBUST_FLOOR_DBFS` (-75 dBFS): energy is the log *mean* square of the
-  frame (rate-independent) floored at the floor's power, and each mel channel is the channel's
-  mean magnitude, divided by the window's RMS gain, floored at the same level. Digital silence and
-  +-1 LSB dither (16-bit: 0.6 LSB RMS, 9 dB and more under the floor in every channel) then give
-  the identical frame, whose cepstra are exactly 0 (a flat log-mel vector);
+- a power floor :data:`ROBUST_FLOOR_DBFS` (-90 dBFS, 1.0 LSB of 16-bit audio): energy is the
+  log *mean* square of the frame (rate-independent) floored at the floor's power, and each mel
+  channel is the channel's mean magnitude, divided by the window's RMS gain, floored at the same
+  level (times the channel's pre-emphasis gain where that exceeds 1: high channels at low
+  rates). Digital silence and +-1 LSB triangular dither, quantised (16-bit: 0.5 LSB RMS, under
+  half the floor in every channel, averaged over the channel's FFT bins) then give the identical
+  frame. (-75 dBFS was tried first: speech 20 dB quieter lost its weak channels to it, measured
+  with benchmarks/bench_invariance.py);
 - causal running normalisation (:class:`RunningNorm`, applied after the deltas, so the local rows
   stay exact in blocks and streams): cepstra and their deltas by a running mean and variance of
   the speech frames (cepstral mean/variance normalisation), energy relative to the running mean
   level of the speech frames (clipped :data:`ROBUST_LEVEL_RANGE_DB` below it, so silence is the same
   at any recording level), F0 in semitones relative to the running median of the voiced frames
-  (:data:`UNVOICED_ST` where unvoiced). Row t uses rows 0..t only.
+  (:data:`UNVOICED_ST` where unvoiced, and in frames that are not speech, so that SWIPE'
+  finding a pitch in dither or hiss does not count). Speech frames: within
+  :data:`ROBUST_SPEECH_RANGE_DB` of a running peak level (relative, so the same frames at any
+  recording level) and just above the floor. Row t uses rows 0..t only.
 """
 
 from __future__ import annotations
@@ -116,12 +122,15 @@ VARIANTS = ("paper", "robust")
 #: Robust set: upper edge of the mel filterbank, Hz (below the 8 kHz Nyquist rate of 16 kHz audio).
 ROBUST_HIGH_HZ = 7600.0
 #: Robust set: power floor of energy and mel channels, dB relative to full scale (RMS 1.0).
-ROBUST_FLOOR_DBFS = -75.0
+ROBUST_FLOOR_DBFS = -90.0
 #: Robust set: energy is clipped this many dB below the running speech level.
 ROBUST_LEVEL_RANGE_DB = 25.0
-#: Robust set: frames this many dB above the power floor (and not clipped) update the running
-#: statistics; below it a frame counts as silence.
-ROBUST_GATE_DB = 10.0
+#: Robust set: a frame counts as speech (updates the running statistics, may be voiced) when
+#: it is within this many dB of the running peak level and :data:`ROBUST_ABOVE_FLOOR_DB` above
+#: the floor; the peak level decays by :data:`ROBUST_PEAK_DECAY_DB_S` per second.
+ROBUST_SPEECH_RANGE_DB = 30.0
+ROBUST_ABOVE_FLOOR_DB = 3.0
+ROBUST_PEAK_DECAY_DB_S = 1.0
 #: Robust set: time constant of the running mean and variance, s (cumulative until then).
 ROBUST_TIME_CONSTANT_S = 10.0
 #: Robust set: voiced frames whose F0 median is the speaker reference, in seconds of voicing.
@@ -261,6 +270,15 @@ def _mfcc_tables(n_filters, nfft, sr, low_freq, high_freq, n_ceps, n_win):
     return tables
 
 
+def _emphasis_gain(fb: np.ndarray, nfft: int, preemphasis: float) -> np.ndarray:
+    """Per mel channel: the pre-emphasis filter's RMS magnitude gain over the channel's weights,
+    at least 1: ``(n_filters,)``."""
+    omega = 2 * np.pi * np.arange(fb.shape[1]) / nfft
+    response = np.abs(1.0 - preemphasis * np.exp(-1j * omega)) ** 2
+    mean = (fb @ response) / np.maximum(fb.sum(axis=1), 1e-12)
+    return np.maximum(np.sqrt(mean), 1.0)
+
+
 def mfcc_energy(
     signal: np.ndarray,
     sr: int,
@@ -308,9 +326,12 @@ def mfcc_energy(
         else:
             floor = INT16_SCALE * 10.0 ** (floor_dbfs / 20.0)  # RMS in 16-bit units
             energy = np.log(np.maximum(np.mean(frames**2, axis=1), floor**2))
-            # white noise of RMS 1 gives about 0.89 in every channel (Rayleigh mean)
+            # white noise of RMS 1 gives about 0.89 in every channel (Rayleigh mean), times
+            # the pre-emphasis gain; the floor rises with that gain where it exceeds 1
             gain = np.maximum(fb.sum(axis=1), 1e-12) * np.sqrt(np.sum(window**2))
-            logfb = np.log(np.maximum((mag @ fb.T) / gain, floor))
+            logfb = np.log(
+                np.maximum((mag @ fb.T) / gain, floor * _emphasis_gain(fb, nfft, preemphasis))
+            )
         ceps = logfb @ dct.T
         # python_speech_features' lifter indexes from c0; prepend a dummy c0 column.
         ceps = _pspf_lifter(np.hstack([np.zeros((len(ceps), 1)), ceps]), lifter)[:, 1:]
@@ -460,9 +481,13 @@ class RunningNorm:
             raise InputError(f"RunningNorm: fps must be positive, got {fps!r}")
         self.max_count = max(1.0, ROBUST_TIME_CONSTANT_S * float(fps))
         self.f0_memory = max(1, int(round(ROBUST_F0_MEMORY_S * float(fps))))
+        db = np.log(10.0) / 10.0  # natural-log power units per dB
         floor = INT16_SCALE * 10.0 ** (ROBUST_FLOOR_DBFS / 20.0)
-        self.gate = np.log(floor**2) + ROBUST_GATE_DB * np.log(10.0) / 10.0
-        self.level_range = ROBUST_LEVEL_RANGE_DB * np.log(10.0) / 10.0
+        self.above_floor = np.log(floor**2) + ROBUST_ABOVE_FLOOR_DB * db
+        self.speech_range = ROBUST_SPEECH_RANGE_DB * db
+        self.decay = ROBUST_PEAK_DECAY_DB_S * db / float(fps)
+        self.level_range = ROBUST_LEVEL_RANGE_DB * db
+        self.peak = -np.inf
         self.count = 0.0
         self.mean = np.zeros(N_CEPS + 1)  # c1..c12 and e
         self.var = np.zeros(N_CEPS)
@@ -473,10 +498,11 @@ class RunningNorm:
         if rows.ndim != 2 or rows.shape[1] != FEATURE_DIM:
             raise InputError(f"RunningNorm: rows must be (F, {FEATURE_DIM}), got {rows.shape}")
         out = np.empty_like(rows)
-        n, e_col = N_CEPS, N_CEPS
+        n = N_CEPS
         for i, row in enumerate(rows):
-            e = row[e_col]
-            speech = e > self.gate and (self.count == 0 or e - self.mean[n] > -self.level_range)
+            e = row[n]
+            self.peak = max(e, self.peak - self.decay)
+            speech = e > self.above_floor and e > self.peak - self.speech_range
             if speech:
                 self.count = min(self.count + 1.0, self.max_count)
                 alpha = 1.0 / self.count
@@ -485,14 +511,14 @@ class RunningNorm:
                 self.var += alpha * ((1.0 - alpha) * diff[:n] ** 2 - self.var)
             scale = 1.0 / np.sqrt(self.var + ROBUST_VAR_FLOOR)
             out[i, :n] = (row[:n] - self.mean[:n]) * scale
-            out[i, n] = (
-                max(e - self.mean[n], -self.level_range) if self.count else (-self.level_range)
-            )
+            level = e - self.mean[n] if self.count else -self.level_range
+            out[i, n] = max(level, -self.level_range)
             out[i, n + 1 : 2 * n + 1] = row[n + 1 : 2 * n + 1] * scale
             out[i, 2 * n + 1] = row[2 * n + 1]
             out[i, 2 * n + 2 : 3 * n + 2] = row[2 * n + 2 : 3 * n + 2] * scale
             out[i, 3 * n + 2] = row[3 * n + 2]
-            out[i, -1] = self._semitones(row[-1])
+            # F0 only in speech frames: no pitch found in dither or hiss counts
+            out[i, -1] = self._semitones(row[-1] if speech else 0.0)
         return out.astype(np.float32)
 
     def _semitones(self, f0_hz: float) -> float:
@@ -584,6 +610,22 @@ def acoustic_features(
     if robust and normalise:
         rows = RunningNorm(frame_rate_of(frame_times))(rows)
     return rows
+
+
+def session_features(
+    clips: list[tuple[np.ndarray, int, np.ndarray]], fps: float = 60.0, **settings
+) -> list[np.ndarray]:
+    """Features of recordings ``(signal, sr, frame_times)`` heard one after the other as one
+    session (one speaker, one recording path): each clip's local rows, with the robust set's
+    :class:`RunningNorm` carried from clip to clip (as over the sentences of one long
+    recording); the paper's set is per clip anyway. A list of ``(F_i, 40)`` float32."""
+    robust = settings.get("variant", "paper") == "robust"
+    norm = RunningNorm(fps) if robust else None
+    out = []
+    for signal, sr, times in clips:
+        rows = acoustic_features(signal, sr, times, normalise=False, **settings)
+        out.append(rows if norm is None else norm(rows))
+    return out
 
 
 def acoustic_features_from_file(

@@ -177,23 +177,27 @@ DEFAULT_RANGES = {
 }
 
 
-def augment_clip(
-    signal: np.ndarray, sr: int, seed: int | list[int], ranges: dict | None = None
-) -> tuple[np.ndarray, dict]:
-    """One seeded rendition of a clip (``seed``: anything ``numpy.random.default_rng`` takes):
-    pitch shift, vocal-tract warp, a recording path, noise (half the time), a level and 16-bit
-    dither, with parameters drawn from ``ranges`` (:data:`DEFAULT_RANGES`).
-    ``(signal (N,) float32, the drawn parameters)``."""
+def draw_rendition(rng: np.random.Generator, ranges: dict | None = None) -> dict:
+    """One voice and recording path drawn from ``ranges`` (:data:`DEFAULT_RANGES`): pitch
+    shift (semitones), vocal-tract warp ``alpha``, path rate ``via_sr`` (0: none), noise
+    ``snr_db`` (None half the time) and peak level ``peak_db``."""
     r = DEFAULT_RANGES | dict(ranges or {})
-    rng = np.random.default_rng(seed)
-    x = _check(signal, sr)
-    drawn = {
+    return {
         "semitones": float(rng.uniform(-r["pitch_semitones"], r["pitch_semitones"])),
         "alpha": float(rng.uniform(1 - r["warp"], 1 + r["warp"])),
         "via_sr": int(rng.choice([0, *r["via_rates"]])),
         "snr_db": float(rng.uniform(*r["snr_db"])) if rng.uniform() < 0.5 else None,
         "peak_db": float(rng.uniform(*r["gain_db"])),
     }
+
+
+def apply_rendition(
+    signal: np.ndarray, sr: int, drawn: dict, rng: np.random.Generator
+) -> np.ndarray:
+    """A clip through a :func:`draw_rendition` voice and path: pitch shift, vocal-tract warp,
+    the path's rate, noise, the peak level and 16-bit dither (noise and dither from ``rng``).
+    ``(N,)`` float32."""
+    x = _check(signal, sr)
     y = vocal_tract_warp(pitch_shift(x, sr, drawn["semitones"]), sr, drawn["alpha"])
     if drawn["via_sr"]:
         y = resample_path(y, sr, drawn["via_sr"])
@@ -202,4 +206,15 @@ def augment_clip(
     peak = float(np.abs(y).max())
     if peak > 0:
         y = gain(y / peak, drawn["peak_db"])
-    return dither(y, rng), drawn
+    return dither(y, rng)
+
+
+def augment_clip(
+    signal: np.ndarray, sr: int, seed: int | list[int], ranges: dict | None = None
+) -> tuple[np.ndarray, dict]:
+    """One seeded rendition of a clip (``seed``: anything ``numpy.random.default_rng`` takes):
+    :func:`draw_rendition` then :func:`apply_rendition`. ``(signal (N,) float32, the drawn
+    parameters)``."""
+    rng = np.random.default_rng(seed)
+    drawn = draw_rendition(rng, ranges)
+    return apply_rendition(signal, sr, drawn, rng), drawn

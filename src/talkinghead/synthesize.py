@@ -200,8 +200,8 @@ def _check_network(model: SequenceRegressor, meta: dict, where: str, causal: boo
             "acoustic features (a phoneme-input network cannot be driven by speech alone)"
         )
     kind = meta.get("input")
-    if kind not in (None, "acoustic"):
-        raise InputError(f"{where}: network input is {kind!r}, expected 'acoustic'")
+    if kind not in (None, "acoustic", "robust"):
+        raise InputError(f"{where}: network input is {kind!r}, expected 'acoustic' or 'robust'")
     if causal and not model.causal:
         raise InputError(f"{where}: the causal network has layout {model.arch!r} (B layer)")
 

@@ -1,7 +1,8 @@
 # Issue 16: the recording-path-robust features (acoustic.variant robust) of every clip, and of
 # seeded augmented renditions of the training clips (other pitches and vocal tracts, levels,
 # noise, recording paths; never the validation or test clips), for the exported model's
-# networks (train.smk's train_network with input "robust"). One job for all clips.
+# networks (train.smk's train_network with input "robust"). One job for all clips, heard in
+# sessions of several clips (the running normalisation carried over, as in a long recording).
 
 
 rule robust_features:
@@ -25,7 +26,10 @@ rule robust_features:
     params:
         acoustic=lambda wc: acoustic_settings(Namespace(inp="robust")),
         augment=AUGMENT,
+        fps=config["synthetic"]["fps"],
         clips=CLIPS,
-        augmented_clips=TRAIN_CLIPS,
+        train_clips=TRAIN_CLIPS,
+        val_clips=VAL_CLIPS,
+        test_clips=TEST_CLIPS,
     script:
         "../scripts/robust_features.py"
