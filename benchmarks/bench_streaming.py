@@ -60,10 +60,11 @@ from talkinghead.synthesize import load_bundle, predict_codes  # noqa: E402
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2, help="runs per setting (best kept)")
+    parser.add_argument("--features", choices=("paper", "robust"), default="paper")
     args = parser.parse_args()
     signal = load_utterance()
     with tempfile.TemporaryDirectory() as scratch:
-        bundle = load_bundle(make_bundle(Path(scratch) / "model", signal))
+        bundle = load_bundle(make_bundle(Path(scratch) / "model", signal, args.features))
     offline = predict_codes(bundle, signal, SR, causal=True)
     streamer_of: dict[int, Streamer] = {}
     for low in (False, True):

@@ -60,18 +60,19 @@ SETTINGS = {"window_s": 0.0333333}
 CAUSAL_INPUT_DELAY = 2  # frames, as the workflow trains the causal network (config/config.yaml)
 
 
-def make_bundle(folder: Path, signal: np.ndarray) -> Path:
+def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Path:
     """Real-size random-weight networks (BBF 262, causal UUF 262 with the workflow's input
-    delay) and a 320x256 AAM."""
+    delay) and a 320x256 AAM; ``variant``: the acoustic feature set (paper or robust)."""
+    settings = dict(SETTINGS, variant=variant)
     frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
     face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
     n = acoustic.n_frames_for(signal.size, SR, FPS)
-    feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **settings)
     meta = {
         "input": "acoustic",
         "input_stats": NormStats(feats.mean(0).astype(float), feats.std(0).astype(float) + 1e-3),
         "code_stats": NormStats(np.zeros(16), np.full(16, 0.5)),
-        "features": SETTINGS,
+        "features": settings,
         "fps": FPS,
     }
     bbf = build_model("BBF", 40, 262, 16, seed=0)
@@ -79,7 +80,7 @@ def make_bundle(folder: Path, signal: np.ndarray) -> Path:
     print(
         f"model: BBF width 262 ({count_parameters(bbf):,} parameters), causal UUF width 262 "
         f"({count_parameters(uuf):,}); AAM {face.n_shape}+{face.n_appearance} components, "
-        f"frames {face.frame_size[1]}x{face.frame_size[0]}"
+        f"frames {face.frame_size[1]}x{face.frame_size[0]}; {variant} features"
     )
     return write_bundle(folder, (bbf, meta), face, (uuf, dict(meta)), sample_rate=SR)
 
@@ -235,12 +236,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--long-minutes", type=float, default=10.0, help="0 skips the long run")
+    parser.add_argument("--features", choices=acoustic.VARIANTS, default="paper")
     args = parser.parse_args()
     signal = load_utterance()
     duration = signal.size / SR
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
-        bundle_dir = make_bundle(folder / "model", signal)
+        bundle_dir = make_bundle(folder / "model", signal, args.features)
         bundle = load_bundle(bundle_dir)
         wav = folder / "utterance.wav"
         write_wav(wav, signal, SR)

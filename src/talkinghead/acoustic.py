@@ -88,10 +88,11 @@ the default). The same 40 columns, made independent of the recording path:
   the speech frames (cepstral mean/variance normalisation), energy relative to the running mean
   level of the speech frames (clipped :data:`ROBUST_LEVEL_RANGE_DB` below it, so silence is the same
   at any recording level), F0 in semitones relative to the running median of the voiced frames
-  (:data:`UNVOICED_ST` where unvoiced, and in frames that are not speech, so that SWIPE'
-  finding a pitch in dither or hiss does not count). Speech frames: within
-  :data:`ROBUST_SPEECH_RANGE_DB` of a running peak level (relative, so the same frames at any
-  recording level) and just above the floor. Row t uses rows 0..t only.
+  (:data:`UNVOICED_ST` where unvoiced). Speech frames: within :data:`ROBUST_SPEECH_RANGE_DB`
+  of a running peak level (relative, so the same frames at any recording level) and just above
+  the floor; every other frame (pauses, hiss, dither, digital silence) is the one fixed
+  :data:`SILENT_ROW` -- a noise gate in the feature domain, so a pause looks the same whatever
+  the recording's noise floor. Row t uses rows 0..t only.
 """
 
 from __future__ import annotations
@@ -140,6 +141,13 @@ ROBUST_VAR_FLOOR = 1.0
 #: Robust set: F0 column of an unvoiced frame, semitones (voiced frames are clipped to
 #: ``[UNVOICED_ST + 2, 24]`` semitones around the speaker's median).
 UNVOICED_ST = -12.0
+#: Robust set: the row of every frame that is not speech (a pause, hiss, dither, digital
+#: silence): cepstra at their running mean, energy at the bottom of its range, no deltas,
+#: unvoiced.
+SILENT_ROW = np.zeros(FEATURE_DIM)
+SILENT_ROW[12] = -ROBUST_LEVEL_RANGE_DB * np.log(10.0) / 10.0
+SILENT_ROW[39] = UNVOICED_ST
+SILENT_ROW.setflags(write=False)
 
 
 def _names() -> list[str]:
@@ -509,16 +517,17 @@ class RunningNorm:
                 diff = row[: n + 1] - self.mean
                 self.mean += alpha * diff
                 self.var += alpha * ((1.0 - alpha) * diff[:n] ** 2 - self.var)
+            if not speech:  # pauses, hiss, dither, digital silence: one fixed row
+                out[i] = SILENT_ROW
+                continue
             scale = 1.0 / np.sqrt(self.var + ROBUST_VAR_FLOOR)
             out[i, :n] = (row[:n] - self.mean[:n]) * scale
-            level = e - self.mean[n] if self.count else -self.level_range
-            out[i, n] = max(level, -self.level_range)
+            out[i, n] = max(e - self.mean[n], -self.level_range)
             out[i, n + 1 : 2 * n + 1] = row[n + 1 : 2 * n + 1] * scale
             out[i, 2 * n + 1] = row[2 * n + 1]
             out[i, 2 * n + 2 : 3 * n + 2] = row[2 * n + 2 : 3 * n + 2] * scale
             out[i, 3 * n + 2] = row[3 * n + 2]
-            # F0 only in speech frames: no pitch found in dither or hiss counts
-            out[i, -1] = self._semitones(row[-1] if speech else 0.0)
+            out[i, -1] = self._semitones(row[-1])
         return out.astype(np.float32)
 
     def _semitones(self, f0_hz: float) -> float:
