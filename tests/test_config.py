@@ -36,6 +36,9 @@ def test_tiny_config_validates_over_the_default():
         ("split", "n_test", 0, "less than the minimum"),
         ("corpus", "kind", "voxceleb", "'voxceleb' is not one of"),
         ("aam", "n_shpe", 8, "Additional properties are not allowed"),
+        ("acoustic", "variant", "htk", "'htk' is not one of"),
+        ("synthesize", "features", "best", "'best' is not one of"),
+        ("augment", "copies", -1, "less than the minimum"),
     ],
 )
 def test_wrong_values_are_rejected(section, key, value, message):
@@ -68,6 +71,11 @@ TRAIN6 = [f"a{i}" for i in range(1, 7)]
         ({"aam__max_training_frames": 5}, TRAIN6, "aam.max_training_frames"),
         ({"synthetic__annotated_frames_per_clip": 1}, TRAIN6, "annotated_frames_per_clip"),
         ({}, ["a1"], "leave 1 training clip"),
+        (
+            {"acoustic__variant": "robust", "acoustic__f0_mode": "log_interp"},
+            TRAIN6,
+            "acoustic.variant 'robust' takes F0 in Hz: acoustic.f0_mode",
+        ),
     ],
 )
 def test_cross_field_problems_name_the_key(changes, train, message):

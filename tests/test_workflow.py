@@ -199,3 +199,19 @@ def test_exported_bundle_is_data_only_with_the_corpus_rates(tiny_run):
     manifest = read_manifest(tiny_run / R / "manifest.tsv")
     assert bundle.sample_rate == int(manifest["sample_rate"].iloc[0]) and bundle.fps == 60.0
     assert (tiny_run / R / "aam/model.npz").is_file()
+
+
+def test_exported_model_is_robust_and_never_heard_augmented_test_clips(tiny_run):
+    """Issue 16: the bundle's networks read the robust features; only training clips have
+    augmented renditions, and the rendition table names each session's drawn voice and path."""
+    from talkinghead.synthesize import load_bundle
+
+    bundle = load_bundle(tiny_run / R / "model")
+    assert bundle.manifest["network_name"].startswith("robust_")
+    assert bundle.features["variant"] == "robust"
+    assert bundle.causal_meta["features"]["variant"] == "robust"
+    split = pd.read_csv(tiny_run / R / "split.tsv", sep="\t").set_index("clip")["split"]
+    augmented = {p.stem for p in (tiny_run / R / "features/robust_aug/1").glob("*.npy")}
+    assert augmented == set(split[split == "train"].index)
+    table = pd.read_csv(tiny_run / R / "features/robust_aug/renditions.tsv", sep="\t")
+    assert set(",".join(table["clips"]).split(",")) == augmented
