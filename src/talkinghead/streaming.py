@@ -31,6 +31,10 @@ reads row ``i - d`` for frame ``i``, so its frames come out ``d`` frame periods 
 look-ahead in the low-latency mode for the default ``d = 2``), still equal to the offline
 network's.
 
+With the robust feature set the emitted rows then go through the streamer's own causal running
+normalisation (:func:`talkinghead.synthesize.feature_normaliser`), row by row as offline, so
+the exact mode still equals the offline causal network.
+
 The features of each emission are computed from a rolling buffer that starts on the grid the
 F0 analysis needs (:func:`talkinghead.synthesize.f0_alignment`) and holds just the history the
 next rows need, so memory and work per chunk stay bounded however long the stream runs.

@@ -41,7 +41,11 @@ window (``2 ** round(log2(8 * 16000 / f0_min))`` samples at 16 kHz, 128 ms for 6
 5 ms F0 hop either side, provided the stretch of signal starts on the grid SWIPE' places its
 windows on (:func:`f0_alignment`); blocks are cut that way, which makes the blocked F0 equal the
 whole-signal F0 for the default settings (measured: swipe, 60-400 Hz; tested). Other F0 settings
-(RAPT, a different ``f0_min``) may give slightly different F0 near block edges.
+(RAPT, a different ``f0_min``) may give slightly different F0 near block edges. The robust
+feature set (``variant="robust"`` in the network's feature settings) computes the same local
+rows in blocks and then carries one causal running normalisation
+(:func:`feature_normaliser`) over the joined rows, block after block, as the streaming mode does
+chunk after chunk.
 """
 
 from __future__ import annotations
