@@ -105,9 +105,11 @@ synthesize:
   features: robust
   robust_arch: FBF
 
-# augmentation of the training clips for the robust networks (src/talkinghead/augment.py)
+# augmentation of the training clips for the robust networks (src/talkinghead/augment.py);
+# 0 copies by default: one augmented copy cost test accuracy on the corpus's own voice and
+# gained no invariance (README, "Robust features and augmentation")
 augment:
-  copies: 1
+  copies: 0
   seed: 0
   session_clips: 10
   pitch_semitones: 4.0

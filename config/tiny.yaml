@@ -69,3 +69,6 @@ evaluate:
   headline: corr_time
   realistic: true
   n_strip_clips: 1
+
+augment:
+  copies: 1  # the tiny run exercises the augmentation path (the default is 0)
