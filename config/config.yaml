@@ -46,6 +46,8 @@ acoustic:
   f0_min: 60.0
   f0_max: 400.0
   f0_mode: raw
+  # paper (Table 1, the paper's exact features) or robust (recording-path-robust, acoustic.py)
+  variant: paper
 
 phonetic:
   silence_phone: pau
@@ -116,3 +118,19 @@ questionnaire:
 
 synthesize:
   inputs: inputs
+  # the exported model's features: robust (trained on robust, augmented features) or paper
+  features: robust
+  robust_arch: FBF
+
+# augmentation of the training clips for the robust networks (src/talkinghead/augment.py);
+# 0 copies by default: one augmented copy cost test accuracy on the corpus's own voice and
+# gained no invariance (README, "Robust features and augmentation")
+augment:
+  copies: 0
+  seed: 0
+  session_clips: 10
+  pitch_semitones: 4.0
+  warp: 0.12
+  gain_db: [-30.0, 0.0]
+  via_rates: [8000, 16000, 22050, 48000]
+  snr_db: [15.0, 45.0]

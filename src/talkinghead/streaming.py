@@ -31,6 +31,10 @@ reads row ``i - d`` for frame ``i``, so its frames come out ``d`` frame periods 
 look-ahead in the low-latency mode for the default ``d = 2``), still equal to the offline
 network's.
 
+With the robust feature set the emitted rows then go through the streamer's own causal running
+normalisation (:func:`talkinghead.synthesize.feature_normaliser`), row by row as offline, so
+the exact mode still equals the offline causal network.
+
 The features of each emission are computed from a rolling buffer that starts on the grid the
 F0 analysis needs (:func:`talkinghead.synthesize.f0_alignment`) and holds just the history the
 next rows need, so memory and work per chunk stay bounded however long the stream runs.
@@ -56,6 +60,7 @@ from talkinghead.synthesize import (
     Bundle,
     FeatureContext,
     _sample_rate,
+    feature_normaliser,
     feature_settings,
     segment_features,
 )
@@ -166,6 +171,7 @@ class Streamer:
         self._frames = 0  # frames emitted (the network's input delay puts them ahead of rows)
         self._state: CausalState = self.model.initial_state()
         self._done = False
+        self._norm = feature_normaliser(self.settings, self.fps)  # robust set: running state
         # low-latency F0: the last analysis (track, its period, where it starts and ends, s)
         self._f0: tuple[np.ndarray, float, float, float] | None = None
         self.f0_analyses = 0
@@ -261,6 +267,8 @@ class Streamer:
         )
         if batched:
             rows[:, -1] = self._low_latency_f0(first, last)
+        if self._norm is not None:
+            rows = self._norm(rows)
         x = self.meta["input_stats"].apply(rows)
         with torch.inference_mode():
             y, self._state = self.model.stream(x, self._state)
