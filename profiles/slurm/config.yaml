@@ -17,6 +17,9 @@ latency-wait: 60
 # The ILP scheduler spends seconds per decision on the full DAG (and is passed on to every job);
 # greedy is as good here.
 scheduler: greedy
+# at most 100 submissions per 10 s, and a job-selection pass every 10 s rather than every
+# second (each pass stats every input of every ready job; see profiles/default)
+max-jobs-per-timespan: "100/10s"
 rerun-incomplete: true
 printshellcmds: true
 
