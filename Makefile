@@ -5,7 +5,7 @@ VENV ?= .venv
 CORES ?= 2
 SNAKEMAKE = $(VENV)/bin/snakemake
 
-.PHONY: setup reproduce report test lint format
+.PHONY: setup reproduce sweep report test lint format
 
 setup:
 	tools/setup.sh
@@ -13,6 +13,13 @@ setup:
 reproduce: setup
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES)
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) --report report.html
+	@echo "report: $(CURDIR)/report.html"
+
+# issue 13's coupling sweep (after `make reproduce`: it reuses its features, AAM and learning
+# rates), then the report again with the sweep in it
+sweep: setup
+	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) coupling_sweep
+	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) --report report.html all coupling_sweep
 	@echo "report: $(CURDIR)/report.html"
 
 report:
