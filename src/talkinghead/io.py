@@ -123,3 +123,25 @@ def write_npz(path: str | os.PathLike, arrays: dict, compress: bool = True) -> P
                 info.compress_type = method
                 zf.writestr(info, buffer.getvalue())
     return Path(path)
+
+
+def file_header(format_name: str, version: int, **fields) -> dict:
+    """The header every versioned file of the project starts with: ``{"format": <name>,
+    "version": <int>, **fields}`` (JSON-serialisable values)."""
+    return {"format": format_name, "version": int(version), **fields}
+
+
+def check_header(header, format_name: str, version: int, where: str, remedy: str = "") -> dict:
+    """Check a versioned file's header (:func:`file_header`): raise one :class:`InputError`
+    line naming ``where`` if it is not a ``format_name`` header or is of another version
+    (``remedy`` says what to do then, e.g. "rebuild the model"). Returns the header."""
+    if not isinstance(header, dict) or header.get("format") != format_name:
+        raise InputError(f"{where}: not a {format_name} file")
+    found = header.get("version")
+    if found != version:
+        tail = f"; {remedy}" if remedy else ""
+        raise InputError(
+            f"{where}: {format_name} version {found!r}, this version of talkinghead reads "
+            f"version {version}{tail}"
+        )
+    return header
