@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from talkinghead import questionnaire as q
+from talkinghead import study as st
 from talkinghead.errors import InputError
 from talkinghead.savee import EMOTION_CODES
 
@@ -25,7 +25,7 @@ PROPOSED, COMPARATIVE, CONTROL = "proposed", "phoneme", "original"
 
 @pytest.fixture(scope="module")
 def study():
-    return q.make_study_design(CLIPS, EMOTIONS, seed=2)
+    return st.make_study_design(CLIPS, EMOTIONS, seed=2)
 
 
 # --------------------------------------------------------------------------- design
@@ -49,7 +49,7 @@ def test_design_covers_every_clip_and_method_once(study):
     for it in silent:
         s = key["stimuli"][it["video"]]
         assert not s["voice"] and s["emotion"] == EMOTIONS[s["clip"]]
-    q.check_design(design, key)
+    st.check_design(design, key)
 
 
 def test_design_is_blind(study):
@@ -57,23 +57,23 @@ def test_design_is_blind(study):
     text = json.dumps(design)
     for word in [PROPOSED, COMPARATIVE, CONTROL, *CLIPS]:
         assert not re.search(rf"\b{word}\b", text), word
-    page = q.render_questionnaire(design)
+    page = st.render_questionnaire(design)
     for word in [PROPOSED, COMPARATIVE, CONTROL, *CLIPS]:
         assert not re.search(rf"\b{word}\b", page, re.IGNORECASE), word
 
 
 def test_design_is_seeded_and_sides_are_randomised():
-    a = q.make_study_design(CLIPS, EMOTIONS, seed=2)
-    assert q.make_study_design(CLIPS, EMOTIONS, seed=2) == a
-    b = q.make_study_design(CLIPS, EMOTIONS, seed=3)
+    a = st.make_study_design(CLIPS, EMOTIONS, seed=2)
+    assert st.make_study_design(CLIPS, EMOTIONS, seed=2) == a
+    b = st.make_study_design(CLIPS, EMOTIONS, seed=3)
     assert b[0]["design_id"] != a[0]["design_id"]
     assert b[1]["stimuli"] != a[1]["stimuli"]
     # Same size, other clips: the same neutral names, yet another design_id.
     other = ["n1", "n2", "n3", "n4", "n5"]
-    c = q.make_study_design(other, dict.fromkeys(other, "n"), seed=2)
+    c = st.make_study_design(other, dict.fromkeys(other, "n"), seed=2)
     assert c[0]["items"] == a[0]["items"] and c[0]["design_id"] != a[0]["design_id"]
     many = [f"n{i}" for i in range(1, 31)]
-    _, key = q.make_study_design(many, dict.fromkeys(many, "n"), seed=0)
+    _, key = st.make_study_design(many, dict.fromkeys(many, "n"), seed=0)
     lefts = [k["L"] for i, k in key["items"].items() if i.startswith("P")]
     assert 5 < lefts.count(PROPOSED) < 25
     order = [key["items"][f"E{i:02d}"]["clip"] for i in range(1, 91)]
@@ -81,7 +81,7 @@ def test_design_is_seeded_and_sides_are_randomised():
 
 
 def test_design_without_control():
-    design, key = q.make_study_design(CLIPS, EMOTIONS, seed=1, control=None)
+    design, key = st.make_study_design(CLIPS, EMOTIONS, seed=1, control=None)
     methods = {s["method"] for s in key["stimuli"].values()}
     assert methods == {PROPOSED, COMPARATIVE}
     assert sum(it["kind"] == "emotion" for it in design["items"]) == 2 * len(CLIPS)
@@ -100,7 +100,7 @@ def test_design_without_control():
 )
 def test_design_rejects_bad_input(clips, emotions, kwargs, message):
     with pytest.raises(InputError, match=re.escape(message)):
-        q.make_study_design(clips, emotions, seed=0, **kwargs)
+        st.make_study_design(clips, emotions, seed=0, **kwargs)
 
 
 def test_edited_design_is_detected(study):
@@ -108,24 +108,24 @@ def test_edited_design_is_detected(study):
     edited = json.loads(json.dumps(design))
     edited["items"][0]["video"] = "stim_99.mp4"
     with pytest.raises(InputError, match="does not match the design and key"):
-        q.check_design(edited, key)
+        st.check_design(edited, key)
     swapped = json.loads(json.dumps(key))
     swapped["items"]["P01"]["L"], swapped["items"]["P01"]["R"] = (
         swapped["items"]["P01"]["R"],
         swapped["items"]["P01"]["L"],
     )
     with pytest.raises(InputError, match="does not match the design and key"):
-        q.check_design(design, swapped)
+        st.check_design(design, swapped)
     other_key = dict(key, design_id="0" * 16)
     with pytest.raises(InputError, match="key is for design"):
-        q.check_design(design, other_key)
+        st.check_design(design, other_key)
 
 
 def test_presentation_order(study):
     design, _ = study
     n_silent = sum(it["kind"] == "emotion" for it in design["items"])
     ids = [it["id"] for it in design["items"]]
-    orders = {rid: q.presentation_order(design, rid) for rid in ["r1", " r1 ", "r2", "r3", "r4"]}
+    orders = {rid: st.presentation_order(design, rid) for rid in ["r1", " r1 ", "r2", "r3", "r4"]}
     for order in orders.values():
         assert sorted(order) == sorted(ids)
         assert all(i.startswith("E") for i in order[:n_silent])
@@ -133,8 +133,50 @@ def test_presentation_order(study):
     assert orders["r1"] == orders[" r1 "]
     assert len({tuple(o) for o in orders.values()}) == 4
     # Every silent item is not always first: the order really varies.
-    firsts = {q.presentation_order(design, f"x{i}")[0] for i in range(60)}
+    firsts = {st.presentation_order(design, f"x{i}")[0] for i in range(60)}
     assert len(firsts) > 5
+
+
+def test_design_and_key_are_versioned_files(study):
+    design, key = study
+    assert (design["format"], design["version"]) == (st.DESIGN_FORMAT, st.DESIGN_VERSION)
+    assert (key["format"], key["version"]) == (st.KEY_FORMAT, st.KEY_VERSION)
+    with pytest.raises(InputError, match="not a talkinghead-study-design file"):
+        st.check_design(dict(design, format="something-else"))
+    with pytest.raises(InputError, match="talkinghead-study-design version 2"):
+        st.check_design(dict(design, version=2))
+    with pytest.raises(InputError, match="key: talkinghead-study-key version None"):
+        st.check_design(design, {k: v for k, v in key.items() if k != "version"})
+
+
+def test_old_module_name_still_imports():
+    """The workflow scripts import ``talkinghead.questionnaire``: the same objects as study."""
+    from talkinghead import questionnaire
+
+    for name in st.__all__:
+        assert getattr(questionnaire, name) is getattr(st, name), name
+    assert questionnaire.FORMAT_VERSION == st.DESIGN_VERSION
+
+
+def test_study_modules_import_one_way():
+    """design <- page; design <- answers <- statistics <- figures: no module imports a later one."""
+    import ast
+    import importlib
+
+    allowed = {
+        "design": set(),
+        "page": {"design"},
+        "answers": {"design"},
+        "statistics": {"design", "answers"},
+        "figures": {"design", "answers", "statistics"},
+    }
+    prefix = "talkinghead.study."
+    for name in allowed:
+        module = importlib.import_module(prefix + name)
+        tree = ast.parse(open(module.__file__, encoding="utf-8").read())
+        imported = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        used = {m.removeprefix(prefix) for m in imported if m.startswith(prefix)}
+        assert used <= allowed[name], (name, used)
 
 
 # --------------------------------------------------------------------------- page and study folder
@@ -142,7 +184,7 @@ def test_presentation_order(study):
 
 def test_render_embeds_design_and_paper_questions(study):
     design, _ = study
-    page = q.render_questionnaire(design, title="Study <1> & co")
+    page = st.render_questionnaire(design, title="Study <1> & co")
     assert "<title>Study &lt;1&gt; &amp; co</title>" in page
     m = re.search(r'<script type="application/json" id="th-design">(.*?)</script>', page, re.S)
     assert m and "<" not in m.group(1)
@@ -161,21 +203,21 @@ def test_render_embeds_design_and_paper_questions(study):
 def test_write_study_checks_paths(study, tmp_path):
     design, key = study
     videos = {}
-    for spec in set(q.required_videos(key).values()):
+    for spec in set(st.required_videos(key).values()):
         path = tmp_path / "src" / f"{spec[0]}_{spec[1]}_{int(spec[2])}.mp4"
         path.parent.mkdir(exist_ok=True)
         path.write_bytes(repr(spec).encode())
         videos[spec] = path
     with pytest.raises(InputError, match="must not lie inside the study folder"):
-        q.write_study(tmp_path / "site", design, key, tmp_path / "site" / "key.json", videos)
+        st.write_study(tmp_path / "site", design, key, tmp_path / "site" / "key.json", videos)
     incomplete = dict(videos)
     del incomplete[("h3", PROPOSED, True)]
     with pytest.raises(InputError, match="h3/proposed/voice"):
-        q.write_study(tmp_path / "site", design, key, tmp_path / "key.json", incomplete)
+        st.write_study(tmp_path / "site", design, key, tmp_path / "key.json", incomplete)
     gone = dict(videos)
     gone[("h3", PROPOSED, True)] = tmp_path / "nope.mp4"
     with pytest.raises(InputError, match="nope.mp4: video file not found"):
-        q.write_study(tmp_path / "site", design, key, tmp_path / "key.json", gone)
+        st.write_study(tmp_path / "site", design, key, tmp_path / "key.json", gone)
     stale = tmp_path / "site" / "videos" / "stim_99.mp4"
     stale.parent.mkdir(parents=True, exist_ok=True)
     stale.write_bytes(b"old study")
@@ -183,14 +225,14 @@ def test_write_study_checks_paths(study, tmp_path):
     first = sorted(key["stimuli"])[0]
     by_name[first] = tmp_path / "special.mp4"
     by_name[first].write_bytes(b"given by name")
-    paths = q.write_study(tmp_path / "site", design, key, tmp_path / "key.json", by_name)
+    paths = st.write_study(tmp_path / "site", design, key, tmp_path / "key.json", by_name)
     assert not stale.exists()
     assert (paths["videos"] / first).read_bytes() == b"given by name"
     del by_name[first]
-    paths = q.write_study(tmp_path / "site", design, key, tmp_path / "key.json", by_name)
+    paths = st.write_study(tmp_path / "site", design, key, tmp_path / "key.json", by_name)
     assert json.loads(paths["key"].read_text()) == key
     assert json.loads(paths["design"].read_text()) == design
-    for name, spec in q.required_videos(key).items():
+    for name, spec in st.required_videos(key).items():
         assert (paths["videos"] / name).read_bytes() == repr(spec).encode()
 
 
@@ -204,7 +246,7 @@ P_PREFER = 0.77
 
 def _simulate(design, key, rid: str, rng: np.random.Generator, n: int) -> tuple[dict, list]:
     """One respondent's answer document (page format) and the truth in method terms."""
-    order = q.presentation_order(design, rid)
+    order = st.presentation_order(design, rid)
     items = {it["id"]: it for it in design["items"]}
     records, truth = [], []
     for pos, item_id in enumerate(order, start=1):
@@ -229,7 +271,7 @@ def _simulate(design, key, rid: str, rng: np.random.Generator, n: int) -> tuple[
              "stimuli": [it["left"], it["right"]], "choice": side_of[winner]}
         )  # fmt: skip
         truth.append(("better", winner))
-        for question in q.RATING_QUESTIONS:
+        for question in st.RATING_QUESTIONS:
             for method, low in ((PROPOSED, 2), (COMPARATIVE, 1)):
                 rating = int(rng.integers(low, 6))
                 records.append(
@@ -299,7 +341,7 @@ def simulated(study, tmp_path_factory):
 def test_load_answers_rejects_bad_files_by_name(study, simulated):
     design, key = study
     folder, truths, bad = simulated
-    table, problems = q.load_answers(folder, design, key)
+    table, problems = st.load_answers(folder, design, key)
     assert [name for name, _ in problems] == sorted(bad)
     for name, reason in problems:
         assert bad[name] in reason, (name, reason)
@@ -315,6 +357,22 @@ def test_load_answers_rejects_bad_files_by_name(study, simulated):
     assert row["part"] == "i"
 
 
+def test_answer_file_of_another_version_is_left_out(study, tmp_path):
+    design, key = study
+    doc, _ = _simulate(design, key, "v2", np.random.default_rng(3), 0)
+    (tmp_path / "v2.json").write_text(json.dumps(dict(doc, version=2)))
+    (tmp_path / "v1.json").write_text(json.dumps(doc | {"respondent_id": "v1"}))
+    table, problems = st.load_answers(tmp_path, design, key)
+    assert set(table["respondent_id"]) == {"v1"}
+    assert problems == [
+        (
+            "v2.json",
+            "malformed: talkinghead-study-answers version 2, this version of talkinghead reads "
+            "version 1",
+        )
+    ]
+
+
 def test_earlier_duplicate_wins(study, tmp_path):
     design, key = study
     rng = np.random.default_rng(0)
@@ -322,7 +380,7 @@ def test_earlier_duplicate_wins(study, tmp_path):
     early, _ = _simulate(design, key, "SAME", rng, 1)
     (tmp_path / "a_late.json").write_text(json.dumps(late))
     (tmp_path / "b_early.json").write_text(json.dumps(early))
-    table, problems = q.load_answers(tmp_path, design, key)
+    table, problems = st.load_answers(tmp_path, design, key)
     assert set(table["file"]) == {"b_early.json"}
     assert [p[0] for p in problems] == ["a_late.json"]
 
@@ -330,15 +388,15 @@ def test_earlier_duplicate_wins(study, tmp_path):
 def test_no_answers_yet(study, tmp_path):
     design, key = study
     for folder in (tmp_path, tmp_path / "missing"):
-        table, problems = q.load_answers(folder, design, key)
+        table, problems = st.load_answers(folder, design, key)
         assert table.empty and problems == []
         assert table.attrs["status"] == "no answers yet"
-        assert list(table.columns) == q.ANSWER_COLUMNS
-    results = q.analyse(table, key)
+        assert list(table.columns) == st.ANSWER_COLUMNS
+    results = st.analyse(table, key)
     assert results["status"] == "no answers yet"
     assert results["n_respondents"] == 0
     assert results["emotion"] is None and results["preference"] is None
-    for plot, name in [(q.plot_fig6, "f6"), (q.plot_fig7, "f7"), (q.plot_fig8, "f8")]:
+    for plot, name in [(st.plot_fig6, "f6"), (st.plot_fig7, "f7"), (st.plot_fig8, "f8")]:
         path = plot(results, tmp_path / f"{name}.png")
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -346,8 +404,8 @@ def test_no_answers_yet(study, tmp_path):
 def test_analysis_numbers(study, simulated, tmp_path):
     design, key = study
     folder, truths, _ = simulated
-    table, _ = q.load_answers(folder, design, key)
-    res = q.analyse(table, key)
+    table, _ = st.load_answers(folder, design, key)
+    res = st.analyse(table, key)
     assert res["n_respondents"] == 62
     assert json.loads(json.dumps(res)) == res  # JSON-able
 
@@ -391,7 +449,7 @@ def test_analysis_numbers(study, simulated, tmp_path):
     assert 0.65 < per_j["share"] < 0.9  # the simulated rate 0.77
 
     # Items (iii), (iv): rating counts, means and the paired Wilcoxon test.
-    for question in q.RATING_QUESTIONS:
+    for question in st.RATING_QUESTIONS:
         sec = res[question]
         ratings = {PROPOSED: [], COMPARATIVE: []}
         means = {PROPOSED: [], COMPARATIVE: []}
@@ -415,7 +473,7 @@ def test_analysis_numbers(study, simulated, tmp_path):
         assert sec["paired_test"]["n"] == 62
         assert sec["paired_test"]["p_value"] < 0.01
 
-    for plot, name in [(q.plot_fig6, "f6"), (q.plot_fig7, "f7"), (q.plot_fig8, "f8")]:
+    for plot, name in [(st.plot_fig6, "f6"), (st.plot_fig7, "f7"), (st.plot_fig8, "f8")]:
         path = plot(res, tmp_path / f"{name}.png", labels={PROPOSED: "Proposed"})
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert path.stat().st_size > 10_000
@@ -423,7 +481,7 @@ def test_analysis_numbers(study, simulated, tmp_path):
 
 def test_preference_ties_and_one_pair(tmp_path):
     clips = ["a1", "h2"]
-    design, key = q.make_study_design(clips, {"a1": "a", "h2": "h"}, seed=4)
+    design, key = st.make_study_design(clips, {"a1": "a", "h2": "h"}, seed=4)
     rng = np.random.default_rng(1)
     for n, rid in enumerate(["t1", "t2", "t3"]):
         doc, _ = _simulate(design, key, rid, rng, n)
@@ -435,9 +493,9 @@ def test_preference_ties_and_one_pair(tmp_path):
                     want = PROPOSED if rec["item"] == "P01" else COMPARATIVE
                 rec["choice"] = rec["stimuli"][0] if k["L"] == want else rec["stimuli"][1]
         (tmp_path / f"{rid}.json").write_text(json.dumps(doc))
-    table, problems = q.load_answers(tmp_path, design, key)
+    table, problems = st.load_answers(tmp_path, design, key)
     assert problems == []
-    pref = q.analyse(table, key)["preference"]
+    pref = st.analyse(table, key)["preference"]
     assert (pref["per_respondent"]["k"], pref["per_respondent"]["n"]) == (1, 2)
     assert pref["per_respondent"]["ties"] == 1
     assert pref["per_judgement"] == {"k": 3, "n": 6, "share": 0.5}

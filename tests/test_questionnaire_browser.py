@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from talkinghead import questionnaire as q
+from talkinghead import study as st
 from talkinghead.errors import InputError
 from talkinghead.video import write_video
 
@@ -53,14 +53,14 @@ def _tiny_video(path: Path, colour: tuple[int, int, int], voice: bool) -> Path:
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     root = tmp_path_factory.mktemp("study")
-    design, key = q.make_study_design(CLIPS, EMOTIONS, seed=5)
+    design, key = st.make_study_design(CLIPS, EMOTIONS, seed=5)
     sources = {}
-    for i, spec in enumerate(sorted(q.required_videos(key).values())):
+    for i, spec in enumerate(sorted(st.required_videos(key).values())):
         if spec in sources:
             continue
         colour = (40 * (i % 6), 255 - 20 * i, 90)
         sources[spec] = _tiny_video(root / "src" / f"{i}.mp4", colour, spec[2])
-    paths = q.write_study(
+    paths = st.write_study(
         root / "site", design, key, root / "private" / "key.json", sources, title="Test study"
     )
     return {"root": root, "design": design, "key": key, "paths": paths, "sources": sources}
@@ -70,7 +70,7 @@ def study(tmp_path_factory):
 def browser():
     sync_api = pytest.importorskip("playwright.sync_api")
     with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=q.BROWSER_ARGS)
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=st.BROWSER_ARGS)
         yield b
         b.close()
 
@@ -89,7 +89,7 @@ def test_study_folder_reveals_no_method(study):
     site = study["paths"]["index"].parent
     names = {p.name for p in (site / "videos").iterdir()}
     assert names == set(study["key"]["stimuli"])
-    for name, spec in q.required_videos(study["key"]).items():
+    for name, spec in st.required_videos(study["key"]).items():
         copied = (site / "videos" / name).read_bytes()
         assert copied == Path(study["sources"][spec]).read_bytes()
     text = "\n".join(p.read_text() for p in site.iterdir() if p.is_file())
@@ -135,7 +135,7 @@ def test_answer_all_items_and_save(study, browser, tmp_path):
             assert srcs == [f"videos/{item['left']}", f"videos/{item['right']}"]
             ans = {"better": rng.choice("LR")}
             page.check(_radio("better", ans["better"]))
-            for question in q.RATING_QUESTIONS:
+            for question in st.RATING_QUESTIONS:
                 for side in "LR":
                     ans[(question, side)] = rng.randint(1, 5)
                     if (question, side) != ("naturalness", "R"):
@@ -166,7 +166,7 @@ def test_answer_all_items_and_save(study, browser, tmp_path):
         page.click("#next-btn")
 
     assert page.is_visible("#done-screen")
-    assert shown == q.presentation_order(design, respondent), "JS and Python orders differ"
+    assert shown == st.presentation_order(design, respondent), "JS and Python orders differ"
     with page.expect_download() as info:
         page.click("#save-btn")
     download = info.value
@@ -176,7 +176,7 @@ def test_answer_all_items_and_save(study, browser, tmp_path):
     assert not errors, errors
 
     doc = json.loads(saved.read_text())
-    assert doc["format"] == q.ANSWERS_FORMAT
+    assert doc["format"] == st.ANSWERS_FORMAT
     assert doc["design_id"] == design["design_id"]
     assert doc["respondent_id"] == respondent
     assert doc["region"] == "asia"
@@ -200,7 +200,7 @@ def test_answer_all_items_and_save(study, browser, tmp_path):
             assert rec["rating"] == ans[(rec["question"], side)]
 
     # The saved file is accepted by the analysis as one complete respondent.
-    table, problems = q.load_answers(saved.parent, design, study["key"])
+    table, problems = st.load_answers(saved.parent, design, study["key"])
     assert problems == []
     assert table["respondent_id"].unique().tolist() == [respondent]
     assert len(table) == n_expected
@@ -216,7 +216,7 @@ def test_same_id_same_order_other_id_other_order(study, browser):
         page.fill("#respondent-id", rid)
         page.click("#start-btn")
         orders[rid] = page.evaluate("window.thQuestionnaire.order()")
-        assert orders[rid] == q.presentation_order(study["design"], rid)
+        assert orders[rid] == st.presentation_order(study["design"], rid)
     assert orders["alpha"] == orders["  alpha "]
     assert len({tuple(o) for o in orders.values()}) >= 2
     page.close()
@@ -236,7 +236,7 @@ def test_page_works_from_a_static_web_server(study, browser):
         page.goto(f"http://127.0.0.1:{server.server_address[1]}/index.html")
         page.fill("#respondent-id", "web-1")
         page.click("#start-btn")
-        assert page.evaluate("window.thQuestionnaire.order()") == q.presentation_order(
+        assert page.evaluate("window.thQuestionnaire.order()") == st.presentation_order(
             study["design"], "web-1"
         )
         page.wait_for_function("document.querySelector('#item video').readyState >= 1")
@@ -261,12 +261,12 @@ def test_screenshot_page(study, tmp_path):
     # asyncio loop of this thread, so call it from a worker thread.
     with ThreadPoolExecutor(max_workers=1) as pool:
         shots = {
-            name: pool.submit(q.screenshot_page, index, tmp_path / f"{name}.png", **kw).result()
+            name: pool.submit(st.screenshot_page, index, tmp_path / f"{name}.png", **kw).result()
             for name, kw in jobs.items()
         }
         with pytest.raises(InputError, match="no item 99"):
             pool.submit(
-                q.screenshot_page, index, tmp_path / "x.png", item_index=99, settle_ms=0
+                st.screenshot_page, index, tmp_path / "x.png", item_index=99, settle_ms=0
             ).result()
     for path in shots.values():
         width, height = _png_size(path)
