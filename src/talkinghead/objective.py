@@ -1,7 +1,7 @@
 """Objective stand-ins for the user study of paper 4.4 -- NOT human results.
 
 The paper judged its talking heads by asking 62 people (see
-:mod:`talkinghead.questionnaire`). Without respondents, these measures computed
+:mod:`talkinghead.study`). Without respondents, these measures computed
 from facial codes and decoded landmarks stand in for some of the questions; they
 are machine measurements and must be reported as such, never as what people saw.
 

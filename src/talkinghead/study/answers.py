@@ -37,7 +37,12 @@ import pandas as pd
 from talkinghead.errors import InputError
 from talkinghead.io import check_header
 from talkinghead.savee import EMOTION_CODES
-from talkinghead.study.design import PART_OF_QUESTION, RATING_QUESTIONS, check_design
+from talkinghead.study.design import (
+    PART_OF_QUESTION,
+    RATING_QUESTIONS,
+    SCALE_POINTS,
+    check_design,
+)
 
 ANSWERS_FORMAT = "talkinghead-study-answers"
 ANSWERS_VERSION = 1
@@ -118,8 +123,10 @@ def _check_record(rec, expected: Mapping, items: Mapping[str, dict]) -> tuple:
         value = rec.get("rating")
         if value is None:
             return slot, None
-        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 5:
-            raise ValueError(f"item {item_id}: {question} rating {value!r} is not 1..5")
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= SCALE_POINTS:
+            raise ValueError(
+                f"item {item_id}: {question} rating {value!r} is not 1..{SCALE_POINTS}"
+            )
     return slot, value
 
 
