@@ -101,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--splits", default="val,test")
     parser.add_argument("--out", type=Path, default=None, help="TSV of the table")
     args = parser.parse_args(argv)
+    unknown = sorted(set(args.voices.split(",")) - set(vt.VOICES))
+    if unknown:
+        parser.error(f"unknown voices {', '.join(unknown)} (known: {', '.join(vt.VOICES)})")
     torch.set_num_threads(1)
     warnings.filterwarnings("ignore", category=UserWarning)
     started = time.perf_counter()

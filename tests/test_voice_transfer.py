@@ -12,6 +12,7 @@ from talkinghead.synthetic import clip_paths, generate_clip, plan_clip, speech
 from talkinghead.voice_transfer import (
     TRAINING_VOICE,
     VOICES,
+    Voice,
     festival_voice,
     level_to,
     speak,
@@ -43,6 +44,14 @@ def test_level_to_matches_active_power_and_leaves_silence():
 def test_unknown_voice_is_an_input_error():
     with pytest.raises(InputError, match="unknown"):
         voice_missing("nobody")
+
+
+def test_a_missing_voice_names_its_package(monkeypatch):
+    monkeypatch.setitem(VOICES, "ghost", Voice("voice_ghost_x", "festvox-ghost", "diphone", ""))
+    assert voice_missing("ghost") == (
+        "voice ghost (voice_ghost_x) missing: apt-get install festvox-ghost"
+    )
+    assert voice_missing(TRAINING_VOICE) is None
 
 
 def test_festival_voice_restores_the_generator_voice():

@@ -159,17 +159,23 @@ def _diphone_speech(plan: ClipPlan, fps: float, rng: np.random.Generator):
     return speech.festival_resynth(timing.names, timing.ends, *f0), timing
 
 
-def _hts_wave(text: str, command: str, rate: float) -> tuple[np.ndarray, int]:
+def _hts_wave(text: str, command: str, rate: float) -> tuple[np.ndarray, int, list[tuple]]:
+    """HMM synthesis of ``text`` at speech ``rate`` (> 1 faster): wave, its rate and the
+    ``(phone, end s)`` the engine wrote back."""
     script = f"""({command})
 (set! hts_engine_params (append hts_engine_params (list (list "-r" {rate:.6f}))))
 (set! u (Utterance Text {_quote(text)}))
 (utt.synth u)
 (utt.save.wave u "out.wav" 'riff)
+(mapcar (lambda (s) (format t "SEG %s %f\n" (item.name s) (item.feat s "end")))
+  (utt.relation.items u 'Segment))
 """
     with tempfile.TemporaryDirectory() as tmp:
-        _festival(script, Path(tmp))
+        out = _festival(script, Path(tmp))
         wave, sr = sf.read(str(Path(tmp) / "out.wav"), dtype="float32")
-    return wave, int(sr)
+    segs = [(p[1], float(p[2])) for p in (line.split() for line in out.splitlines())
+            if len(p) == 3 and p[0] == "SEG"]  # fmt: skip
+    return wave, int(sr), segs
 
 
 def _quote(text: str) -> str:
@@ -197,10 +203,12 @@ def _hts_speech(plan: ClipPlan, name: str, fps: float):
     sr16 = speech.FESTIVAL_SR
     with festival_voice(name):
         natural, _ = speech.festival_phones(plan.text)  # HTS writes its own durations back
-    wave, sr = _hts_wave(plan.text, VOICES[name].command, 1.0 / pro.duration_stretch)
+    wave, sr, segs = _hts_wave(plan.text, VOICES[name].command, 1.0 / pro.duration_stretch)
+    names = [n for n, _ in segs]
+    if tuple(names) != natural.names:
+        raise RuntimeError(f"{plan.clip_id}: the HMM voice's phones changed with the rate")
     wave16 = resample(wave, sr, sr16).astype(np.float64)
-    ends = natural.ends * (wave16.size / sr16) / float(natural.ends[-1])  # -r: uniform scale
-    names = list(natural.names)
+    ends = np.array([e for _, e in segs])
     # the clip's own lead and trail silences in place of the voice's
     cut0 = float(ends[0]) if names[0] == speech.SILENCE else 0.0
     cut1 = float(ends[-2]) if names[-1] == speech.SILENCE and len(names) > 1 else float(ends[-1])
