@@ -15,11 +15,13 @@ export picks with ``export.features: paper``, best per-frame CORR on the validat
 ``train/acoustic_FBF_s0.pt``) and ``robust`` (after: the exported bundle ``model/``, robust
 features). Offline bidirectional networks.
 
-Per voice and model: ``emotion_accuracy`` (the ``objective`` stand-in: the shrinkage LDA trained on
-the training clips' true codes, as ``workflow/scripts/objective.py`` trains it, scored on the
-predicted codes), ``lag_ms`` (mouth opening against the loudness envelope: the paper features'
-log energy per frame, peak of the clip-averaged cross-correlation, positive: the mouth is
-late) and ``mouth_loudness_corr`` (their correlation at lag 0, mean over clips). The row ``true``
+Per voice and model: ``emotion_accuracy`` (the ``objective`` stand-in: the shrinkage LDA
+trained on the training clips' true codes, as ``workflow/scripts/objective.py`` trains it,
+scored on the predicted codes), ``emotion_posterior`` (its probability of the clip's emotion,
+mean over clips: a finer reading of the same), ``lag_ms`` (mouth opening against the loudness
+envelope, the paper features' log energy per frame: peak of the clip-averaged
+cross-correlation, positive: the mouth is late), ``mouth_loudness_corr`` (their correlation at
+lag 0, mean over clips) and ``recognised`` (the clips classified right). The row ``true``
 scores the corpus's own true codes of the same clips (kal's voice) for reference. Machine
 measures, not human judgements. Seeded by the corpus plan; deterministic.
 
@@ -55,8 +57,8 @@ from talkinghead.synthesize import export_bundle, load_bundle, predict_codes  # 
 from talkinghead.synthetic import plan_from_config  # noqa: E402
 from talkinghead.training import fit_stats  # noqa: E402
 
-COLUMNS = ["voice", "model", "network", "n_clips", "emotion_accuracy", "lag_ms",
-           "mouth_loudness_corr", "recognised"]  # fmt: skip
+COLUMNS = ["voice", "model", "network", "n_clips", "emotion_accuracy", "emotion_posterior",
+           "lag_ms", "mouth_loudness_corr", "recognised"]  # fmt: skip
 
 
 def read_split(path: Path) -> dict[str, str]:

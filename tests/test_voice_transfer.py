@@ -89,11 +89,14 @@ def test_transfer_scores_find_the_lag_correlation_and_emotions():
     score = transfer_scores(codes, marks, loud, clips, clf, fps=FPS)
     assert score["n_clips"] == 4
     assert score["emotion_accuracy"] == 1.0
+    assert score["emotion_posterior"] > 0.9
     assert score["recognised"] == "a1,a2,n1,n2"
     assert score["lag_ms"] == pytest.approx(1000 * lag / FPS)
     assert 0.0 < score["mouth_loudness_corr"] < 0.9  # at lag 0 the shifted mouth is off
     wrong = {c: ("n" if e == "a" else "a") for c, e in clips.items()}
-    assert transfer_scores(codes, marks, loud, wrong, clf, fps=FPS)["emotion_accuracy"] == 0.0
+    flipped = transfer_scores(codes, marks, loud, wrong, clf, fps=FPS)
+    assert flipped["emotion_accuracy"] == 0.0
+    assert flipped["emotion_posterior"] == pytest.approx(1 - score["emotion_posterior"])
 
 
 def test_training_voice_is_the_generators_sound(tmp_path):

@@ -268,9 +268,11 @@ def transfer_scores(
     max_lag: int = 10,
 ) -> dict[str, float]:
     """One voice through one model: ``emotion_accuracy`` (share of clips whose predicted codes
-    the classifier assigns to the clip's emotion), ``lag_ms`` (peak of the clip-averaged
-    cross-correlation of the mouth opening with the loudness, within ``max_lag`` frames;
-    positive: the mouth is late), ``mouth_loudness_corr`` (mean over clips, lag 0) and
+    the classifier assigns to the clip's emotion), ``emotion_posterior`` (the classifier's
+    probability of the clip's emotion, mean over clips: a finer reading), ``lag_ms`` (peak of
+    the clip-averaged cross-correlation of the mouth opening with the loudness, within
+    ``max_lag`` frames; positive: the mouth is late), ``mouth_loudness_corr`` (mean over
+    clips, lag 0) and
     ``recognised`` (the clips classified as their emotion, comma-separated).
 
     ``codes[clip]`` ``(F, dims)``, ``landmarks[clip]`` ``(F, 68, 2)``, ``loudness[clip]``
@@ -283,9 +285,17 @@ def transfer_scores(
     )  # fmt: skip
     row = table.loc["m"]
     predicted = objective.predict_emotions(classifier, codes)
+    clips = sorted(codes)
+    scores = classifier.decision_function(
+        np.stack([objective.clip_features(codes[c]) for c in clips])
+    )
+    posterior = np.exp(scores - scores.max(axis=1, keepdims=True))
+    posterior /= posterior.sum(axis=1, keepdims=True)
+    truth = [classifier.classes.index(emotions[c]) for c in clips]
     return {
         "n_clips": int(row["n_clips"]),
         "emotion_accuracy": float(row["emotion_accuracy"]),
+        "emotion_posterior": float(np.mean(posterior[np.arange(len(clips)), truth])),
         "lag_ms": float(row["lag_vs_energy_ms"]),
         "mouth_loudness_corr": float(row["mouth_energy_corr"]),
         "recognised": ",".join(c for c in sorted(predicted) if predicted[c] == emotions[c]),
