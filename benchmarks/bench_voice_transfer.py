@@ -18,7 +18,8 @@ features). Offline bidirectional networks.
 Per voice and model: ``emotion_accuracy`` (the ``objective`` stand-in: the shrinkage LDA
 trained on the training clips' true codes, as ``workflow/scripts/objective.py`` trains it,
 scored on the predicted codes), ``emotion_posterior`` (its probability of the clip's emotion,
-mean over clips: a finer reading of the same), ``lag_ms`` (mouth opening against the loudness
+mean over clips; the LDA is nearly always sure, so it tracks the accuracy), ``lag_ms`` (mouth
+opening against the loudness
 envelope, the paper features' log energy per frame: peak of the clip-averaged
 cross-correlation, positive: the mouth is late), ``mouth_loudness_corr`` (their correlation at
 lag 0, mean over clips) and ``recognised`` (the clips classified right). The row ``true``

@@ -269,7 +269,7 @@ def transfer_scores(
 ) -> dict[str, float]:
     """One voice through one model: ``emotion_accuracy`` (share of clips whose predicted codes
     the classifier assigns to the clip's emotion), ``emotion_posterior`` (the classifier's
-    probability of the clip's emotion, mean over clips: a finer reading), ``lag_ms`` (peak of
+    probability of the clip's emotion, mean over clips), ``lag_ms`` (peak of
     the clip-averaged cross-correlation of the mouth opening with the loudness, within
     ``max_lag`` frames; positive: the mouth is late), ``mouth_loudness_corr`` (mean over
     clips, lag 0) and
