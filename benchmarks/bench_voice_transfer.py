@@ -19,12 +19,11 @@ Per voice and model: ``emotion_accuracy`` (the ``objective`` stand-in: the shrin
 trained on the training clips' true codes, as ``workflow/scripts/objective.py`` trains it,
 scored on the predicted codes), ``emotion_posterior`` (its probability of the clip's emotion,
 mean over clips; the LDA is nearly always sure, so it tracks the accuracy), ``lag_ms`` (mouth
-opening against the loudness
-envelope, the paper features' log energy per frame: peak of the clip-averaged
-cross-correlation, positive: the mouth is late), ``mouth_loudness_corr`` (their correlation at
-lag 0, mean over clips) and ``recognised`` (the clips classified right). The row ``true``
-scores the corpus's own true codes of the same clips (kal's voice) for reference. Machine
-measures, not human judgements. Seeded by the corpus plan; deterministic.
+opening against the loudness envelope, the paper features' log energy per frame: peak of the
+clip-averaged cross-correlation, positive: the mouth is late), ``mouth_loudness_corr``
+(their correlation at lag 0, mean over clips) and ``recognised`` (the clips classified
+right). The row ``true`` scores the corpus's own true codes of the same clips (kal's voice)
+for reference. Machine measures, not human judgements. Seeded by the corpus plan; deterministic.
 
 Run: ``.venv/bin/python benchmarks/bench_voice_transfer.py --results results/synthetic
 --out voice_transfer.tsv`` (about a minute and a half on one core).
