@@ -2,8 +2,9 @@
 
 Measures, on one core (OpenCV and BLAS limited to one thread):
 
-1. rendering speed: piecewise-affine warps of the photograph to the true landmarks
-   of a real generated clip, 320x256 RGB, frames per second (target >= 300);
+1. rendering speed: piecewise-affine warps of the photograph (:mod:`talkinghead.warp`, the
+   rasteriser decoding uses) to the true landmarks of a real generated clip, 320x256 RGB,
+   frames per second (target >= 300);
 2. generation time of ``--clips`` clips of the default 120-clip plan (Festival x2,
    measurement, landmarks, rendering, MJPEG encoding, all files), per clip;
 3. optionally (``--frames``) the frame count of the whole default plan from

@@ -1,11 +1,12 @@
 """Benchmark of the decoder's two renderers: milliseconds per frame, one core.
 
-Model: an AAM (8 + 8 components) built on 30 frames of :func:`talkinghead.aam.synthetic_faces`
-at 320x256, as in ``bench_synthesize.py``; 240 codes (a 4 s utterance at 60 fps) drawn from the
-model's prior (unit normal). Each renderer (``"mask"``: the face on the mean background, the
-earlier decoder; ``"plate"``: the whole frame warped from the plate, the face feathered in) in
-both pixel formats (RGB, and the I420 frames the synthesis hands the encoder), interleaved, CPU
-time per frame, best and median of ``--repeats`` passes (the machine may be shared).
+Model: an AAM (8 + 8 components) built on 30 frames of the test faces
+(:func:`talkinghead.synthetic.test_faces.test_faces`) at 320x256, as in ``bench_synthesize.py``;
+240 codes (a 4 s utterance at 60 fps) drawn from the model's prior (unit normal). Each renderer
+(``"mask"``: the face on the mean background, the earlier decoder; ``"plate"``: the whole frame
+warped from the plate, the face feathered in) in both pixel formats (RGB, and the I420 frames
+the synthesis hands the encoder), interleaved, CPU time per frame, best and median of
+``--repeats`` passes (the machine may be shared).
 
 Run: ``.venv/bin/python benchmarks/bench_render.py [--repeats 15]``
 """
@@ -23,13 +24,14 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from talkinghead import aam  # noqa: E402
+from talkinghead.synthetic.test_faces import test_faces  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args()
-    frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
+    frames, shapes = test_faces(30, frame_size=(256, 320), seed=0)
     model = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
     codes = np.random.default_rng(0).standard_normal((240, model.n_code))
     settings = [(r, f) for r in aam.RENDERERS for f in aam.PIXEL_FORMATS]

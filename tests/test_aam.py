@@ -12,6 +12,7 @@ from talkinghead import aam
 from talkinghead.detection import box_of_shape, box_overlap, detect_face
 from talkinghead.errors import InputError
 from talkinghead.landmarks import interocular_distance
+from talkinghead.synthetic.test_faces import test_faces
 
 SIZE = (256, 320)
 
@@ -23,13 +24,13 @@ def landmark_error(fitted: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 def face_pixels(shape: np.ndarray) -> np.ndarray:
     """Boolean mask of the inside of the face (hull shrunk by 5 %)."""
-    return aam._face_hull_mask(shape, SIZE, grow=-0.05)
+    return aam.face_hull_mask(shape, SIZE, grow=-0.05)
 
 
 @pytest.fixture(scope="module")
 def data():
-    frames, shapes = aam.synthetic_faces(30, frame_size=SIZE, seed=11)
-    held_frames, held_shapes = aam.synthetic_faces(6, frame_size=SIZE, seed=12)
+    frames, shapes = test_faces(30, frame_size=SIZE, seed=11)
+    held_frames, held_shapes = test_faces(6, frame_size=SIZE, seed=12)
     return frames, shapes, held_frames, held_shapes
 
 
@@ -41,7 +42,7 @@ def model(data):
 
 @pytest.fixture(scope="module")
 def clip():
-    return aam.synthetic_faces(14, frame_size=SIZE, seed=13, smooth=True)
+    return test_faces(14, frame_size=SIZE, seed=13, smooth=True)
 
 
 def test_model_has_eight_plus_eight_components_and_honest_variance(model, data):
@@ -60,12 +61,8 @@ def test_model_has_eight_plus_eight_components_and_honest_variance(model, data):
     # the unexplained shares agree (they are small here, so compare them, not the kept ones)
     assert 1 - model.variance["shape"] == pytest.approx(1 - eig[:8].sum() / eig.sum(), rel=0.2)
     # appearance: the training faces sampled in the reference frame, then PCA
-    final = model.levels()[-1]
     texture = np.array(
-        [
-            aam._sample(aam._pyramid(f, [final])[0], final, s).ravel()
-            for f, s in zip(frames, shapes, strict=True)
-        ]
+        [aam.sample_texture(model, f, s).ravel() for f, s in zip(frames, shapes, strict=True)]
     )
     eig = np.linalg.svd(texture - texture.mean(axis=0), compute_uv=False) ** 2
     # menpo samples the faces slightly differently (rescaled images), hence the tolerance
@@ -183,7 +180,7 @@ def test_save_load_round_trip_and_bad_files(model, clip, tmp_path):
         arrays = {k: data[k] for k in data.files}
     header = json.loads(str(arrays["__header__"]))
     for name, change, message in [
-        ("old", {"version": aam.FORMAT_VERSION + 1}, "format version"),
+        ("old", {"version": aam.FORMAT_VERSION + 1}, "aam version 3, this version"),
         ("foreign", {"format": "x"}, "not a talkinghead-aam"),
     ]:
         np.savez(

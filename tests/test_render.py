@@ -9,14 +9,17 @@ import pytest
 
 from talkinghead import aam, plate
 from talkinghead import render_quality as rq
+from talkinghead.aam import decoding
 from talkinghead.errors import InputError
+from talkinghead.synthetic.test_faces import test_faces
+from talkinghead.warp import warp_planes
 
 SIZE = (96, 120)
 
 
 @pytest.fixture(scope="module")
 def data():
-    return aam.synthetic_faces(16, frame_size=SIZE, seed=3)
+    return test_faces(16, frame_size=SIZE, seed=3)
 
 
 @pytest.fixture(scope="module")
@@ -114,9 +117,9 @@ def test_frame_border_never_moves(model):
     poses = np.tile(model.mean_pose, (3, 1))
     poses[1, 2:] += [6.0, -4.0]
     poses[2, :2] *= 1.08
-    scene = aam._plate_scene(model, SIZE, False)
+    scene = decoding.plate_scene(model, SIZE, False)
     shapes = aam.decode_landmarks(model, codes, placement=poses)
-    points = aam._extended_points(model, scene, shapes)
+    points = decoding.extended_points(model, scene, shapes)
     border = plate.border_points(SIZE)
     np.testing.assert_array_equal(
         points[:, -len(border) :], np.broadcast_to(border, (3, *border.shape))
@@ -133,7 +136,7 @@ def test_no_fold_overs_at_three_standard_deviations(model):
     """The triangles outside the face (with an anchor or border point) keep their orientation
     for every shape component at -3 and +3 standard deviations. (Inside the face the AAM's own
     shape decides: a brow can cross an eye at 3 sd of this small model.)"""
-    scene = aam._plate_scene(model, SIZE, False)
+    scene = decoding.plate_scene(model, SIZE, False)
     triangles = np.concatenate([scene["static"], scene["moving"]])
     triangles = triangles[np.any(triangles >= scene["n_follow"], axis=1)]
     before = np.sign(plate.signed_areas(scene["points"], triangles))
@@ -141,7 +144,7 @@ def test_no_fold_overs_at_three_standard_deviations(model):
     for k in range(model.n_shape):
         codes[2 * k, k], codes[2 * k + 1, k] = 3.0, -3.0
     shapes = aam.decode_landmarks(model, codes)
-    for points in aam._extended_points(model, scene, shapes):
+    for points in decoding.extended_points(model, scene, shapes):
         np.testing.assert_array_equal(np.sign(plate.signed_areas(points, triangles)), before)
 
 
@@ -162,18 +165,18 @@ def test_outside_the_face_is_the_plate_when_the_shape_is_the_plates(model):
         outside = ~rq.hull_mask(shape, SIZE) & ~rq.boundary_band(shape, SIZE, 4.0)
         diff = np.abs(frame.astype(int) - expected)[outside]
         assert diff.max() == 0 if fmt == "rgb24" else diff.max() <= 1
-        deep = aam._face_hull_mask(shape, SIZE, grow=-0.2)
+        deep = aam.face_hull_mask(shape, SIZE, grow=-0.2)
         assert np.abs(frame.astype(int) - expected)[deep].mean() > 0.5  # the AAM's face
 
 
 def _full_frame_render(model, codes, poses, yuv: bool) -> list[np.ndarray]:
     """The plate renderer done plainly, as the reference for its fast path: every frame the
     whole plate warped over all its triangles, then the whole face blended over it."""
-    scene = aam._plate_scene(model, SIZE, yuv)
+    scene = decoding.plate_scene(model, SIZE, yuv)
     shapes = aam.decode_landmarks(model, codes, placement=poses)
-    points = aam._extended_points(model, scene, shapes)
+    points = decoding.extended_points(model, scene, shapes)
     triangles = plate.extended_triangles(scene["points"])
-    _, _, mean, modes = aam._decoder_arrays(model, "yuv" if yuv else "rgb")
+    _, _, mean, modes = decoding.decoder_arrays(model, "yuv" if yuv else "rgb")
     frames = []
     for i, code in enumerate(codes):
         texture = mean + code[model.n_shape :].astype(np.float32) @ modes
@@ -181,17 +184,17 @@ def _full_frame_render(model, codes, poses, yuv: bool) -> list[np.ndarray]:
         frame = np.zeros((height * 3 // 2, width) if yuv else (height, width, 3), np.uint8)
         start = 0
         for group in scene["groups"]:
-            out = aam._group_view(frame, group, SIZE)
+            out = decoding.group_view(frame, group, SIZE)
             grid = group.feather.shape[1:]
             stop = start + group.n_planes * grid[0] * grid[1]
             face = texture[start:stop].reshape(group.n_planes, -1)
             start = stop
-            src, dst = (aam._group_points(group, p) for p in (scene["points"], points[i]))
-            aam.warp_planes(group.plate, src, dst, triangles, out)
-            shape = aam._group_points(group, shapes[i])
+            src, dst = (decoding.group_points(group, p) for p in (scene["points"], points[i]))
+            warp_planes(group.plate, src, dst, triangles, out)
+            shape = decoding.group_points(group, shapes[i])
             offset = plate.band_mean(out, group.band_map @ shape) - face[:, group.band].mean(1)
             planes = np.concatenate([face.reshape(group.n_planes, *grid), group.feather])
-            aam.warp_planes(
+            warp_planes(
                 planes, group.ref_points, shape, model.triangles, out, blend=True, offsets=offset
             )
         frames.append(frame)

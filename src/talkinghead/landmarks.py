@@ -16,13 +16,7 @@ from talkinghead.errors import InputError
 
 N_POINTS = 68
 
-# Index ranges of the 68-point iBUG markup.
-JAW = np.arange(0, 17)
-BROWS = np.arange(17, 27)
-NOSE = np.arange(27, 36)
-LEFT_EYE = np.arange(36, 42)  # the subject's right eye, image left
-RIGHT_EYE = np.arange(42, 48)
-OUTER_LIP = np.arange(48, 60)
+#: The inner-lip contour of the 68-point iBUG markup (points 60..67).
 INNER_LIP = np.arange(60, 68)
 
 
