@@ -571,3 +571,37 @@ def test_truth_at_the_own_couplings_is_the_stored_truth(tiny):
     np.testing.assert_array_equal(other["affect_voice"], 0.0)
     np.testing.assert_array_equal(other["f0_hz"], gt["f0_hz"])  # the voice is untouched
     assert float(other["coupling"]) == 0.0
+
+
+def test_renderer_warp_is_the_canvas_at_the_neutral_points_and_follows_a_shift():
+    """The corpus renderer draws with talkinghead.warp: at its own source points it returns the
+    canvas unchanged; moved by a whole-pixel shift, the face moves with it."""
+    from talkinghead.aam import face_hull_mask
+    from talkinghead.synthetic.face import takeo
+    from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout
+
+    photo, points = takeo()
+    canvas, neutral = build_canvas(photo, points, face_layout(points, SIZE))
+    renderer = FaceRenderer(canvas, neutral)
+    np.testing.assert_array_equal(renderer.warp(renderer.source), canvas)
+    n_moving = len(renderer.source) - len(renderer.border)
+    target = renderer.source.copy()
+    target[:n_moving] += [3.0, 2.0]
+    moved = renderer.warp(target)
+    face = face_hull_mask(neutral + [3.0, 2.0], (SIZE[1], SIZE[0]), grow=0.0)
+    shifted = np.roll(canvas, (2, 3), axis=(0, 1))
+    np.testing.assert_array_equal(moved[face], shifted[face])
+    assert np.abs(moved[face].astype(int) - canvas[face]).mean() > 1.0
+
+
+def test_test_faces_are_reproducible_with_their_landmarks_in_the_frame():
+    from talkinghead.synthetic.test_faces import test_faces
+
+    frames, shapes = test_faces(3, frame_size=(96, 120), seed=5)
+    again, _ = test_faces(3, frame_size=(96, 120), seed=5)
+    assert frames.shape == (3, 96, 120, 3) and frames.dtype == np.uint8
+    assert shapes.shape == (3, 68, 2)
+    np.testing.assert_array_equal(frames, again)
+    for shape in shapes:
+        validate_shape(shape, (96, 120))
+    assert np.abs(frames[0].astype(int) - frames[1]).mean() > 1.0  # independent frames differ
