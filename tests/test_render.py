@@ -89,7 +89,7 @@ def test_feathered_edge_in_a_decoded_frame_is_monotonic(model):
     1 - alpha (1 - beta): it falls from 1 outside the face to 0 inside, smoothly."""
     codes = np.zeros((1, model.n_code))
     frames = [
-        aam.decode(dataclasses.replace(model, plate=np.full_like(model.plate, g), _cache={}), codes)
+        aam.decode(dataclasses.replace(model, plate=np.full_like(model.plate, g)), codes)
         for g in (64, 192)
     ]
     weight = (frames[1][0].astype(float) - frames[0][0]).mean(axis=-1) / 128.0
@@ -152,7 +152,7 @@ def test_outside_the_face_is_the_plate_when_the_shape_is_the_plates(model):
     codes = np.random.default_rng(5).normal(0.0, 1.0, (1, model.n_code))
     pose = model.mean_pose + [0.02, 0.01, 2.0, -1.5]
     shape = aam.decode_landmarks(model, codes, placement=pose)[0]
-    own = dataclasses.replace(model, plate_shape=shape, _cache={})
+    own = dataclasses.replace(model, plate_shape=shape)
     for fmt in ("rgb24", "yuv420p"):
         frame = next(aam.iter_decode(own, codes, placement=pose, pixel_format=fmt))
         if fmt == "yuv420p":
@@ -238,7 +238,7 @@ def test_renderers_and_bad_arguments(model):
         aam.decode(model, codes, renderer="paste")
     with pytest.raises(InputError, match="mask"):
         aam.decode(model, codes, background=(0, 0, 0))
-    bare = dataclasses.replace(model, plate=None, _cache={})
+    bare = dataclasses.replace(model, plate=None)
     with pytest.raises(InputError, match="plate"):
         aam.decode(bare, codes)
     bigger = aam.decode(model, codes[:1], frame_size=(192, 160))

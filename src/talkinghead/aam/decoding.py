@@ -54,7 +54,7 @@ def decoder_arrays(model: FaceModel, colour: str):
     the face mask take their nearest face pixel's value, so bilinear samples at the mask's edge
     stay face colour."""
     key = ("decoder", colour)
-    if key not in model._cache:
+    if key not in model.cache:
         from scipy import ndimage
 
         from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
@@ -80,8 +80,8 @@ def decoder_arrays(model: FaceModel, colour: str):
             planes = [yuv[..., 0], blocks[..., 1], blocks[..., 2]]
         flat = np.concatenate([p.reshape(len(images), -1) for p in planes], axis=1)
         flat = np.ascontiguousarray(flat, dtype=np.float32)
-        model._cache[key] = (ref_points, (height, width), flat[0], flat[1:])
-    return model._cache[key]
+        model.cache[key] = (ref_points, (height, width), flat[0], flat[1:])
+    return model.cache[key]
 
 
 def _background(model: FaceModel, background, size: tuple[int, int]) -> np.ndarray:
@@ -178,8 +178,8 @@ def plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
     frame: the plate in the output planes, its extended points and their triangulation, the
     anchor offsets and the feather planes, per group (cached on the model)."""
     key = ("plate", size, yuv)
-    if key in model._cache:
-        return model._cache[key]
+    if key in model.cache:
+        return model.cache[key]
     from scipy import ndimage
 
     from talkinghead.video import rgb_to_yuv420
@@ -268,7 +268,7 @@ def plate_scene(model: FaceModel, size: tuple[int, int], yuv: bool) -> dict:
         "base": None,  # (anchors, frame with the static and hidden triangles drawn)
         "textures": None,  # per group: texture model, band model, points (_plate_textures)
     }
-    model._cache[key] = scene
+    model.cache[key] = scene
     return scene
 
 
@@ -402,12 +402,12 @@ def _iter_mask(model, codes, shapes, size, yuv, background) -> Iterator[np.ndarr
     """Frames of the ``"mask"`` renderer (see :func:`iter_decode`)."""
     height, width = size
     key = ("background", size, yuv, str(background))
-    if key not in model._cache:  # (the streaming mode decodes a few frames a call)
+    if key not in model.cache:  # (the streaming mode decodes a few frames a call)
         from talkinghead.video import rgb_to_yuv420
 
         back = _background(model, background, size)
-        model._cache[key] = rgb_to_yuv420(back) if yuv else back
-    back = model._cache[key]
+        model.cache[key] = rgb_to_yuv420(back) if yuv else back
+    back = model.cache[key]
     ref_points, (ref_h, ref_w), mean, modes = decoder_arrays(model, "yuv" if yuv else "rgb")
     tris = model.triangles
     weights = codes[:, model.n_shape :].astype(np.float32)

@@ -53,9 +53,9 @@ class Level:
 def fitter_levels(model: FaceModel) -> list[Level]:
     """The fitter's precomputed arrays of ``model``, coarse to fine (built on first use and
     cached on the model)."""
-    if "levels" not in model._cache:
-        model._cache["levels"] = [build_level(model, j) for j in range(len(model.scales))]
-    return model._cache["levels"]
+    if "levels" not in model.cache:
+        model.cache["levels"] = [build_level(model, j) for j in range(len(model.scales))]
+    return model.cache["levels"]
 
 
 def _orthonormal(columns: np.ndarray) -> np.ndarray:

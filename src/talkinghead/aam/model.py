@@ -63,7 +63,9 @@ class FaceModel:
     plate: np.ndarray | None = None  # (H, W, 3) uint8: the training frame nearest the mean
     plate_shape: np.ndarray | None = None  # (68, 2) (x, y): its landmarks
     aam: Any = field(default=None, repr=False, compare=False)  # menpofit's, fresh builds only
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+    #: derived arrays of the fitter and the decoder, built on first use (not saved; a copy made
+    #: with :func:`dataclasses.replace` starts with an empty one)
+    cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n_shape(self) -> int:
