@@ -99,25 +99,31 @@ from __future__ import annotations
 
 import functools
 import os
-import warnings
+from collections.abc import Mapping
 
 import numpy as np
 from python_speech_features.base import lifter as _pspf_lifter
 
-from talkinghead.audio import load_audio, resample, to_mono
+from talkinghead.acoustic_settings import DEFAULT_SETTINGS, AcousticSettings
+from talkinghead.audio import INT16_SCALE, load_audio, to_mono
 from talkinghead.errors import InputError
-
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")  # pysptk imports pkg_resources, which warns
-    import pysptk
+from talkinghead.frames import frame_times as _frame_times
+from talkinghead.pitch import (  # noqa: F401  (the F0 path, re-exported: acoustic.f0_track ...)
+    F0_HOP_S,
+    F0_MAX_SR,
+    F0_METHODS,
+    F0_MODES,
+    check_f0_settings,
+    f0_analysis_rate,
+    f0_at,
+    f0_track,
+    log_interp,
+)
 
 N_CEPS = 12
 FEATURE_DIM = 40
-INT16_SCALE = 32768.0
-F0_HOP_S = 0.005
-F0_MAX_SR = 16000
-F0_METHODS = ("swipe", "rapt")
-F0_MODES = ("raw", "log_interp")
+#: Settings :func:`mfcc_energy` takes from an :class:`AcousticSettings` (or as keywords).
+MFCC_KEYS = ("window_s", "preemphasis", "n_filters", "n_ceps", "lifter", "nfft")
 #: Feature sets: the paper's (HTK's MFCC_E_D_A + raw F0) and the recording-path-robust one.
 VARIANTS = ("paper", "robust")
 #: Robust set: upper edge of the mel filterbank, Hz (below the 8 kHz Nyquist rate of 16 kHz audio).
@@ -164,7 +170,7 @@ def frame_times_for(n_frames: int, fps: float = 60.0) -> np.ndarray:
     """Time stamps ``(i + 0.5) / fps`` in seconds of video frames ``0..n_frames-1``: ``(F,)``."""
     if n_frames < 0 or fps <= 0:
         raise InputError(f"frame_times_for: need n_frames >= 0 and fps > 0, got {n_frames}, {fps}")
-    return (np.arange(int(n_frames), dtype=np.float64) + 0.5) / float(fps)
+    return _frame_times(int(n_frames), fps)
 
 
 def n_frames_for(n_samples: int, sr: int, fps: float = 60.0) -> int:
@@ -287,29 +293,41 @@ def _emphasis_gain(fb: np.ndarray, nfft: int, preemphasis: float) -> np.ndarray:
     return np.maximum(np.sqrt(mean), 1.0)
 
 
+def _settings(settings, overrides: dict, allowed, where: str) -> AcousticSettings:
+    """``settings`` (:class:`AcousticSettings`, a mapping, or None) with keyword overrides;
+    a keyword that is not one of ``allowed`` is a TypeError, as for any function."""
+    unknown = sorted(set(overrides) - set(allowed))
+    if unknown:
+        raise TypeError(f"{where}() got unexpected keyword argument(s) {', '.join(unknown)}")
+    s = AcousticSettings.coerce(settings)
+    return s.replace(**overrides) if overrides else s
+
+
 def mfcc_energy(
     signal: np.ndarray,
     sr: int,
     frame_times: np.ndarray,
+    settings: AcousticSettings | Mapping | None = None,
     *,
-    window_s: float = 1 / 30,
-    preemphasis: float = 0.97,
-    n_filters: int = 20,
-    n_ceps: int = N_CEPS,
-    lifter: int = 22,
-    nfft: int | None = None,
     low_freq: float = 0.0,
     high_freq: float | None = None,
     floor_dbfs: float | None = None,
     block: int = 2048,
+    **overrides,
 ) -> np.ndarray:
     """HTK-style MFCC c1..c{n_ceps} and raw log energy: ``(F, n_ceps + 1)`` float64.
 
     Column ``n_ceps`` is the log energy (natural log of the sum of squared 16-bit-scaled samples
     of the raw frame). See the module docstring for the steps and the differences from HTK.
+    ``settings`` (:class:`AcousticSettings`, default the paper's) gives the window, pre-emphasis,
+    mel channels, cepstra, lifter and FFT length; keyword ``overrides`` (any of
+    :data:`MFCC_KEYS`, e.g. ``window_s=0.025``) replace single settings.
     ``floor_dbfs`` (the robust set): energy is the log mean square instead, each mel channel its
     mean magnitude over the window's RMS gain, both floored at ``floor_dbfs`` dB full scale.
     """
+    s = _settings(settings, overrides, MFCC_KEYS, "mfcc_energy")
+    window_s, preemphasis, n_filters, n_ceps = s.window_s, s.preemphasis, s.n_filters, s.n_ceps
+    lifter, nfft = s.lifter, s.nfft
     signal = _check_signal(signal, sr, window_s)
     t = _check_times(frame_times)
     n_win = window_length(sr, window_s)
@@ -367,88 +385,17 @@ def deltas(x: np.ndarray, window: int = 2) -> np.ndarray:
     return num / (2.0 * sum(k * k for k in range(1, window + 1)))
 
 
-def f0_analysis_rate(sr: int, method: str = "swipe") -> int:
-    """Sample rate (Hz) the F0 of a signal at ``sr`` is analysed at: 16 kHz for SWIPE' (signals
-    below it upsampled: SPTK's SWIPE' on 8 kHz input returned tracks that differ from process to
-    process, measured with pysptk 1.0.1; 16 kHz and up are repeatable), ``min(sr, 16 kHz)`` for
-    RAPT."""
-    return F0_MAX_SR if method == "swipe" else min(int(sr), F0_MAX_SR)
-
-
-def f0_track(
-    signal: np.ndarray,
-    sr: int,
-    *,
-    method: str = "swipe",
-    f0_min: float = 60.0,
-    f0_max: float = 400.0,
-    hop_s: float = F0_HOP_S,
-) -> tuple[np.ndarray, float]:
-    """Raw SPTK F0 track of a whole signal: ``(track (K,) Hz with 0 unvoiced, period s)``, frame
-    ``k`` at ``k * period`` seconds from the first sample, analysed at
-    :func:`f0_analysis_rate`."""
-    f0_sr = f0_analysis_rate(sr, method)
-    x = resample(signal, sr, f0_sr).astype(np.float64) if f0_sr != sr else signal
-    hop = max(1, int(round(hop_s * f0_sr)))
-    if method == "swipe":
-        track = pysptk.swipe(x, f0_sr, hop, min=f0_min, max=f0_max, otype="f0")
-    else:
-        xi = np.clip(x * INT16_SCALE, -INT16_SCALE, INT16_SCALE - 1).astype(np.float32)
-        try:
-            track = pysptk.rapt(xi, f0_sr, hop, min=f0_min, max=f0_max, otype="f0")
-        except ValueError as err:  # SPTK refuses very short input
-            raise InputError(f"RAPT cannot analyse this signal: {err}") from err
-    track = np.nan_to_num(np.asarray(track, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
-    track[track < 0] = 0.0
-    return track, hop / f0_sr
-
-
-def f0_at(
-    track: np.ndarray, period: float, times: np.ndarray, mode: str = "raw", f0_min: float = 60.0
-) -> np.ndarray:
-    """F0 of a :func:`f0_track` at ``times`` (s, on the track's clock): ``(F,)``. Linear
-    between the two neighbouring track frames when both are voiced, else the nearer frame's
-    value (unvoiced stays 0); ``mode="log_interp"`` then applies :func:`log_interp`."""
-    pos = np.asarray(times, dtype=np.float64) / period
-    k0 = np.floor(pos).astype(np.int64)
-    w = pos - k0
-    n = track.size
-
-    def at(k: np.ndarray) -> np.ndarray:
-        ok = (k >= 0) & (k < n)
-        return np.where(ok, track[np.clip(k, 0, n - 1)], 0.0)
-
-    a, b = at(k0), at(k0 + 1)
-    both = (a > 0) & (b > 0)
-    out = np.where(both, (1 - w) * a + w * b, np.where(w < 0.5, a, b))
-    if mode == "log_interp":
-        out = log_interp(out, f0_min)
-    return out
-
-
-def check_f0_settings(sr: int, method: str, mode: str, f0_min: float, f0_max: float) -> None:
-    """Raise :class:`InputError` for F0 settings SPTK cannot use on ``sr`` Hz audio."""
-    if method not in F0_METHODS:
-        raise InputError(f"f0 method must be one of {F0_METHODS}, got {method!r}")
-    if mode not in F0_MODES:
-        raise InputError(f"f0 mode must be one of {F0_MODES}, got {mode!r}")
-    if not 0 < f0_min < f0_max:
-        raise InputError(f"need 0 < f0_min < f0_max, got {f0_min}, {f0_max}")
-    if f0_max >= min(sr, F0_MAX_SR) / 2:
-        raise InputError(f"f0_max={f0_max} Hz is not below the Nyquist rate of {sr} Hz audio")
-
-
 def f0(
     signal: np.ndarray,
     sr: int,
     frame_times: np.ndarray,
     *,
-    method: str = "swipe",
-    f0_min: float = 60.0,
-    f0_max: float = 400.0,
-    mode: str = "raw",
+    method: str = DEFAULT_SETTINGS.f0_method,
+    f0_min: float = DEFAULT_SETTINGS.f0_min,
+    f0_max: float = DEFAULT_SETTINGS.f0_max,
+    mode: str = DEFAULT_SETTINGS.f0_mode,
     hop_s: float = F0_HOP_S,
-    window_s: float = 1 / 30,
+    window_s: float = DEFAULT_SETTINGS.window_s,
 ) -> np.ndarray:
     """F0 at ``frame_times``: ``(F,)`` float64, Hz with 0 unvoiced (``mode="raw"``) or
     interpolated natural-log F0 (``mode="log_interp"``). ``method``: "swipe" or "rapt"."""
@@ -457,17 +404,6 @@ def f0(
     t = _check_times(frame_times)
     track, period = f0_track(signal, sr, method=method, f0_min=f0_min, f0_max=f0_max, hop_s=hop_s)
     return f0_at(track, period, t, mode, f0_min)
-
-
-def log_interp(f0_hz: np.ndarray, fill_hz: float = 60.0) -> np.ndarray:
-    """Natural-log F0 with unvoiced (0) frames linearly interpolated between voiced neighbours,
-    held at the ends; ``log(fill_hz)`` everywhere if nothing is voiced. ``(F,)``."""
-    f0_hz = np.asarray(f0_hz, dtype=np.float64)
-    voiced = np.nonzero(f0_hz > 0)[0]
-    if voiced.size == 0:
-        return np.full(f0_hz.shape, np.log(fill_hz))
-    idx = np.arange(f0_hz.size)
-    return np.interp(idx, voiced, np.log(f0_hz[voiced]))
 
 
 def check_variant(variant: str) -> None:
@@ -553,68 +489,49 @@ def acoustic_features(
     signal: np.ndarray,
     sr: int,
     frame_times: np.ndarray,
+    settings: AcousticSettings | Mapping | None = None,
     *,
-    window_s: float = 1 / 30,
-    preemphasis: float = 0.97,
-    n_filters: int = 20,
-    n_ceps: int = N_CEPS,
-    lifter: int = 22,
-    delta_window: int = 2,
-    f0_method: str = "swipe",
-    f0_min: float = 60.0,
-    f0_max: float = 400.0,
-    f0_mode: str = "raw",
-    nfft: int | None = None,
     include_f0: bool = True,
-    variant: str = "paper",
     normalise: bool = True,
+    **overrides,
 ) -> np.ndarray:
     """The paper's 40-dim input: ``(len(frame_times), 40)`` float32, columns :data:`FEATURE_NAMES`.
 
     ``signal``: ``(samples,)`` (or ``(samples, channels)``, averaged), any rate ``sr`` in Hz.
     ``frame_times``: window centres in seconds (normally :func:`frame_times_for`); deltas treat
-    consecutive entries as consecutive frames. ``include_f0=False`` leaves the F0 column 0 and
+    consecutive entries as consecutive frames. ``settings``: an :class:`AcousticSettings` (or a
+    mapping of its fields; default the paper's); keyword ``overrides`` (its field names, e.g.
+    ``f0_method="rapt"``) replace single settings. ``include_f0=False`` leaves the F0 column 0 and
     skips its analysis, for callers that track F0 themselves (the streaming mode).
     ``variant="robust"``: the recording-path-robust set (module docstring; F0 in Hz, raw mode);
     ``normalise=False`` then returns the local rows before :class:`RunningNorm` (for blocks and
     streams, which normalise the joined rows). Raises :class:`InputError` for audio shorter
     than one window or non-finite samples.
     """
-    if n_ceps != N_CEPS:
-        raise InputError(f"the 40-dim layout needs n_ceps={N_CEPS}, got {n_ceps}")
-    check_variant(variant)
-    robust = variant == "robust"
-    if robust and f0_mode != "raw":
-        raise InputError(f"the robust feature set takes F0 in Hz (f0_mode 'raw'), got {f0_mode!r}")
+    s = _settings(settings, overrides, AcousticSettings.keys(), "acoustic_features")
+    if s.n_ceps != N_CEPS:
+        raise InputError(f"the 40-dim layout needs n_ceps={N_CEPS}, got {s.n_ceps}")
+    check_variant(s.variant)
+    robust = s.robust
+    if robust and s.f0_mode != "raw":
+        raise InputError(
+            f"the robust feature set takes F0 in Hz (f0_mode 'raw'), got {s.f0_mode!r}"
+        )
     base = mfcc_energy(
         signal,
         sr,
         frame_times,
-        window_s=window_s,
-        preemphasis=preemphasis,
-        n_filters=n_filters,
-        n_ceps=n_ceps,
-        lifter=lifter,
-        nfft=nfft,
+        s,
         high_freq=min(ROBUST_HIGH_HZ, sr / 2) if robust else None,
         floor_dbfs=ROBUST_FLOOR_DBFS if robust else None,
     )
-    d1 = deltas(base, delta_window)
-    d2 = deltas(d1, delta_window)
+    d1 = deltas(base, s.delta_window)
+    d2 = deltas(d1, s.delta_window)
     if not include_f0:
-        check_f0_settings(sr, f0_method, f0_mode, f0_min, f0_max)
+        check_f0_settings(sr, s.f0_method, s.f0_mode, s.f0_min, s.f0_max)
         z = np.zeros(len(base))
     else:
-        z = f0(
-            signal,
-            sr,
-            frame_times,
-            method=f0_method,
-            f0_min=f0_min,
-            f0_max=f0_max,
-            mode=f0_mode,
-            window_s=window_s,
-        )
+        z = f0(signal, sr, frame_times, mode=s.f0_mode, window_s=s.window_s, **s.f0_kwargs())
     rows = np.hstack([base, d1, d2, z[:, None]]).astype(np.float32)
     if robust and normalise:
         rows = RunningNorm(frame_rate_of(frame_times))(rows)
@@ -622,17 +539,20 @@ def acoustic_features(
 
 
 def session_features(
-    clips: list[tuple[np.ndarray, int, np.ndarray]], fps: float = 60.0, **settings
+    clips: list[tuple[np.ndarray, int, np.ndarray]],
+    fps: float = 60.0,
+    settings: AcousticSettings | Mapping | None = None,
+    **overrides,
 ) -> list[np.ndarray]:
     """Features of recordings ``(signal, sr, frame_times)`` heard one after the other as one
     session (one speaker, one recording path): each clip's local rows, with the robust set's
     :class:`RunningNorm` carried from clip to clip (as over the sentences of one long
     recording); the paper's set is per clip anyway. A list of ``(F_i, 40)`` float32."""
-    robust = settings.get("variant", "paper") == "robust"
-    norm = RunningNorm(fps) if robust else None
+    settings = _settings(settings, overrides, AcousticSettings.keys(), "session_features")
+    norm = RunningNorm(fps) if settings.robust else None
     out = []
     for signal, sr, times in clips:
-        rows = acoustic_features(signal, sr, times, normalise=False, **settings)
+        rows = acoustic_features(signal, sr, times, settings, normalise=False)
         out.append(rows if norm is None else norm(rows))
     return out
 

@@ -162,6 +162,8 @@ def load_audio(
 
 #: Sample rates a recording may have, in Hz.
 MIN_SAMPLE_RATE, MAX_SAMPLE_RATE = 8000, 192000
+#: Full scale of 16-bit audio: float samples in [-1, 1] times this are 16-bit integers.
+INT16_SCALE = 32768.0
 
 
 def _check_header(path: Path, rate: int, frames: int, max_duration_s: float | None) -> None:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from talkinghead.audio import resample, write_wav
+from talkinghead.audio import INT16_SCALE, resample, write_wav
 from talkinghead.errors import InputError
 from talkinghead.frames import frame_times
 from talkinghead.landmarks import write_pts
@@ -352,14 +352,13 @@ def rms_db(signal: np.ndarray, sr: int, times: np.ndarray, window_s: float = AUD
 
 
 def measure_f0(signal: np.ndarray, sr: int, times: np.ndarray) -> np.ndarray:
-    """F0 (Hz, 0 when unvoiced) at ``times`` from SWIPE' (pysptk) on a 16 kHz copy, (F,)."""
-    import pysptk
+    """F0 (Hz, 0 when unvoiced) at ``times`` from SWIPE' on a 16 kHz copy, (F,): the project's
+    one F0 path (:func:`talkinghead.pitch.f0_track`, 60-400 Hz, 5 ms hop) on the 16-bit-scaled
+    signal, sampled at the nearest track frame."""
+    from talkinghead.pitch import f0_at, f0_track
 
-    x16 = resample(signal, sr, 16000).astype(np.float64) * 32768.0
-    hop = 80
-    f0 = pysptk.swipe(x16, fs=16000, hopsize=hop, min=60.0, max=400.0, threshold=0.3, otype="f0")
-    idx = np.clip(np.round(np.asarray(times) * 16000 / hop).astype(int), 0, f0.size - 1)
-    return f0[idx].astype(np.float64)
+    track, period = f0_track(signal, sr, f0_min=60.0, f0_max=400.0, scale=INT16_SCALE)
+    return f0_at(track, period, times, nearest=True)
 
 
 # --------------------------------------------------------------------------- one clip
