@@ -44,8 +44,9 @@ torch.set_num_threads(1)
 
 from talkinghead import aam, acoustic, augment  # noqa: E402
 from talkinghead.audio import ffmpeg_exe, load_audio, resample  # noqa: E402
+from talkinghead.bundle import load_bundle  # noqa: E402
 from talkinghead.landmarks import interocular_distance  # noqa: E402
-from talkinghead.synthesize import load_bundle, load_speech, predict_codes  # noqa: E402
+from talkinghead.synthesize import load_speech, speech_codes  # noqa: E402
 
 SOURCE_SR = 22050
 GAPS_S = (1.0, 2.0, 1.0)  # digital silence before, between and after the two clips
@@ -112,7 +113,7 @@ def compare(bundle, files: dict[str, Path], silences, causal: bool) -> dict[str,
     codes = {}
     for name, path in files.items():
         signal = load_speech(path, bundle.sample_rate)
-        codes[name] = predict_codes(bundle, signal, bundle.sample_rate, causal=causal)
+        codes[name] = speech_codes(bundle, signal, bundle.sample_rate, causal=causal)
     ref = codes["original"]
     n = min(len(c) for c in codes.values())
     quiet = silent_frames(n, bundle.fps, silences)

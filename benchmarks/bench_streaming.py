@@ -48,13 +48,14 @@ from bench_synthesize import (  # noqa: E402
     make_bundle,
 )
 
+from talkinghead.bundle import load_bundle  # noqa: E402
 from talkinghead.streaming import (  # noqa: E402
     Streamer,
     algorithmic_latency_s,
     latency_summary,
     stream_signal,
 )
-from talkinghead.synthesize import load_bundle, predict_codes  # noqa: E402
+from talkinghead.synthesize import speech_codes  # noqa: E402
 
 
 def main() -> None:
@@ -65,7 +66,7 @@ def main() -> None:
     signal = load_utterance()
     with tempfile.TemporaryDirectory() as scratch:
         bundle = load_bundle(make_bundle(Path(scratch) / "model", signal, args.features))
-    offline = predict_codes(bundle, signal, SR, causal=True)
+    offline = speech_codes(bundle, signal, SR, causal=True)
     streamer_of: dict[int, Streamer] = {}
     for low in (False, True):
         print(

@@ -50,8 +50,9 @@ torch.set_num_threads(1)
 
 from talkinghead import aam, acoustic  # noqa: E402
 from talkinghead.audio import load_audio, resample, write_wav  # noqa: E402
+from talkinghead.bundle import load_bundle, write_bundle  # noqa: E402
 from talkinghead.models import build_model, count_parameters  # noqa: E402
-from talkinghead.synthesize import load_bundle, synthesize, write_bundle  # noqa: E402
+from talkinghead.synthesize import synthesize  # noqa: E402
 from talkinghead.training import NormStats  # noqa: E402
 
 SR = 44100
@@ -147,10 +148,10 @@ def report(label: str, rows: list[dict], duration: float) -> None:
 def encoder_presets(bundle, duration: float, signal: np.ndarray, folder: Path) -> None:
     """Encoding only, on frames decoded beforehand: the synthesis path (I420 frames, x264
     ultrafast at constant QP 23, AAC) against RGB frames, no audio, and the corpus quality."""
-    from talkinghead.synthesize import predict_codes
+    from talkinghead.synthesize import speech_codes
     from talkinghead.video import write_video
 
-    codes = predict_codes(bundle, signal, SR)
+    codes = speech_codes(bundle, signal, SR)
     t0 = time.perf_counter()
     i420 = list(aam.iter_decode(bundle.aam, codes, pixel_format="yuv420p"))
     decode_i420 = time.perf_counter() - t0

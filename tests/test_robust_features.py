@@ -91,8 +91,10 @@ def test_an_unknown_variant_is_one_clear_error():
 def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(tmp_path_factory):
     """The running normalisation carries its state across blocks and chunks: blocked, streamed
     and whole-signal rows agree, and so do the causal network's codes (exact mode)."""
+    from talkinghead.blockwise import blockwise_features
+    from talkinghead.bundle import load_bundle
     from talkinghead.streaming import Streamer, stream_signal
-    from talkinghead.synthesize import blockwise_features, load_bundle, run_network
+    from talkinghead.training import predict_codes
     from tests.test_synthesize import make_test_bundle
 
     bundle = load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
@@ -103,7 +105,7 @@ def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(tmp_pat
     whole = _features(signal, **ROBUST)
     blocked = blockwise_features(signal, SR, n, FPS, ROBUST, block_frames=50)
     np.testing.assert_allclose(blocked, whole, rtol=0, atol=1e-4)
-    offline = run_network(model, meta, blocked)
+    (offline,) = predict_codes(model, [blocked], meta["input_stats"], meta["code_stats"])
     frames = list(stream_signal(Streamer(model=model, meta=meta, sample_rate=SR), signal, 800))
     np.testing.assert_allclose(np.stack([f.features for f in frames]), whole, rtol=0, atol=1e-4)
     codes = np.stack([f.code for f in frames])

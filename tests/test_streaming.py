@@ -12,7 +12,7 @@ from tests.test_synthesize import FPS, SETTINGS, SR, make_test_bundle, speechlik
 
 @pytest.fixture(scope="module")
 def bundle(tmp_path_factory):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     return load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
 
@@ -53,10 +53,11 @@ def _chunkings(n: int):
 def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
     """The issue's test: same codes as the offline causal network on the same audio, for any
     chunking, because every streamed feature row equals the offline row."""
+    from talkinghead.blockwise import blockwise_features
     from talkinghead.streaming import Streamer
-    from talkinghead.synthesize import blockwise_features, predict_codes
+    from talkinghead.synthesize import speech_codes
 
-    offline_codes = predict_codes(bundle, speech, SR, causal=True)
+    offline_codes = speech_codes(bundle, speech, SR, causal=True)
     n = acoustic.n_frames_for(speech.size, SR, FPS)
     offline_rows = blockwise_features(speech, SR, n, FPS, bundle.features)
     whole_rows = acoustic.acoustic_features(
@@ -80,10 +81,10 @@ def test_frames_come_out_after_the_lookahead(bundle, speech):
     """10 ms chunks: every frame comes out as soon as its look-ahead has arrived (and, in the
     exact mode, with the offline causal network's code)."""
     from talkinghead.streaming import Streamer, algorithmic_latency_s
-    from talkinghead.synthesize import predict_codes
+    from talkinghead.synthesize import speech_codes
 
     part = speech[: 2 * SR]
-    offline_codes = predict_codes(bundle, part, SR, causal=True)
+    offline_codes = speech_codes(bundle, part, SR, causal=True)
     for low in (False, True):
         streamer = Streamer(bundle, low_latency=low)
         chunk = SR // 100
@@ -148,8 +149,8 @@ def test_buffer_stays_bounded_on_a_long_stream(bundle):
 
 
 def test_misuse_is_reported(bundle, tmp_path_factory):
+    from talkinghead.bundle import load_bundle
     from talkinghead.streaming import Streamer, latency_summary
-    from talkinghead.synthesize import load_bundle
 
     streamer = Streamer(bundle)
     assert streamer.flush() == []  # nothing pushed
@@ -171,16 +172,17 @@ def test_misuse_is_reported(bundle, tmp_path_factory):
 def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, speech):
     """Input delay d: frame i's code needs row i - d only, so it comes out d frame periods
     earlier than the features' look-ahead, with the offline network's code (exact mode)."""
+    from talkinghead.blockwise import blockwise_features
     from talkinghead.models import build_model
     from talkinghead.streaming import Streamer, algorithmic_latency_s
-    from talkinghead.synthesize import blockwise_features, run_network
+    from talkinghead.training import predict_codes
 
     _, meta = bundle.network_for(causal=True)
     model = build_model("UUF", 40, 16, 16, dropout=0.0, seed=3, input_delay=2).eval()
     part = speech[: 2 * SR]
     n = acoustic.n_frames_for(part.size, SR, FPS)
     rows = blockwise_features(part, SR, n, FPS, bundle.features)
-    offline = run_network(model, meta, rows)
+    (offline,) = predict_codes(model, [rows], meta["input_stats"], meta["code_stats"])
     chunk = SR // 100
     for low in (False, True):
         streamer = Streamer(model=model, meta=meta, sample_rate=SR, low_latency=low)

@@ -61,8 +61,8 @@ def make_test_bundle(tmp_path_factory) -> dict:
     """Build (once per test session) the trained tiny bundle; returns paths and pieces."""
     if "info" in _CACHE:
         return _CACHE["info"]
+    from talkinghead.bundle import write_bundle
     from talkinghead.models import build_model
-    from talkinghead.synthesize import write_bundle
     from talkinghead.training import TrainConfig, fit_stats, train
 
     root = tmp_path_factory.mktemp("bundle")
@@ -123,7 +123,7 @@ def built(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def bundle(built):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     return load_bundle(built["bundle"])
 
@@ -142,7 +142,7 @@ def arctic():
 
 
 def test_load_bundle_reads_everything(bundle, built):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     assert bundle.fps == FPS and bundle.sample_rate == SR
     assert bundle.features["window_s"] == pytest.approx(1 / 30)
@@ -164,7 +164,7 @@ def _copy_bundle(src, dst):
 
 
 def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     with pytest.raises(InputError, match=r"nowhere.*make reproduce"):
         load_bundle(tmp_path / "nowhere")
@@ -199,8 +199,8 @@ def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
 
 
 def test_phoneme_network_is_refused(built, tmp_path):
+    from talkinghead.bundle import load_bundle, write_bundle
     from talkinghead.models import build_model
-    from talkinghead.synthesize import load_bundle, write_bundle
     from talkinghead.training import NormStats
 
     net = build_model("FBF", 148, 8, 16, seed=0)
@@ -222,7 +222,7 @@ def test_blockwise_features_equal_whole_signal_features(arctic, rate):
     """Blocks cut with the context the rows need reproduce the whole-signal features, F0
     included (SWIPE' windows placed on the same grid)."""
     from talkinghead.audio import resample
-    from talkinghead.synthesize import blockwise_features
+    from talkinghead.blockwise import blockwise_features
 
     signal = resample(arctic[0], arctic[1], rate)
     n = acoustic.n_frames_for(signal.size, rate, FPS)
@@ -234,7 +234,7 @@ def test_blockwise_features_equal_whole_signal_features(arctic, rate):
 
 
 def test_f0_context_and_alignment():
-    from talkinghead.synthesize import f0_alignment, f0_context_s
+    from talkinghead.blockwise import f0_alignment, f0_context_s
 
     # largest SWIPE' window at 60 Hz: 2048 samples at 16 kHz; plus one 5 ms hop
     assert f0_context_s(SR, SETTINGS) >= 0.128 + 0.005
@@ -247,7 +247,8 @@ def test_f0_context_and_alignment():
 
 
 def test_resample_codes_interpolates_linearly():
-    from talkinghead.synthesize import frame_times, resample_codes
+    from talkinghead.frames import frame_times
+    from talkinghead.synthesize import resample_codes
 
     t = frame_times(120, 60.0)
     codes = np.stack([2.0 * t + 1.0, -t], axis=1)
@@ -262,7 +263,7 @@ def test_resample_codes_interpolates_linearly():
 def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arctic):
     """Speech, 2 s of digital silence, speech: the decoded mouth is open in speech and sits
     at the closed-mouth code throughout the silence, with both networks."""
-    from talkinghead.synthesize import predict_codes
+    from talkinghead.synthesize import speech_codes
 
     signal, sr = arctic
     test = np.concatenate([signal, np.zeros(2 * sr, np.float32), signal])
@@ -270,7 +271,7 @@ def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arcti
     opened = mouth_opening(aam.decode_landmarks(bundle.aam, built["opened"][None]))[0]
     n_speech = int(signal.size / sr * FPS)
     for causal in (False, True):
-        codes = predict_codes(bundle, test, sr, causal=causal)
+        codes = speech_codes(bundle, test, sr, causal=causal)
         assert codes.shape == (acoustic.n_frames_for(test.size, sr, FPS), 16)
         opening = mouth_opening(aam.decode_landmarks(bundle.aam, codes))
         silence = opening[n_speech + 30 : n_speech + int(2 * FPS) - 30]
@@ -312,7 +313,7 @@ def test_other_rates_and_channels_are_resampled(bundle, arctic):
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
-    from talkinghead.synthesize import code_names, read_codes, write_codes, write_landmarks
+    from talkinghead.outputs import code_names, read_codes, write_codes, write_landmarks
 
     codes = np.random.default_rng(0).standard_normal((7, 16)).astype(np.float32)
     path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, code_names())
@@ -333,7 +334,7 @@ def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
 
 
 def test_parse_size():
-    from talkinghead.synthesize import parse_size
+    from talkinghead.outputs import parse_size
 
     assert parse_size("320x256") == (256, 320)
     for bad in ("320", "321x256", "axb", "8x8"):
@@ -352,13 +353,9 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
 
     from talkinghead import savee
     from talkinghead.audio import load_audio, write_wav
-    from talkinghead.synthesize import (
-        export_bundle,
-        load_bundle,
-        run_network,
-        synthesize,
-    )
-    from talkinghead.training import load_checkpoint
+    from talkinghead.bundle import export_bundle, load_bundle
+    from talkinghead.synthesize import synthesize
+    from talkinghead.training import load_checkpoint, predict_codes
 
     source = load_bundle(built["bundle"])
     manifest = pd.DataFrame({"sample_rate": [SR] * 3, "fps": [FPS] * 3, "audio": "", "video": ""})
@@ -384,14 +381,15 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
     speech, _ = load_audio(wav)
     n = acoustic.n_frames_for(speech.size, SR, FPS)
     feats = acoustic.acoustic_features(speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
-    np.testing.assert_allclose(result.codes, run_network(model, meta, feats), atol=1e-4)
+    (offline,) = predict_codes(model, [feats], meta["input_stats"], meta["code_stats"])
+    np.testing.assert_allclose(result.codes, offline, atol=1e-4)
     mixed = manifest.assign(sample_rate=[SR, SR, 44100])
     with pytest.raises(InputError, match="mixes sample rates"):
         savee.corpus_rates(mixed)
 
 
 def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     folder = _copy_bundle(built["bundle"], tmp_path / "b")
     manifest = json.loads((folder / "model.json").read_text())

@@ -207,7 +207,7 @@ def _say(args, text: str) -> None:
 
 def _check_outputs(args, parser) -> None:
     """Options, the input and every output path, before any work."""
-    from talkinghead.synthesize import check_outputs
+    from talkinghead.outputs import check_outputs
 
     if args.no_video and args.output:
         parser.error("--no-video and -o/--output contradict each other")
@@ -236,7 +236,9 @@ def _outputs(args) -> dict:
 
 
 def _run_synthesize(args, parser) -> int:
-    from talkinghead.synthesize import load_bundle, parse_size, synthesize
+    from talkinghead.bundle import load_bundle
+    from talkinghead.outputs import parse_size
+    from talkinghead.synthesize import synthesize
 
     _check_outputs(args, parser)
     size = parse_size(args.size) if args.size else None
@@ -271,18 +273,10 @@ def _run_synthesize(args, parser) -> int:
 def _run_stream(args, parser) -> int:
     import numpy as np
 
-    from talkinghead import aam
+    from talkinghead.bundle import load_bundle
+    from talkinghead.outputs import Progress, parse_size, write_outputs
     from talkinghead.streaming import Streamer, latency_summary, stream_signal
-    from talkinghead.synthesize import (
-        Progress,
-        all_or_nothing,
-        code_names,
-        load_bundle,
-        load_speech,
-        parse_size,
-        write_codes,
-        write_landmarks,
-    )
+    from talkinghead.synthesize import load_speech
 
     _check_outputs(args, parser)
     size = parse_size(args.size) if args.size else None
@@ -314,39 +308,35 @@ def _run_stream(args, parser) -> int:
             bar.update(len(frames))
             if image is not None:
                 yield image
+        bar.close()
+
+    mode = "low-latency" if args.low_latency else "exact"
+    summary = []
+
+    def write_latency(path):
+        from dataclasses import asdict
+
+        record = {"mode": mode, "network": model.arch, **asdict(summary[0])}
+        path.write_text(json.dumps(record, indent=1))
+
+    def codes():
+        summary.append(latency_summary(streamer, frames, chunk))
+        return np.stack([f.code for f in frames])
 
     wanted = _outputs(args)
-    mode = "low-latency" if args.low_latency else "exact"
-    with all_or_nothing(wanted) as tmp:  # the outputs appear together, or none does
-        if render:
-            from talkinghead.video import write_video
-
-            write_video(
-                tmp["video"],
-                images(),
-                streamer.fps,
-                audio=(speech, streamer.sample_rate),
-                quality="fast",
-            )
-        else:
-            for _ in images():
-                pass
-        bar.close()
-        codes = np.stack([f.code for f in frames])
-        if args.codes:
-            write_codes(tmp["codes"], codes, streamer.fps, code_names(bundle.aam))
-        if args.landmarks:
-            shapes = aam.decode_landmarks(bundle.aam, codes, frame_size=size)
-            write_landmarks(tmp["landmarks"], shapes, streamer.fps, size)
-        summary = latency_summary(streamer, frames, chunk)
-        if args.latency_json:
-            from dataclasses import asdict
-
-            record = {"mode": mode, "network": model.arch, **asdict(summary)}
-            tmp["latency"].write_text(json.dumps(record, indent=1))
+    write_outputs(
+        wanted,
+        bundle.aam,
+        streamer.fps,
+        size,
+        (speech, streamer.sample_rate),
+        codes=codes,
+        frames=images(),
+        extra={"latency": write_latency} if "latency" in wanted else None,
+    )
     if not args.quiet:
         print(f"streaming ({mode} mode, network {model.arch}):")
-        for line in summary.lines():
+        for line in summary[0].lines():
             print(f"  {line}")
     _say(args, "wrote " + ", ".join(str(p) for p in wanted.values()))
     return EXIT_OK

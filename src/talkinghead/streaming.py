@@ -10,10 +10,10 @@ codes (and, if asked, decoded frames) come out frame by frame.
 When is a row final? Its Δ and Δ² need the 4 frames after it and their windows, i.e. audio up
 to 4 frame periods plus half a window past the frame centre (83.3 ms at 60 fps). Its F0 needs
 the largest SWIPE' window plus one F0 hop past the centre (133 ms at ``f0_min`` 60 Hz;
-:func:`talkinghead.synthesize.f0_context_s`). Two modes:
+:func:`talkinghead.blockwise.f0_context_s`). Two modes:
 
 - ``low_latency=False`` (default, *exact*): a row is emitted once both are available, so every
-  row equals the offline row (:func:`talkinghead.synthesize.blockwise_features`, itself equal to
+  row equals the offline row (:func:`talkinghead.blockwise.blockwise_features`, itself equal to
   :func:`talkinghead.acoustic.acoustic_features` of the whole signal for the default F0 settings)
   and the codes equal the offline causal network's on the same audio, whatever the chunking.
   Algorithmic latency: about 133 ms at 60 fps.
@@ -32,11 +32,11 @@ look-ahead in the low-latency mode for the default ``d = 2``), still equal to th
 network's.
 
 With the robust feature set the emitted rows then go through the streamer's own causal running
-normalisation (:func:`talkinghead.synthesize.feature_normaliser`), row by row as offline, so
+normalisation (:func:`talkinghead.blockwise.feature_normaliser`), row by row as offline, so
 the exact mode still equals the offline causal network.
 
 The features of each emission are computed from a rolling buffer that starts on the grid the
-F0 analysis needs (:func:`talkinghead.synthesize.f0_alignment`) and holds just the history the
+F0 analysis needs (:func:`talkinghead.blockwise.f0_alignment`) and holds just the history the
 next rows need, so memory and work per chunk stay bounded however long the stream runs.
 :func:`algorithmic_latency_s` gives the look-ahead in seconds; ``benchmarks/bench_streaming.py``
 measures the end-to-end latency (look-ahead + chunking + computing).
@@ -53,17 +53,17 @@ import torch
 
 from talkinghead import aam as aam_module
 from talkinghead import acoustic
+from talkinghead.acoustic_settings import AcousticSettings
 from talkinghead.audio import to_mono
-from talkinghead.errors import InputError
-from talkinghead.models import CausalState, SequenceRegressor
-from talkinghead.synthesize import (
-    Bundle,
+from talkinghead.blockwise import (
     FeatureContext,
-    _sample_rate,
     feature_normaliser,
-    feature_settings,
+    frame_centres,
     segment_features,
 )
+from talkinghead.bundle import Bundle, feature_settings, recorded_sample_rate
+from talkinghead.errors import InputError
+from talkinghead.models import CausalState, SequenceRegressor
 
 
 @dataclass
@@ -83,7 +83,7 @@ class StreamFrame:
 def algorithmic_latency_s(
     sr: int,
     fps: float = 60.0,
-    settings: dict | None = None,
+    settings: AcousticSettings | dict | None = None,
     low_latency: bool = False,
     input_delay: int = 0,
 ) -> float:
@@ -91,7 +91,7 @@ def algorithmic_latency_s(
     have arrived before the frame can be emitted (worst case over frames). 133 ms (exact) or
     83.3 ms (``low_latency``) at 60 fps, 44.1 kHz, default settings, less ``input_delay``
     frame periods for a network that reads its input that many frames late."""
-    ctx = FeatureContext(int(sr), float(fps), dict(settings or {"window_s": 1 / 30}))
+    ctx = FeatureContext(int(sr), float(fps), AcousticSettings.coerce(settings))
     frames = range(ctx.rows, ctx.rows + int(np.ceil(fps)) + 1)
     worst = max(ctx.samples_needed(i, exact_f0=not low_latency) - ctx.centre(i) for i in frames)
     return float(worst) / sr - input_delay / float(fps)
@@ -100,7 +100,7 @@ def algorithmic_latency_s(
 class Streamer:
     """Incremental synthesis: ``push(audio chunk) -> [StreamFrame]``, then ``flush()``.
 
-    Give a :class:`~talkinghead.synthesize.Bundle` (its causal network and AAM are used), or a
+    Give a :class:`~talkinghead.bundle.Bundle` (its causal network and AAM are used), or a
     causal ``model`` with its checkpoint ``meta`` (and ``face``, an AAM, to render frames).
     ``render``: also decode each code into an image of ``frame_size`` (H, W).
     """
@@ -133,7 +133,7 @@ class Streamer:
         if render and face is None:
             raise InputError("Streamer: render=True needs an AAM (face)")
         self.model, self.meta, self.face = model.eval(), meta, face
-        self.sample_rate = int(sample_rate or _sample_rate({}, meta))
+        self.sample_rate = int(sample_rate or recorded_sample_rate(meta))
         self.fps = float(fps or meta.get("fps") or 60.0)
         self.settings = feature_settings(meta)
         self.ctx = FeatureContext(self.sample_rate, self.fps, self.settings)
@@ -236,21 +236,16 @@ class Streamer:
     def _low_latency_f0(self, first: int, last: int) -> np.ndarray:
         """F0 of rows ``first..last`` from the latest analysis of the buffer, analysing it
         anew when the latest saw less than ``f0_lookahead_s`` past the last row's centre."""
-        centres = (np.arange(first, last + 1) + 0.5) / self.fps
+        centres = frame_centres(first, last, self.fps)
         if self._f0 is None or centres[-1] > self._f0[3] - self.f0_lookahead_s:
-            names = {"f0_method": "method", "f0_min": "f0_min", "f0_max": "f0_max"}
-            given = {arg: self.settings[key] for key, arg in names.items() if key in self.settings}
-            track, period = acoustic.f0_track(self._buf, self.sample_rate, **given)
+            kwargs = self.settings.f0_kwargs()
+            track, period = acoustic.f0_track(self._buf, self.sample_rate, **kwargs)
             start = self._buf_start / self.sample_rate
             self._f0 = (track, period, start, self.received_s)
             self.f0_analyses += 1
         track, period, start, _ = self._f0
         return acoustic.f0_at(
-            track,
-            period,
-            centres - start,
-            self.settings.get("f0_mode", "raw"),
-            self.settings.get("f0_min", 60.0),
+            track, period, centres - start, self.settings.f0_mode, self.settings.f0_min
         )
 
     def _emit(self, last: int, final: bool, total: int | None = None) -> list[StreamFrame]:
@@ -279,12 +274,11 @@ class Streamer:
         available = self._received / self.sample_rate
         delay = self.model.input_delay
         out = []
+        times = frame_centres(self._frames, self._frames + len(codes) - 1, self.fps)
         for k in range(len(codes)):
             index = self._frames + k
             row = rows[max(index - delay, 0) - first]  # the input row its code read
-            out.append(
-                StreamFrame(index, (index + 0.5) / self.fps, codes[k], images[k], available, row)
-            )
+            out.append(StreamFrame(index, float(times[k]), codes[k], images[k], available, row))
         self._frames += len(codes)
         self._next = last + 1
         keep_from = self.ctx.segment_start(self._next)

@@ -1,0 +1,355 @@
+"""The model bundle: what synthesis needs, as a folder of data only (paper section 2, Fig. 1).
+
+A folder (``results/<corpus>/model/`` in the workflow) -- nothing in it can run code when
+loaded -- holding
+
+============== =============================================================================
+``model.json`` ``{"format": "talkinghead-model-bundle", "version": 2, "network": "network.pt",
+               "causal": "causal.pt" | null, "aam": "aam.npz", "sha256": {file: hex digest},
+               "sample_rate": Hz, "fps": frames/s, "corpus": ..., "network_name": ...,
+               "corr": ..., "acoustic": {...}}``; sample rate and frame rate are the training
+               corpus's; ``acoustic`` (bundles written since issue 17; optional) the
+               networks' :class:`~talkinghead.acoustic_settings.AcousticSettings`
+               (:meth:`~talkinghead.acoustic_settings.AcousticSettings.as_dict`)
+``network.pt`` the acoustic network (a :func:`talkinghead.training.save_checkpoint` file,
+               read with ``torch.load(weights_only=True)``)
+``causal.pt``  the causal acoustic network (layout of U/F layers), optional
+``aam.npz``    the AAM (:func:`talkinghead.aam.save_model`: arrays and a JSON header)
+============== =============================================================================
+
+:func:`load_bundle` validates every manifest field by type and range (the header with
+:func:`talkinghead.io.check_header`) and checks each file's SHA-256 before reading it, so a
+damaged or swapped file is one error naming it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from talkinghead import aam as aam_module
+from talkinghead.acoustic import F0_MAX_SR, FEATURE_DIM
+from talkinghead.acoustic_settings import AcousticSettings
+from talkinghead.audio import MAX_SAMPLE_RATE, MIN_SAMPLE_RATE
+from talkinghead.errors import InputError
+from talkinghead.io import atomic_output, check_header, file_header, write_text_atomic
+from talkinghead.models import SequenceRegressor
+from talkinghead.training import load_checkpoint, save_checkpoint
+
+BUNDLE_FORMAT = "talkinghead-model-bundle"
+BUNDLE_VERSION = 2
+BUNDLE_MANIFEST = "model.json"
+#: The files of a bundle, by manifest key.
+BUNDLE_FILES = {"network": "network.pt", "causal": "causal.pt", "aam": "aam.npz"}
+
+#: Environment variable naming the default bundle folder of the command line.
+MODEL_ENV = "TALKINGHEAD_MODEL"
+#: Default bundle folder, relative to the current directory.
+DEFAULT_MODEL_DIR = Path("results") / "synthetic" / "model"
+#: Sample rate assumed when neither the bundle nor the checkpoint records one.
+DEFAULT_SAMPLE_RATE = 44100
+
+
+@dataclass
+class Bundle:
+    """A loaded model bundle: the acoustic network(s), their metadata and the AAM."""
+
+    path: Path  # the bundle folder
+    manifest: dict  # model.json
+    network: SequenceRegressor  # the (best, usually bidirectional) acoustic network
+    network_meta: dict  # its checkpoint meta (input_stats, code_stats as NormStats)
+    aam: aam_module.FaceModel
+    causal: SequenceRegressor | None = None  # the causal network, if the bundle has one
+    causal_meta: dict | None = None
+
+    @property
+    def fps(self) -> float:
+        """Frame rate (frames/s) the networks were trained at (the corpus's, from model.json)."""
+        return float(self.manifest["fps"])
+
+    @property
+    def sample_rate(self) -> int:
+        """Audio rate (Hz) the features of the training clips were computed at."""
+        return recorded_sample_rate(self.network_meta, self.manifest)
+
+    @property
+    def settings(self) -> AcousticSettings:
+        """The acoustic feature settings of the networks."""
+        return feature_settings(self.network_meta)
+
+    @property
+    def features(self) -> dict:
+        """:attr:`settings` as a dict (keyword arguments of the feature functions)."""
+        return self.settings.as_dict()
+
+    def network_for(self, causal: bool = False) -> tuple[SequenceRegressor, dict]:
+        """``(model, meta)`` of the bidirectional (default) or the causal network."""
+        if not causal:
+            return self.network, self.network_meta
+        if self.causal is None:
+            raise InputError(
+                f"model bundle {self.path}: has no causal network (model.json 'causal' is null);"
+                " enable train.causal in the workflow config and export the model again"
+            )
+        return self.causal, self.causal_meta
+
+
+def default_model_dir() -> Path:
+    """``$TALKINGHEAD_MODEL`` if set, else ``results/synthetic/model`` (relative to the cwd)."""
+    env = os.environ.get(MODEL_ENV)
+    return Path(env) if env else DEFAULT_MODEL_DIR
+
+
+def _missing_bundle_hint() -> str:
+    return (
+        "make one with `make reproduce` or `snakemake --cores 2 results/synthetic/model/model.json`"
+        f", or point --model / ${MODEL_ENV} at a model folder"
+    )
+
+
+def recorded_sample_rate(meta: dict, manifest: dict | None = None) -> int:
+    """The audio rate (Hz) a network's features were computed at: the bundle manifest's, else
+    the checkpoint meta's (its ``features`` or top level), else :data:`DEFAULT_SAMPLE_RATE`."""
+    for source in (manifest or {}, meta.get("features") or {}, meta):
+        value = source.get("sample_rate") if isinstance(source, dict) else None
+        if value:
+            return int(value)
+    return DEFAULT_SAMPLE_RATE
+
+
+def check_sample_rate(sr, what: str = "sample rate") -> int:
+    """``sr`` as an int if it is a whole number of Hz in
+    [:data:`MIN_SAMPLE_RATE`, :data:`MAX_SAMPLE_RATE`], else :class:`InputError`."""
+    if isinstance(sr, bool) or not isinstance(sr, int | np.integer | float) or sr != int(sr):
+        raise InputError(f"{what} {sr!r}: expected a whole number of Hz")
+    if not MIN_SAMPLE_RATE <= int(sr) <= MAX_SAMPLE_RATE:
+        raise InputError(f"{what} {int(sr)} Hz: outside {MIN_SAMPLE_RATE}..{MAX_SAMPLE_RATE} Hz")
+    return int(sr)
+
+
+def feature_settings(meta: dict) -> AcousticSettings:
+    """Acoustic feature settings of a network checkpoint's meta (its ``features`` dict; keys
+    that are not settings are ignored)."""
+    features = meta.get("features") or {}
+    if not isinstance(features, dict):
+        raise InputError(f"network metadata 'features' is {features!r}, expected a dict")
+    return AcousticSettings.from_config(features, strict=False)
+
+
+def _check_network(model: SequenceRegressor, meta: dict, where: str, causal: bool) -> None:
+    if model.n_in != FEATURE_DIM:
+        raise InputError(
+            f"{where}: network takes {model.n_in} inputs, not the {FEATURE_DIM} "
+            "acoustic features (a phoneme-input network cannot be driven by speech alone)"
+        )
+    kind = meta.get("input")
+    if kind not in (None, "acoustic", "robust"):
+        raise InputError(f"{where}: network input is {kind!r}, expected 'acoustic' or 'robust'")
+    if causal and not model.causal:
+        raise InputError(f"{where}: the causal network has layout {model.arch!r} (B layer)")
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes (read in 1 MiB pieces)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_manifest(manifest, where: Path) -> dict:
+    """Validate every field of a ``model.json`` by type and range; :class:`InputError` naming
+    the field otherwise. Returns the manifest."""
+    remedy = "export the model again"
+    check_header(manifest, BUNDLE_FORMAT, BUNDLE_VERSION, f"model {where}", remedy)
+
+    def bad(key, expected):
+        raise InputError(f"model {where}: '{key}' is {manifest.get(key)!r}, expected {expected}")
+
+    names = []
+    for key, optional in (("network", False), ("aam", False), ("causal", True)):
+        value = manifest.get(key)
+        if value is None and optional:
+            continue
+        if not isinstance(value, str) or not value or Path(value).name != value:
+            bad(key, "the name of a file in the bundle folder")
+        names.append(value)
+    digests = manifest.get("sha256")
+    if not isinstance(digests, dict):
+        bad("sha256", "a dict of file name -> SHA-256")
+    for name in names:
+        value = digests.get(name)
+        if not isinstance(value, str) or len(value) != 64 or set(value) - set("0123456789abcdef"):
+            raise InputError(f"model {where}: 'sha256' has no valid SHA-256 for {name}")
+    try:
+        check_sample_rate(manifest.get("sample_rate"))
+    except InputError:
+        bad("sample_rate", f"a whole number of Hz in {MIN_SAMPLE_RATE}..{MAX_SAMPLE_RATE}")
+    fps = manifest.get("fps")
+    if not _is_number(fps) or not 0 < fps <= 240:
+        bad("fps", "a frame rate in (0, 240]")
+    for key in ("corpus", "network_name", "chosen_on"):
+        if key in manifest and not isinstance(manifest[key], str):
+            bad(key, "a string")
+    corr = manifest.get("corr")
+    if corr is not None and (not _is_number(corr) or not -1 <= corr <= 1):
+        bad("corr", "null or a correlation in [-1, 1]")
+    scores = manifest.get("validation_corr", {})
+    if not isinstance(scores, dict) or not all(
+        v is None or (_is_number(v) and -1 <= v <= 1) for v in scores.values()
+    ):
+        bad("validation_corr", "a dict of network name -> null or a correlation in [-1, 1]")
+    if "acoustic" in manifest:
+        if not isinstance(manifest["acoustic"], dict):
+            bad("acoustic", "a dict of acoustic settings")
+        try:
+            AcousticSettings.from_config(manifest["acoustic"])
+        except (InputError, TypeError) as exc:
+            raise InputError(f"model {where}: 'acoustic': {exc}") from None
+    return manifest
+
+
+def _checked_file(folder: Path, manifest: dict, key: str) -> Path:
+    """The bundle file ``manifest[key]``, its SHA-256 checked against the manifest."""
+    path = folder / manifest[key]
+    if not path.is_file():
+        raise InputError(f"model {folder}: {path}: no such file (named by model.json '{key}')")
+    if file_sha256(path) != manifest["sha256"][manifest[key]]:
+        raise InputError(
+            f"model {folder}: {path} is damaged or was replaced (its SHA-256 differs from "
+            "model.json's); export the model again"
+        )
+    return path
+
+
+def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
+    """Read and validate a model bundle folder (or its ``model.json``); default
+    :func:`default_model_dir`. Every file's SHA-256 is checked against the manifest and no
+    file can run code (checkpoints: ``weights_only``; the AAM: arrays only). A missing,
+    damaged or incompatible bundle or file raises :class:`InputError` naming the path."""
+    path = Path(path) if path is not None else default_model_dir()
+    folder = path.parent if path.name == BUNDLE_MANIFEST and path.is_file() else path
+    manifest_path = folder / BUNDLE_MANIFEST
+    if not folder.exists():
+        raise InputError(f"model {folder}: no such folder; {_missing_bundle_hint()}")
+    if not manifest_path.is_file():
+        raise InputError(
+            f"model {folder}: no {BUNDLE_MANIFEST} (not a model bundle); {_missing_bundle_hint()}"
+        )
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"model {manifest_path}: unreadable or corrupt ({exc})") from exc
+    _check_manifest(manifest, manifest_path)
+    network, network_meta = load_checkpoint(_checked_file(folder, manifest, "network"))
+    _check_network(network, network_meta, str(folder / manifest["network"]), causal=False)
+    causal = causal_meta = None
+    if manifest.get("causal"):
+        causal, causal_meta = load_checkpoint(_checked_file(folder, manifest, "causal"))
+        _check_network(causal, causal_meta, str(folder / manifest["causal"]), causal=True)
+        if feature_settings(causal_meta) != feature_settings(network_meta) or causal_meta.get(
+            "fps", 60.0
+        ) != network_meta.get("fps", 60.0):
+            raise InputError(
+                f"model {folder}: the two networks use different feature settings or frame rates"
+            )
+    face = aam_module.load_model(_checked_file(folder, manifest, "aam"))
+    if face.n_code != network.n_out:
+        raise InputError(
+            f"model {folder}: the AAM has {face.n_code}-dim codes, the network predicts "
+            f"{network.n_out}"
+        )
+    bundle = Bundle(folder, manifest, network, network_meta, face, causal, causal_meta)
+    settings = feature_settings(network_meta)
+    if "acoustic" in manifest and AcousticSettings.from_config(manifest["acoustic"]) != settings:
+        raise InputError(
+            f"model {folder}: model.json's 'acoustic' settings differ from the network's; "
+            "export the model again"
+        )
+    if settings.f0_max >= min(bundle.sample_rate, F0_MAX_SR) / 2:
+        raise InputError(f"model {folder}: f0_max is not below the Nyquist rate")
+    return bundle
+
+
+def write_bundle(
+    folder: str | os.PathLike,
+    network: tuple[SequenceRegressor, dict],
+    face: aam_module.FaceModel,
+    causal: tuple[SequenceRegressor, dict] | None = None,
+    **info,
+) -> Path:
+    """Write a bundle folder from in-memory models (tests, benchmarks): checkpoints, AAM and
+    ``model.json`` (:func:`write_bundle_manifest`); ``info`` adds manifest keys (``corpus``,
+    ``network_name``, ``corr``, ``sample_rate``, ``fps``, ``acoustic``; the last three default
+    to the network meta's, else 44.1 kHz and 60 fps). Returns the folder."""
+    folder = Path(folder)
+    save_checkpoint(folder / BUNDLE_FILES["network"], *network)
+    if causal is not None:
+        save_checkpoint(folder / BUNDLE_FILES["causal"], *causal)
+    aam_module.save_model(face, folder / BUNDLE_FILES["aam"])
+    info.setdefault("fps", float(network[1].get("fps") or 60.0))
+    info.setdefault("sample_rate", recorded_sample_rate(network[1]))
+    info.setdefault("acoustic", feature_settings(network[1]).as_dict())
+    write_bundle_manifest(folder, causal is not None, **info)
+    return folder
+
+
+def export_bundle(
+    folder: str | os.PathLike,
+    network: str | os.PathLike,
+    aam: str | os.PathLike,
+    causal: str | os.PathLike | None = None,
+    *,
+    sample_rate: int,
+    fps: float,
+    **info,
+) -> Path:
+    """The workflow's export: copy a network checkpoint, the AAM model file and (optionally)
+    the causal checkpoint into ``folder`` (each all or nothing), then write ``model.json``
+    with the corpus's ``sample_rate`` and ``fps``, the network's acoustic settings and
+    ``info``; the bundle is loaded back as a check. Returns the manifest's path."""
+    folder = Path(folder)
+    sources = {"network": network, "aam": aam, **({"causal": causal} if causal else {})}
+    for key, source in sources.items():
+        with atomic_output(folder / BUNDLE_FILES[key], "model file") as tmp:
+            shutil.copyfile(source, tmp)
+    info.setdefault("acoustic", feature_settings(load_checkpoint(network)[1]).as_dict())
+    path = write_bundle_manifest(
+        folder, causal is not None, sample_rate=sample_rate, fps=fps, **info
+    )
+    load_bundle(folder)
+    return path
+
+
+def write_bundle_manifest(folder: str | os.PathLike, has_causal: bool, **info) -> Path:
+    """Write ``model.json`` for a folder holding ``network.pt``, ``aam.npz`` (and, with
+    ``has_causal``, ``causal.pt``), with each file's SHA-256; ``info`` adds manifest keys and
+    must give ``sample_rate`` and ``fps``. The manifest is validated before it is written.
+    Returns its path."""
+    folder = Path(folder)
+    files = {k: v for k, v in BUNDLE_FILES.items() if has_causal or k != "causal"}
+    manifest = {
+        **file_header(BUNDLE_FORMAT, BUNDLE_VERSION),
+        **{key: files.get(key) for key in BUNDLE_FILES},
+        "sha256": {name: file_sha256(folder / name) for name in files.values()},
+        "corpus": "",
+        "network_name": "",
+        "corr": None,
+        **info,
+    }
+    path = folder / BUNDLE_MANIFEST
+    _check_manifest(json.loads(json.dumps(manifest)), path)
+    write_text_atomic(path, json.dumps(manifest, indent=1))
+    return path
