@@ -260,3 +260,64 @@ def test_frame_times_convention():
     np.testing.assert_allclose(A.frame_times_for(3, 60), [0.5 / 60, 1.5 / 60, 2.5 / 60])
     assert A.n_frames_for(44100, 44100, 60) == 60
     assert A.n_frames_for(44101, 44100, 60) == 61
+
+
+def test_acoustic_settings_are_one_record():
+    """AcousticSettings: the defaults are the paper's, the config maps onto it (unknown keys
+    refused), as_dict round-trips, and the feature functions take it or keywords alike."""
+    from talkinghead.acoustic_settings import AcousticSettings
+
+    s = AcousticSettings()
+    assert (s.window_s, s.n_filters, s.f0_min, s.f0_max, s.variant) == (
+        1 / 30,
+        20,
+        60.0,
+        400.0,
+        "paper",
+    )
+    config = {"preemphasis": 0.97, "f0_method": "rapt", "f0_mode": "log_interp", "nfft": None}
+    r = AcousticSettings.from_config(config, window_s=0.025)
+    assert r.f0_method == "rapt" and r.window_s == 0.025 and r.nfft is None
+    assert AcousticSettings.from_config(r.as_dict()) == r
+    with pytest.raises(InputError, match="unknown key"):
+        AcousticSettings.from_config({"f0_hop": 0.01})
+    assert AcousticSettings.from_config({"f0_hop": 0.01}, strict=False) == s
+    sr = 16000
+    x = np.random.default_rng(0).standard_normal(sr).astype(np.float32) * 0.1
+    t = A.frame_times_for(A.n_frames_for(x.size, sr, 60.0), 60.0)
+    by_keywords = A.acoustic_features(
+        x, sr, t, f0_method="rapt", f0_mode="log_interp", window_s=0.025
+    )
+    np.testing.assert_array_equal(A.acoustic_features(x, sr, t, r), by_keywords)
+    np.testing.assert_array_equal(A.acoustic_features(x, sr, t, r.as_dict()), by_keywords)
+    np.testing.assert_array_equal(
+        A.mfcc_energy(x, sr, t, r), A.mfcc_energy(x, sr, t, window_s=0.025)
+    )
+    with pytest.raises(TypeError, match="f0_hop"):
+        A.acoustic_features(x, sr, t, f0_hop=0.01)
+    with pytest.raises(TypeError, match="delta_window"):
+        A.mfcc_energy(x, sr, t, delta_window=3)
+
+
+def test_the_corpus_measures_f0_through_the_one_f0_path():
+    """synthetic.corpus.measure_f0 is pitch.f0_track + f0_at (16-bit scale, nearest frame),
+    with the numbers of the formula it replaced (SWIPE' on the 16-bit-scaled 16 kHz copy,
+    the nearest 5 ms frame)."""
+    import pysptk
+
+    from talkinghead.audio import resample
+    from talkinghead.synthetic.corpus import measure_f0
+
+    sr = 44100
+    n = int(1.2 * sr)
+    t = np.arange(n) / sr
+    glide = 120.0 + 60.0 * t
+    x = (0.3 * np.sin(2 * np.pi * np.cumsum(glide) / sr)).astype(np.float32)
+    x[: sr // 4] = 0.0
+    times = A.frame_times_for(A.n_frames_for(n, sr, 60.0), 60.0)
+    x16 = resample(x, sr, 16000).astype(np.float64) * 32768.0
+    track = pysptk.swipe(x16, fs=16000, hopsize=80, min=60.0, max=400.0, threshold=0.3, otype="f0")
+    expected = track[np.clip(np.round(times * 16000 / 80).astype(int), 0, track.size - 1)]
+    measured = measure_f0(x, sr, times)
+    np.testing.assert_array_equal(measured, expected)
+    assert np.all(measured[times < 0.2] == 0) and np.median(measured[times > 0.5]) > 100

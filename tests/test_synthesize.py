@@ -156,6 +156,30 @@ def test_load_bundle_reads_everything(bundle, built):
         load_bundle(built["no_causal"]).network_for(causal=True)
 
 
+def test_the_manifest_records_the_acoustic_settings(built, tmp_path):
+    """model.json carries the networks' AcousticSettings; a bundle without them (written
+    before issue 17) still loads, one whose settings differ from the network's is refused."""
+    from talkinghead.acoustic_settings import AcousticSettings
+    from talkinghead.bundle import load_bundle
+
+    manifest = json.loads((built["bundle"] / "model.json").read_text())
+    assert AcousticSettings.from_config(manifest["acoustic"]) == AcousticSettings.from_config(
+        SETTINGS
+    )
+    assert load_bundle(built["bundle"]).settings == AcousticSettings(window_s=1 / 30)
+    old = _copy_bundle(built["bundle"], tmp_path / "old")
+    (old / "model.json").write_text(
+        json.dumps({k: v for k, v in manifest.items() if k != "acoustic"})
+    )
+    assert load_bundle(old).settings == load_bundle(built["bundle"]).settings
+    (old / "model.json").write_text(json.dumps({**manifest, "acoustic": {"f0_min": 80.0}}))
+    with pytest.raises(InputError, match="'acoustic' settings differ"):
+        load_bundle(old)
+    (old / "model.json").write_text(json.dumps({**manifest, "acoustic": {"hop": 1}}))
+    with pytest.raises(InputError, match="unknown key"):
+        load_bundle(old)
+
+
 def _copy_bundle(src, dst):
     import shutil
 

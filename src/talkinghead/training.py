@@ -34,7 +34,6 @@ import dataclasses
 import math
 import os
 import random
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -44,13 +43,11 @@ import numpy as np
 import torch
 
 from talkinghead.errors import InputError
+from talkinghead.io import atomic_output
 from talkinghead.models import SequenceRegressor, build_model
 
 CHECKPOINT_FORMAT = "talkinghead-sequence-regressor"
 CHECKPOINT_VERSION = 1
-
-#: The paper's learning rates (4.2) per input kind.
-PAPER_LEARNING_RATES = {"acoustic": 0.1, "phoneme": 0.001}
 
 #: Default candidates for choosing the learning rate on the validation split.
 DEFAULT_LR_CANDIDATES = (0.1, 0.01, 0.001, 0.0001)
@@ -516,17 +513,8 @@ def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dic
         "meta": stored_meta,
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
     }
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path, "checkpoint") as tmp, open(tmp, "wb") as f:
+        torch.save(payload, f)
 
 
 def load_checkpoint(path: str | os.PathLike) -> tuple[SequenceRegressor, dict]:
@@ -576,12 +564,11 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[SequenceRegressor, dict]:
 
 
 def write_history_tsv(path: str | os.PathLike, rows: Sequence[dict]) -> None:
-    """Write history rows (dicts with the same keys) as a tab-separated table."""
+    """Write history rows (dicts with the same keys) as a tab-separated table (all or
+    nothing)."""
     if len(rows) == 0:
         raise InputError(f"write_history_tsv {path}: no rows")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
+    with atomic_output(path, "history table") as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]), delimiter="\t", lineterminator="\n")
         writer.writeheader()
         for row in rows:
