@@ -41,6 +41,7 @@ from talkinghead.bundle import (  # noqa: F401  (the bundle API, importable from
     Bundle,
     check_sample_rate,
     export_bundle,
+    feature_settings,
     load_bundle,
     write_bundle,
 )
