@@ -9,9 +9,12 @@ interrupted run never leaves a half-written video under the final name.
 
 from __future__ import annotations
 
+import fcntl
 import os
+import subprocess
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
+from fractions import Fraction
 from pathlib import Path
 
 import imageio_ffmpeg
@@ -204,10 +207,10 @@ def write_video(
         if audio is not None:
             audio_path = os.path.join(scratch, "audio.wav")
             write_wav(audio_path, audio[0], audio[1])
-        writer = imageio_ffmpeg.write_frames(
+        cmd = encoder_command(
             str(tmp),
             (width, height),
-            fps=fps,
+            fps,
             codec=codec,
             pix_fmt_in=pix_fmt_in,
             pix_fmt_out="yuvj420p" if codec == "mjpeg" else "yuv420p",
@@ -215,13 +218,74 @@ def write_video(
             audio_path=audio_path,
             audio_codec=audio_codec if audio_path else None,
             output_params=params,
-            ffmpeg_log_level="error",
         )
-        writer.send(None)
-        try:
-            writer.send(np.ascontiguousarray(first, dtype=np.uint8))
-            for frame in iterator:
-                writer.send(np.ascontiguousarray(frame, dtype=np.uint8))
-        finally:
-            writer.close()
+        _encode(cmd, first, iterator, path)
     return path
+
+
+def encoder_command(
+    path: str,
+    size: tuple[int, int],
+    fps: float,
+    *,
+    codec: str,
+    pix_fmt_in: str,
+    pix_fmt_out: str,
+    macro_block_size: int,
+    audio_path: str | None,
+    audio_codec: str | None,
+    output_params: list[str],
+) -> list[str]:
+    """The ffmpeg command that encodes raw frames of ``size`` (W, H) read from its stdin to
+    ``path``: the command :func:`imageio_ffmpeg.write_frames` builds for the same arguments
+    (its default quality 5 included, which ``output_params`` override), so the bytes written
+    are the same."""
+    width, height = size
+    rate = str(Fraction(fps).limit_denominator())
+    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo"]
+    cmd += ["-s", f"{width:d}x{height:d}", "-pix_fmt", pix_fmt_in, "-r", rate, "-i", "-"]
+    extra = []
+    if audio_path is not None:
+        cmd += ["-i", audio_path]
+        extra = (["-acodec", audio_codec] if audio_codec else []) + ["-map", "0:v:0"]
+        extra += ["-map", "1:a:0"]
+    else:
+        cmd += ["-an"]
+    cmd += ["-vcodec", codec, "-pix_fmt", pix_fmt_out]
+    cmd += ["-crf", "25"] if codec == "libx264" else ["-qscale:v", "16"]  # imageio's quality 5
+    if macro_block_size > 1 and (width % macro_block_size or height % macro_block_size):
+        out_w = width + (-width) % macro_block_size
+        out_h = height + (-height) % macro_block_size
+        cmd += ["-vf", f"scale={out_w}:{out_h}"]
+    return cmd + ["-v", "error", *output_params, *extra, path]
+
+
+def _encode(cmd: list[str], first: np.ndarray, frames: Iterator, path: Path) -> None:
+    """Run ``cmd`` and pipe ``first`` and the rest of ``frames`` (uint8) to it. ffmpeg runs in
+    its own process group (Ctrl-C reaches only this process, which stops it) and is started
+    without copying this process (no ``preexec_fn``: a fork of a process holding torch costs
+    about 30 ms), with a 1 MiB pipe where the system allows it."""
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, process_group=0)
+    try:
+        if hasattr(fcntl, "F_SETPIPE_SZ"):
+            try:
+                fcntl.fcntl(proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, 1 << 20)
+            except OSError:
+                pass
+        proc.stdin.write(np.ascontiguousarray(first, dtype=np.uint8))
+        for frame in frames:
+            proc.stdin.write(np.ascontiguousarray(frame, dtype=np.uint8))
+        proc.stdin.close()
+        code = proc.wait()
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    finally:
+        if not proc.stdin.closed:
+            try:
+                proc.stdin.close()
+            except OSError:
+                pass
+    if code != 0:
+        raise OSError(f"{path}: ffmpeg could not encode the video (exit status {code})")
