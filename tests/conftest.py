@@ -82,3 +82,127 @@ def tiny_run(tmp_path_factory) -> Path:
     (work / "snakemake.out").write_text(proc.stdout + proc.stderr)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-6000:]
     return work
+
+
+# ---------------------------------------------------------------- the synthesis test bundle
+# (test_synthesize, test_streaming, test_cli, test_hostile, test_robust_features)
+
+SYNTH_SR = 16000  # the test bundle's sample rate, Hz
+SYNTH_FPS = 60.0  # and frame rate
+SYNTH_SETTINGS = {"window_s": 1 / 30}  # its acoustic settings
+_SYNTH_CACHE: dict = {}
+
+
+def _speechlike(rng: np.random.Generator, seconds: float, sr: int = SYNTH_SR) -> np.ndarray:
+    """Bursts of harmonic 'voice' (random pitch and loudness) between stretches of silence."""
+    out = np.zeros(int(seconds * sr), np.float32)
+    pos = int(rng.uniform(0.05, 0.3) * sr)
+    while pos < out.size:
+        n = int(rng.uniform(0.15, 0.6) * sr)
+        t = np.arange(n) / sr
+        f0 = rng.uniform(90, 260) * (1 + 0.1 * np.sin(2 * np.pi * rng.uniform(1, 4) * t))
+        phase = 2 * np.pi * np.cumsum(f0) / sr
+        voice = sum(np.sin(k * phase) / k for k in range(1, 8))
+        env = np.sin(np.pi * np.arange(n) / n) ** 0.5 * rng.uniform(0.05, 0.5)
+        burst = (env * (voice + 0.1 * rng.standard_normal(n))).astype(np.float32)
+        out[pos : pos + n] = burst[: out.size - pos]
+        pos += n + int(rng.uniform(0.1, 0.5) * sr)
+    return out
+
+
+def _mouth_codes(face) -> tuple[np.ndarray, np.ndarray]:
+    """Codes of the most closed and the most open mouth among the AAM's training shapes."""
+    from talkinghead import aam
+    from talkinghead.landmarks import mouth_opening
+
+    frames, shapes = _SYNTH_CACHE["faces"]
+    shape_codes = aam.shape_code_from_landmarks(face, shapes)
+    opening = mouth_opening(shapes)
+    closed = np.concatenate([shape_codes[np.argmin(opening)], np.zeros(face.n_appearance)])
+    opened = np.concatenate([shape_codes[np.argmax(opening)], np.zeros(face.n_appearance)])
+    return closed, opened
+
+
+def _loudness_codes(features: np.ndarray, closed: np.ndarray, opened: np.ndarray) -> np.ndarray:
+    """Target codes: closed mouth in silence, opening with the log energy (column 12)."""
+    s = np.clip((features[:, 12] - 12.0) / 10.0, 0.0, 1.0)[:, None]
+    return (closed + s * (opened - closed)).astype(np.float32)
+
+
+def _make_synth_bundle(tmp_path_factory) -> dict:
+    """Build (once per test session) the trained tiny bundle; returns paths and pieces."""
+    if "info" in _SYNTH_CACHE:
+        return _SYNTH_CACHE["info"]
+    from talkinghead import aam, acoustic
+    from talkinghead.bundle import write_bundle
+    from talkinghead.models import build_model
+    from talkinghead.training import TrainConfig, fit_stats, train
+
+    root = tmp_path_factory.mktemp("bundle")
+    _SYNTH_CACHE["faces"] = aam.synthetic_faces(24, frame_size=(96, 120), seed=0)
+    face = aam.build_aam(*_SYNTH_CACHE["faces"], n_shape=8, n_appearance=8)
+    closed, opened = _mouth_codes(face)
+    rng = np.random.default_rng(0)
+    xs, ys = [], []
+    for _ in range(16):
+        signal = _speechlike(rng, 2.0)
+        n = acoustic.n_frames_for(signal.size, SYNTH_SR, SYNTH_FPS)
+        feats = acoustic.acoustic_features(
+            signal, SYNTH_SR, acoustic.frame_times_for(n, SYNTH_FPS), **SYNTH_SETTINGS
+        )
+        xs.append(feats)
+        ys.append(_loudness_codes(feats, closed, opened))
+    x_stats, y_stats = fit_stats(xs[:12]), fit_stats(ys[:12])
+    tx, ty = [x_stats.apply(x) for x in xs], [y_stats.apply(y) for y in ys]
+    config = TrainConfig(lr=0.01, max_epochs=60, patience=60, batch_size=4)
+    nets = {}
+    for arch in ("FBF", "UUF"):
+        model = build_model(arch, 40, 16, 16, dropout=0.0, seed=0)
+        train(model, tx[:12], ty[:12], tx[12:], ty[12:], config)
+        nets[arch] = model
+
+    def meta():
+        return {
+            "input": "acoustic",
+            "input_stats": x_stats,
+            "code_stats": y_stats,
+            "features": dict(SYNTH_SETTINGS),
+            "fps": SYNTH_FPS,
+        }
+
+    bundle = write_bundle(
+        root / "model",
+        (nets["FBF"], meta()),
+        face,
+        (nets["UUF"], meta()),
+        corpus="test",
+        network_name="acoustic_FBF_s0",
+        corr=0.9,
+        sample_rate=SYNTH_SR,
+    )
+    no_causal = write_bundle(
+        root / "model_nocausal", (nets["FBF"], meta()), face, sample_rate=SYNTH_SR
+    )
+    _SYNTH_CACHE["info"] = {
+        "bundle": bundle,
+        "no_causal": no_causal,
+        "closed": closed,
+        "opened": opened,
+        "face": face,
+    }
+    return _SYNTH_CACHE["info"]
+
+
+@pytest.fixture(scope="session")
+def speechlike():
+    """``speechlike(rng, seconds, sr=16000)``: bursts of harmonic 'voice' (random pitch and
+    loudness) between stretches of silence, ``(samples,)`` float32."""
+    return _speechlike
+
+
+@pytest.fixture(scope="session")
+def synth_bundle(tmp_path_factory) -> dict:
+    """The small trained model bundle of the synthesis tests (built once a session): paths
+    ``bundle`` (FBF + causal UUF) and ``no_causal``, the AAM ``face`` and its ``closed`` and
+    ``opened`` mouth codes; 16 kHz, 60 fps, window 1/30 s."""
+    return _make_synth_bundle(tmp_path_factory)

@@ -16,12 +16,13 @@ from talkinghead.audio import ffmpeg_exe, load_audio, write_wav
 from talkinghead.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from talkinghead.landmarks import mouth_opening
 from talkinghead.video import probe_video, write_video
-from tests.test_synthesize import FPS, SR, make_test_bundle, speechlike
+
+SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    return make_test_bundle(tmp_path_factory)
+def built(synth_bundle):
+    return synth_bundle
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +158,7 @@ def test_frame_rate_and_size_options(capsys, tmp_path, model, arctic_path):
 # ---------------------------------------------------------------------------- formats
 
 
-def _formats(folder):
+def _formats(folder, speechlike):
     """The same 1.3 s of speech-like audio as WAV (stereo, 44.1 kHz), FLAC (22.05 kHz),
     MP3 (48 kHz) and the audio track of an MP4 video (8 kHz)."""
     from talkinghead.audio import resample
@@ -193,8 +194,8 @@ def _formats(folder):
     return base, paths
 
 
-def test_every_common_format(capsys, tmp_path, model):
-    base, paths = _formats(tmp_path)
+def test_every_common_format(capsys, tmp_path, model, speechlike):
+    base, paths = _formats(tmp_path, speechlike)
     for kind, path in paths.items():
         out = tmp_path / f"out_{kind}.mp4"
         code, _, err = run(capsys, "synthesize", path, "-o", out, "--model", model, "-q")
@@ -260,7 +261,9 @@ def test_silence_only_gives_a_closed_mouth(capsys, tmp_path, model, built):
 # ---------------------------------------------------------------------------- errors
 
 
-def test_bad_input_gives_one_line_and_exit_2(capsys, tmp_path, model, built, monkeypatch):
+def test_bad_input_gives_one_line_and_exit_2(
+    capsys, tmp_path, model, built, monkeypatch, speechlike
+):
     good = tmp_path / "ok.wav"
     write_wav(good, speechlike(np.random.default_rng(0), 0.5), SR)
     text = tmp_path / "notes.wav"
@@ -382,7 +385,7 @@ print(code, own)
 """
 
 
-def test_memory_does_not_grow_with_the_length_of_the_input(tmp_path, model):
+def test_memory_does_not_grow_with_the_length_of_the_input(tmp_path, model, speechlike):
     """Peak RSS for 1 and 4 minutes of speech, in fresh processes. Frames are 320x256 at
     5 fps: had the 1200 frames of the long run been kept, that alone would add 295 MB."""
     rng = np.random.default_rng(7)

@@ -28,18 +28,19 @@ import soundfile as sf
 from talkinghead.audio import write_wav
 from talkinghead.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from talkinghead.errors import InputError
-from tests.test_synthesize import SR, make_test_bundle, speechlike
 
 from .conftest import write_tiny_clip
 
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    return make_test_bundle(tmp_path_factory)
+SR = 16000  # the conftest bundle's (synth_bundle)
 
 
 @pytest.fixture(scope="module")
-def inputs(tmp_path_factory):
+def built(synth_bundle):
+    return synth_bundle
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory, speechlike):
     """Good and hostile recordings."""
     d = tmp_path_factory.mktemp("inputs")
     rng = np.random.default_rng(0)
@@ -246,7 +247,7 @@ def test_a_failure_late_in_the_run_leaves_nothing(capsys, tmp_path, built, input
         assert not out.exists()
 
 
-def test_sigterm_mid_run_leaves_nothing(tmp_path, built):
+def test_sigterm_mid_run_leaves_nothing(tmp_path, built, speechlike):
     """A real process killed with SIGTERM while it writes: exit 143, no file left."""
     wav = tmp_path / "long.wav"
     write_wav(wav, speechlike(np.random.default_rng(3), 40.0), SR)

@@ -7,7 +7,8 @@ import pytest
 
 from talkinghead import acoustic
 from talkinghead.audio import resample
-from tests.test_synthesize import FPS, SR, speechlike
+
+SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 
 ROBUST = {"window_s": 1 / 30, "variant": "robust"}
 
@@ -34,7 +35,7 @@ def test_dither_on_digital_silence_changes_no_robust_feature():
     assert np.abs(_features(dithered, window_s=1 / 30) - paper).max() > 1.0
 
 
-def test_band_limiting_above_the_upper_edge_leaves_the_robust_features():
+def test_band_limiting_above_the_upper_edge_leaves_the_robust_features(speechlike):
     sr = 44100
     rng = np.random.default_rng(1)
     voice = resample(speechlike(rng, 2.0), SR, sr)
@@ -52,7 +53,7 @@ def test_band_limiting_above_the_upper_edge_leaves_the_robust_features():
     assert paper_change > 5 * robust_change / a[:, cep].std()
 
 
-def test_running_normalisation_is_causal_and_chunk_independent():
+def test_running_normalisation_is_causal_and_chunk_independent(speechlike):
     rng = np.random.default_rng(2)
     signal = speechlike(rng, 3.0)
     local = _features(signal, variant="robust", normalise=False, window_s=1 / 30)
@@ -68,7 +69,7 @@ def test_running_normalisation_is_causal_and_chunk_independent():
     np.testing.assert_array_equal(np.concatenate(pieces), whole)
 
 
-def test_robust_features_ignore_the_recording_level_in_speech_and_silence():
+def test_robust_features_ignore_the_recording_level_in_speech_and_silence(speechlike):
     rng = np.random.default_rng(3)
     signal = speechlike(rng, 3.0)
     loud = _features(signal / np.abs(signal).max(), **ROBUST)
@@ -88,16 +89,15 @@ def test_an_unknown_variant_is_one_clear_error():
         _features(np.zeros(SR, np.float32), window_s=1 / 30, variant="fancy")
 
 
-def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(tmp_path_factory):
+def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(synth_bundle, speechlike):
     """The running normalisation carries its state across blocks and chunks: blocked, streamed
     and whole-signal rows agree, and so do the causal network's codes (exact mode)."""
     from talkinghead.blockwise import blockwise_features
     from talkinghead.bundle import load_bundle
     from talkinghead.streaming import Streamer, stream_signal
     from talkinghead.training import predict_codes
-    from tests.test_synthesize import make_test_bundle
 
-    bundle = load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
+    bundle = load_bundle(synth_bundle["bundle"])
     model, meta = bundle.network_for(causal=True)
     meta = dict(meta, features=dict(ROBUST))
     signal = speechlike(np.random.default_rng(4), 3.0)
@@ -113,7 +113,7 @@ def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(tmp_pat
     assert offline.std(axis=0).max() > 0.05
 
 
-def test_a_session_carries_the_normalisation_from_clip_to_clip():
+def test_a_session_carries_the_normalisation_from_clip_to_clip(speechlike):
     rng = np.random.default_rng(6)
     signals = [speechlike(rng, 1.5), speechlike(rng, 2.0)]
     clips = [

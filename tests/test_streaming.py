@@ -7,18 +7,20 @@ import pytest
 
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
-from tests.test_synthesize import FPS, SETTINGS, SR, make_test_bundle, speechlike
+
+SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
+SETTINGS = {"window_s": 1 / 30}
 
 
 @pytest.fixture(scope="module")
-def bundle(tmp_path_factory):
+def bundle(synth_bundle):
     from talkinghead.bundle import load_bundle
 
-    return load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
+    return load_bundle(synth_bundle["bundle"])
 
 
 @pytest.fixture(scope="module")
-def speech():
+def speech(speechlike):
     """The real ARCTIC utterance, a pause, then generated speech-like bursts (16 kHz)."""
     import pysptk
 
@@ -134,7 +136,7 @@ def test_rendered_frames_are_the_decoded_codes(bundle, speech):
     np.testing.assert_array_equal(images, aam.decode(bundle.aam, codes, frame_size=(64, 80)))
 
 
-def test_buffer_stays_bounded_on_a_long_stream(bundle):
+def test_buffer_stays_bounded_on_a_long_stream(bundle, speechlike):
     from talkinghead.streaming import Streamer
 
     streamer = Streamer(bundle)
@@ -148,7 +150,7 @@ def test_buffer_stays_bounded_on_a_long_stream(bundle):
     assert largest < 1.0 * SR  # under a second of audio held, after 10 s streamed
 
 
-def test_misuse_is_reported(bundle, tmp_path_factory):
+def test_misuse_is_reported(bundle, synth_bundle):
     from talkinghead.bundle import load_bundle
     from talkinghead.streaming import Streamer, latency_summary
 
@@ -162,7 +164,7 @@ def test_misuse_is_reported(bundle, tmp_path_factory):
         Streamer(bundle).push(np.array([0.0, np.nan], np.float32))
     with pytest.raises(InputError, match="not causal"):
         Streamer(model=bundle.network, meta=bundle.network_meta)
-    no_causal = load_bundle(make_test_bundle(tmp_path_factory)["no_causal"])
+    no_causal = load_bundle(synth_bundle["no_causal"])
     with pytest.raises(InputError, match="no causal network"):
         Streamer(no_causal)
     with pytest.raises(InputError, match="no frames"):

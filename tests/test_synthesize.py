@@ -3,8 +3,8 @@
 The fixture bundle is small but trained: an AAM built on 24 generated 120x96 faces, and two
 tiny acoustic networks (FBF and causal UUF, width 16) trained for a few seconds on generated
 speech-like audio whose target codes open the mouth in proportion to the frame's loudness
-(``speechlike`` + ``loudness_codes``). With it "the mouth opens during speech and closes in
-silence" is a property the pipeline has to carry from audio to landmarks, not a tautology.
+(conftest's ``speechlike`` and ``synth_bundle``). With it "the mouth opens during speech and
+closes in silence" is a property the pipeline has to carry from audio to landmarks, not a tautology.
 """
 
 from __future__ import annotations
@@ -21,104 +21,11 @@ from talkinghead.landmarks import mouth_opening
 SR = 16000
 FPS = 60.0
 SETTINGS = {"window_s": 1 / 30}
-_CACHE: dict = {}
-
-
-def speechlike(rng: np.random.Generator, seconds: float, sr: int = SR) -> np.ndarray:
-    """Bursts of harmonic 'voice' (random pitch and loudness) between stretches of silence."""
-    out = np.zeros(int(seconds * sr), np.float32)
-    pos = int(rng.uniform(0.05, 0.3) * sr)
-    while pos < out.size:
-        n = int(rng.uniform(0.15, 0.6) * sr)
-        t = np.arange(n) / sr
-        f0 = rng.uniform(90, 260) * (1 + 0.1 * np.sin(2 * np.pi * rng.uniform(1, 4) * t))
-        phase = 2 * np.pi * np.cumsum(f0) / sr
-        voice = sum(np.sin(k * phase) / k for k in range(1, 8))
-        env = np.sin(np.pi * np.arange(n) / n) ** 0.5 * rng.uniform(0.05, 0.5)
-        burst = (env * (voice + 0.1 * rng.standard_normal(n))).astype(np.float32)
-        out[pos : pos + n] = burst[: out.size - pos]
-        pos += n + int(rng.uniform(0.1, 0.5) * sr)
-    return out
-
-
-def mouth_codes(face) -> tuple[np.ndarray, np.ndarray]:
-    """Codes of the most closed and the most open mouth among the AAM's training shapes."""
-    frames, shapes = _CACHE["faces"]
-    shape_codes = aam.shape_code_from_landmarks(face, shapes)
-    opening = mouth_opening(shapes)
-    closed = np.concatenate([shape_codes[np.argmin(opening)], np.zeros(face.n_appearance)])
-    opened = np.concatenate([shape_codes[np.argmax(opening)], np.zeros(face.n_appearance)])
-    return closed, opened
-
-
-def loudness_codes(features: np.ndarray, closed: np.ndarray, opened: np.ndarray) -> np.ndarray:
-    """Target codes: closed mouth in silence, opening with the log energy (column 12)."""
-    s = np.clip((features[:, 12] - 12.0) / 10.0, 0.0, 1.0)[:, None]
-    return (closed + s * (opened - closed)).astype(np.float32)
-
-
-def make_test_bundle(tmp_path_factory) -> dict:
-    """Build (once per test session) the trained tiny bundle; returns paths and pieces."""
-    if "info" in _CACHE:
-        return _CACHE["info"]
-    from talkinghead.bundle import write_bundle
-    from talkinghead.models import build_model
-    from talkinghead.training import TrainConfig, fit_stats, train
-
-    root = tmp_path_factory.mktemp("bundle")
-    _CACHE["faces"] = aam.synthetic_faces(24, frame_size=(96, 120), seed=0)
-    face = aam.build_aam(*_CACHE["faces"], n_shape=8, n_appearance=8)
-    closed, opened = mouth_codes(face)
-    rng = np.random.default_rng(0)
-    xs, ys = [], []
-    for _ in range(16):
-        signal = speechlike(rng, 2.0)
-        n = acoustic.n_frames_for(signal.size, SR, FPS)
-        feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
-        xs.append(feats)
-        ys.append(loudness_codes(feats, closed, opened))
-    x_stats, y_stats = fit_stats(xs[:12]), fit_stats(ys[:12])
-    tx, ty = [x_stats.apply(x) for x in xs], [y_stats.apply(y) for y in ys]
-    config = TrainConfig(lr=0.01, max_epochs=60, patience=60, batch_size=4)
-    nets = {}
-    for arch in ("FBF", "UUF"):
-        model = build_model(arch, 40, 16, 16, dropout=0.0, seed=0)
-        train(model, tx[:12], ty[:12], tx[12:], ty[12:], config)
-        nets[arch] = model
-
-    def meta():
-        return {
-            "input": "acoustic",
-            "input_stats": x_stats,
-            "code_stats": y_stats,
-            "features": dict(SETTINGS),
-            "fps": FPS,
-        }
-
-    bundle = write_bundle(
-        root / "model",
-        (nets["FBF"], meta()),
-        face,
-        (nets["UUF"], meta()),
-        corpus="test",
-        network_name="acoustic_FBF_s0",
-        corr=0.9,
-        sample_rate=SR,
-    )
-    no_causal = write_bundle(root / "model_nocausal", (nets["FBF"], meta()), face, sample_rate=SR)
-    _CACHE["info"] = {
-        "bundle": bundle,
-        "no_causal": no_causal,
-        "closed": closed,
-        "opened": opened,
-        "face": face,
-    }
-    return _CACHE["info"]
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    return make_test_bundle(tmp_path_factory)
+def built(synth_bundle):
+    return synth_bundle
 
 
 @pytest.fixture(scope="module")
@@ -442,7 +349,7 @@ def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
             load_bundle(folder)
 
 
-def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch):
+def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch, speechlike):
     """A failure while the video is written leaves neither the video nor the tables, nor any
     temporary file; an unwritable output is refused before any work."""
     import talkinghead.video as video
