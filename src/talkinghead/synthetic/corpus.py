@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from talkinghead.audio import INT16_SCALE, resample, write_wav
+from talkinghead.audio import resample, write_wav
 from talkinghead.errors import InputError
 from talkinghead.frames import frame_times
 from talkinghead.landmarks import write_pts
@@ -355,6 +355,7 @@ def measure_f0(signal: np.ndarray, sr: int, times: np.ndarray) -> np.ndarray:
     """F0 (Hz, 0 when unvoiced) at ``times`` from SWIPE' on a 16 kHz copy, (F,): the project's
     one F0 path (:func:`talkinghead.pitch.f0_track`, 60-400 Hz, 5 ms hop) on the 16-bit-scaled
     signal, sampled at the nearest track frame."""
+    from talkinghead.audio import INT16_SCALE
     from talkinghead.pitch import f0_at, f0_track
 
     track, period = f0_track(signal, sr, f0_min=60.0, f0_max=400.0, scale=INT16_SCALE)
