@@ -7,18 +7,20 @@ import pytest
 
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
-from tests.test_synthesize import FPS, SETTINGS, SR, make_test_bundle, speechlike
+
+SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
+SETTINGS = {"window_s": 1 / 30}
 
 
 @pytest.fixture(scope="module")
-def bundle(tmp_path_factory):
-    from talkinghead.synthesize import load_bundle
+def bundle(synth_bundle):
+    from talkinghead.bundle import load_bundle
 
-    return load_bundle(make_test_bundle(tmp_path_factory)["bundle"])
+    return load_bundle(synth_bundle["bundle"])
 
 
 @pytest.fixture(scope="module")
-def speech():
+def speech(speechlike):
     """The real ARCTIC utterance, a pause, then generated speech-like bursts (16 kHz)."""
     import pysptk
 
@@ -53,10 +55,11 @@ def _chunkings(n: int):
 def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
     """The issue's test: same codes as the offline causal network on the same audio, for any
     chunking, because every streamed feature row equals the offline row."""
+    from talkinghead.blockwise import blockwise_features
     from talkinghead.streaming import Streamer
-    from talkinghead.synthesize import blockwise_features, predict_codes
+    from talkinghead.synthesize import speech_codes
 
-    offline_codes = predict_codes(bundle, speech, SR, causal=True)
+    offline_codes = speech_codes(bundle, speech, SR, causal=True)
     n = acoustic.n_frames_for(speech.size, SR, FPS)
     offline_rows = blockwise_features(speech, SR, n, FPS, bundle.features)
     whole_rows = acoustic.acoustic_features(
@@ -80,10 +83,10 @@ def test_frames_come_out_after_the_lookahead(bundle, speech):
     """10 ms chunks: every frame comes out as soon as its look-ahead has arrived (and, in the
     exact mode, with the offline causal network's code)."""
     from talkinghead.streaming import Streamer, algorithmic_latency_s
-    from talkinghead.synthesize import predict_codes
+    from talkinghead.synthesize import speech_codes
 
     part = speech[: 2 * SR]
-    offline_codes = predict_codes(bundle, part, SR, causal=True)
+    offline_codes = speech_codes(bundle, part, SR, causal=True)
     for low in (False, True):
         streamer = Streamer(bundle, low_latency=low)
         chunk = SR // 100
@@ -133,7 +136,7 @@ def test_rendered_frames_are_the_decoded_codes(bundle, speech):
     np.testing.assert_array_equal(images, aam.decode(bundle.aam, codes, frame_size=(64, 80)))
 
 
-def test_buffer_stays_bounded_on_a_long_stream(bundle):
+def test_buffer_stays_bounded_on_a_long_stream(bundle, speechlike):
     from talkinghead.streaming import Streamer
 
     streamer = Streamer(bundle)
@@ -147,9 +150,9 @@ def test_buffer_stays_bounded_on_a_long_stream(bundle):
     assert largest < 1.0 * SR  # under a second of audio held, after 10 s streamed
 
 
-def test_misuse_is_reported(bundle, tmp_path_factory):
+def test_misuse_is_reported(bundle, synth_bundle):
+    from talkinghead.bundle import load_bundle
     from talkinghead.streaming import Streamer, latency_summary
-    from talkinghead.synthesize import load_bundle
 
     streamer = Streamer(bundle)
     assert streamer.flush() == []  # nothing pushed
@@ -161,7 +164,7 @@ def test_misuse_is_reported(bundle, tmp_path_factory):
         Streamer(bundle).push(np.array([0.0, np.nan], np.float32))
     with pytest.raises(InputError, match="not causal"):
         Streamer(model=bundle.network, meta=bundle.network_meta)
-    no_causal = load_bundle(make_test_bundle(tmp_path_factory)["no_causal"])
+    no_causal = load_bundle(synth_bundle["no_causal"])
     with pytest.raises(InputError, match="no causal network"):
         Streamer(no_causal)
     with pytest.raises(InputError, match="no frames"):
@@ -171,16 +174,17 @@ def test_misuse_is_reported(bundle, tmp_path_factory):
 def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, speech):
     """Input delay d: frame i's code needs row i - d only, so it comes out d frame periods
     earlier than the features' look-ahead, with the offline network's code (exact mode)."""
+    from talkinghead.blockwise import blockwise_features
     from talkinghead.models import build_model
     from talkinghead.streaming import Streamer, algorithmic_latency_s
-    from talkinghead.synthesize import blockwise_features, run_network
+    from talkinghead.training import predict_codes
 
     _, meta = bundle.network_for(causal=True)
     model = build_model("UUF", 40, 16, 16, dropout=0.0, seed=3, input_delay=2).eval()
     part = speech[: 2 * SR]
     n = acoustic.n_frames_for(part.size, SR, FPS)
     rows = blockwise_features(part, SR, n, FPS, bundle.features)
-    offline = run_network(model, meta, rows)
+    (offline,) = predict_codes(model, [rows], meta["input_stats"], meta["code_stats"])
     chunk = SR // 100
     for low in (False, True):
         streamer = Streamer(model=model, meta=meta, sample_rate=SR, low_latency=low)

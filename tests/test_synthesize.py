@@ -3,8 +3,8 @@
 The fixture bundle is small but trained: an AAM built on 24 generated 120x96 faces, and two
 tiny acoustic networks (FBF and causal UUF, width 16) trained for a few seconds on generated
 speech-like audio whose target codes open the mouth in proportion to the frame's loudness
-(``speechlike`` + ``loudness_codes``). With it "the mouth opens during speech and closes in
-silence" is a property the pipeline has to carry from audio to landmarks, not a tautology.
+(conftest's ``speechlike`` and ``synth_bundle``). With it "the mouth opens during speech and
+closes in silence" is a property the pipeline has to carry from audio to landmarks, not a tautology.
 """
 
 from __future__ import annotations
@@ -21,109 +21,16 @@ from talkinghead.landmarks import mouth_opening
 SR = 16000
 FPS = 60.0
 SETTINGS = {"window_s": 1 / 30}
-_CACHE: dict = {}
-
-
-def speechlike(rng: np.random.Generator, seconds: float, sr: int = SR) -> np.ndarray:
-    """Bursts of harmonic 'voice' (random pitch and loudness) between stretches of silence."""
-    out = np.zeros(int(seconds * sr), np.float32)
-    pos = int(rng.uniform(0.05, 0.3) * sr)
-    while pos < out.size:
-        n = int(rng.uniform(0.15, 0.6) * sr)
-        t = np.arange(n) / sr
-        f0 = rng.uniform(90, 260) * (1 + 0.1 * np.sin(2 * np.pi * rng.uniform(1, 4) * t))
-        phase = 2 * np.pi * np.cumsum(f0) / sr
-        voice = sum(np.sin(k * phase) / k for k in range(1, 8))
-        env = np.sin(np.pi * np.arange(n) / n) ** 0.5 * rng.uniform(0.05, 0.5)
-        burst = (env * (voice + 0.1 * rng.standard_normal(n))).astype(np.float32)
-        out[pos : pos + n] = burst[: out.size - pos]
-        pos += n + int(rng.uniform(0.1, 0.5) * sr)
-    return out
-
-
-def mouth_codes(face) -> tuple[np.ndarray, np.ndarray]:
-    """Codes of the most closed and the most open mouth among the AAM's training shapes."""
-    frames, shapes = _CACHE["faces"]
-    shape_codes = aam.shape_code_from_landmarks(face, shapes)
-    opening = mouth_opening(shapes)
-    closed = np.concatenate([shape_codes[np.argmin(opening)], np.zeros(face.n_appearance)])
-    opened = np.concatenate([shape_codes[np.argmax(opening)], np.zeros(face.n_appearance)])
-    return closed, opened
-
-
-def loudness_codes(features: np.ndarray, closed: np.ndarray, opened: np.ndarray) -> np.ndarray:
-    """Target codes: closed mouth in silence, opening with the log energy (column 12)."""
-    s = np.clip((features[:, 12] - 12.0) / 10.0, 0.0, 1.0)[:, None]
-    return (closed + s * (opened - closed)).astype(np.float32)
-
-
-def make_test_bundle(tmp_path_factory) -> dict:
-    """Build (once per test session) the trained tiny bundle; returns paths and pieces."""
-    if "info" in _CACHE:
-        return _CACHE["info"]
-    from talkinghead.models import build_model
-    from talkinghead.synthesize import write_bundle
-    from talkinghead.training import TrainConfig, fit_stats, train
-
-    root = tmp_path_factory.mktemp("bundle")
-    _CACHE["faces"] = aam.synthetic_faces(24, frame_size=(96, 120), seed=0)
-    face = aam.build_aam(*_CACHE["faces"], n_shape=8, n_appearance=8)
-    closed, opened = mouth_codes(face)
-    rng = np.random.default_rng(0)
-    xs, ys = [], []
-    for _ in range(16):
-        signal = speechlike(rng, 2.0)
-        n = acoustic.n_frames_for(signal.size, SR, FPS)
-        feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
-        xs.append(feats)
-        ys.append(loudness_codes(feats, closed, opened))
-    x_stats, y_stats = fit_stats(xs[:12]), fit_stats(ys[:12])
-    tx, ty = [x_stats.apply(x) for x in xs], [y_stats.apply(y) for y in ys]
-    config = TrainConfig(lr=0.01, max_epochs=60, patience=60, batch_size=4)
-    nets = {}
-    for arch in ("FBF", "UUF"):
-        model = build_model(arch, 40, 16, 16, dropout=0.0, seed=0)
-        train(model, tx[:12], ty[:12], tx[12:], ty[12:], config)
-        nets[arch] = model
-
-    def meta():
-        return {
-            "input": "acoustic",
-            "input_stats": x_stats,
-            "code_stats": y_stats,
-            "features": dict(SETTINGS),
-            "fps": FPS,
-        }
-
-    bundle = write_bundle(
-        root / "model",
-        (nets["FBF"], meta()),
-        face,
-        (nets["UUF"], meta()),
-        corpus="test",
-        network_name="acoustic_FBF_s0",
-        corr=0.9,
-        sample_rate=SR,
-    )
-    no_causal = write_bundle(root / "model_nocausal", (nets["FBF"], meta()), face, sample_rate=SR)
-    _CACHE["info"] = {
-        "bundle": bundle,
-        "no_causal": no_causal,
-        "closed": closed,
-        "opened": opened,
-        "face": face,
-    }
-    return _CACHE["info"]
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    return make_test_bundle(tmp_path_factory)
+def built(synth_bundle):
+    return synth_bundle
 
 
 @pytest.fixture(scope="module")
 def bundle(built):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     return load_bundle(built["bundle"])
 
@@ -142,7 +49,7 @@ def arctic():
 
 
 def test_load_bundle_reads_everything(bundle, built):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     assert bundle.fps == FPS and bundle.sample_rate == SR
     assert bundle.features["window_s"] == pytest.approx(1 / 30)
@@ -156,6 +63,30 @@ def test_load_bundle_reads_everything(bundle, built):
         load_bundle(built["no_causal"]).network_for(causal=True)
 
 
+def test_the_manifest_records_the_acoustic_settings(built, tmp_path):
+    """model.json carries the networks' AcousticSettings; a bundle without them (written
+    before issue 17) still loads, one whose settings differ from the network's is refused."""
+    from talkinghead.acoustic_settings import AcousticSettings
+    from talkinghead.bundle import load_bundle
+
+    manifest = json.loads((built["bundle"] / "model.json").read_text())
+    assert AcousticSettings.from_config(manifest["acoustic"]) == AcousticSettings.from_config(
+        SETTINGS
+    )
+    assert load_bundle(built["bundle"]).settings == AcousticSettings(window_s=1 / 30)
+    old = _copy_bundle(built["bundle"], tmp_path / "old")
+    (old / "model.json").write_text(
+        json.dumps({k: v for k, v in manifest.items() if k != "acoustic"})
+    )
+    assert load_bundle(old).settings == load_bundle(built["bundle"]).settings
+    (old / "model.json").write_text(json.dumps({**manifest, "acoustic": {"f0_min": 80.0}}))
+    with pytest.raises(InputError, match="'acoustic' settings differ"):
+        load_bundle(old)
+    (old / "model.json").write_text(json.dumps({**manifest, "acoustic": {"hop": 1}}))
+    with pytest.raises(InputError, match="unknown key"):
+        load_bundle(old)
+
+
 def _copy_bundle(src, dst):
     import shutil
 
@@ -164,7 +95,7 @@ def _copy_bundle(src, dst):
 
 
 def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     with pytest.raises(InputError, match=r"nowhere.*make reproduce"):
         load_bundle(tmp_path / "nowhere")
@@ -199,8 +130,8 @@ def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
 
 
 def test_phoneme_network_is_refused(built, tmp_path):
+    from talkinghead.bundle import load_bundle, write_bundle
     from talkinghead.models import build_model
-    from talkinghead.synthesize import load_bundle, write_bundle
     from talkinghead.training import NormStats
 
     net = build_model("FBF", 148, 8, 16, seed=0)
@@ -222,7 +153,7 @@ def test_blockwise_features_equal_whole_signal_features(arctic, rate):
     """Blocks cut with the context the rows need reproduce the whole-signal features, F0
     included (SWIPE' windows placed on the same grid)."""
     from talkinghead.audio import resample
-    from talkinghead.synthesize import blockwise_features
+    from talkinghead.blockwise import blockwise_features
 
     signal = resample(arctic[0], arctic[1], rate)
     n = acoustic.n_frames_for(signal.size, rate, FPS)
@@ -234,7 +165,7 @@ def test_blockwise_features_equal_whole_signal_features(arctic, rate):
 
 
 def test_f0_context_and_alignment():
-    from talkinghead.synthesize import f0_alignment, f0_context_s
+    from talkinghead.blockwise import f0_alignment, f0_context_s
 
     # largest SWIPE' window at 60 Hz: 2048 samples at 16 kHz; plus one 5 ms hop
     assert f0_context_s(SR, SETTINGS) >= 0.128 + 0.005
@@ -247,7 +178,8 @@ def test_f0_context_and_alignment():
 
 
 def test_resample_codes_interpolates_linearly():
-    from talkinghead.synthesize import frame_times, resample_codes
+    from talkinghead.frames import frame_times
+    from talkinghead.synthesize import resample_codes
 
     t = frame_times(120, 60.0)
     codes = np.stack([2.0 * t + 1.0, -t], axis=1)
@@ -262,7 +194,7 @@ def test_resample_codes_interpolates_linearly():
 def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arctic):
     """Speech, 2 s of digital silence, speech: the decoded mouth is open in speech and sits
     at the closed-mouth code throughout the silence, with both networks."""
-    from talkinghead.synthesize import predict_codes
+    from talkinghead.synthesize import speech_codes
 
     signal, sr = arctic
     test = np.concatenate([signal, np.zeros(2 * sr, np.float32), signal])
@@ -270,7 +202,7 @@ def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arcti
     opened = mouth_opening(aam.decode_landmarks(bundle.aam, built["opened"][None]))[0]
     n_speech = int(signal.size / sr * FPS)
     for causal in (False, True):
-        codes = predict_codes(bundle, test, sr, causal=causal)
+        codes = speech_codes(bundle, test, sr, causal=causal)
         assert codes.shape == (acoustic.n_frames_for(test.size, sr, FPS), 16)
         opening = mouth_opening(aam.decode_landmarks(bundle.aam, codes))
         silence = opening[n_speech + 30 : n_speech + int(2 * FPS) - 30]
@@ -312,7 +244,7 @@ def test_other_rates_and_channels_are_resampled(bundle, arctic):
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
-    from talkinghead.synthesize import code_names, read_codes, write_codes, write_landmarks
+    from talkinghead.outputs import code_names, read_codes, write_codes, write_landmarks
 
     codes = np.random.default_rng(0).standard_normal((7, 16)).astype(np.float32)
     path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, code_names())
@@ -333,7 +265,7 @@ def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
 
 
 def test_parse_size():
-    from talkinghead.synthesize import parse_size
+    from talkinghead.outputs import parse_size
 
     assert parse_size("320x256") == (256, 320)
     for bad in ("320", "321x256", "axb", "8x8"):
@@ -352,13 +284,9 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
 
     from talkinghead import savee
     from talkinghead.audio import load_audio, write_wav
-    from talkinghead.synthesize import (
-        export_bundle,
-        load_bundle,
-        run_network,
-        synthesize,
-    )
-    from talkinghead.training import load_checkpoint
+    from talkinghead.bundle import export_bundle, load_bundle
+    from talkinghead.synthesize import synthesize
+    from talkinghead.training import load_checkpoint, predict_codes
 
     source = load_bundle(built["bundle"])
     manifest = pd.DataFrame({"sample_rate": [SR] * 3, "fps": [FPS] * 3, "audio": "", "video": ""})
@@ -384,14 +312,15 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
     speech, _ = load_audio(wav)
     n = acoustic.n_frames_for(speech.size, SR, FPS)
     feats = acoustic.acoustic_features(speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
-    np.testing.assert_allclose(result.codes, run_network(model, meta, feats), atol=1e-4)
+    (offline,) = predict_codes(model, [feats], meta["input_stats"], meta["code_stats"])
+    np.testing.assert_allclose(result.codes, offline, atol=1e-4)
     mixed = manifest.assign(sample_rate=[SR, SR, 44100])
     with pytest.raises(InputError, match="mixes sample rates"):
         savee.corpus_rates(mixed)
 
 
 def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     folder = _copy_bundle(built["bundle"], tmp_path / "b")
     manifest = json.loads((folder / "model.json").read_text())
@@ -420,7 +349,7 @@ def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
             load_bundle(folder)
 
 
-def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch):
+def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch, speechlike):
     """A failure while the video is written leaves neither the video nor the tables, nor any
     temporary file; an unwritable output is refused before any work."""
     import talkinghead.video as video
