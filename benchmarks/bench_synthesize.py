@@ -3,8 +3,9 @@
 Model: real size, random weights -- a BBF network of width 262 on the 40 acoustic inputs
 (599,472 parameters, as in paper 4.2; input statistics from the utterance itself so the inputs
 are standardised as in use), and an AAM (8 + 8 components) built on 30 frames of
-:func:`talkinghead.aam.synthetic_faces` at 320x256. Audio: CMU ARCTIC ``arctic_a0007`` (the
-pysptk sample, 4.0 s), resampled to 44.1 kHz like the training corpora, read from a WAV file.
+:func:`talkinghead.synthetic.test_faces.test_faces` at 320x256. Audio: CMU ARCTIC
+``arctic_a0007`` (the pysptk sample, 4.0 s), resampled to 44.1 kHz like the training corpora,
+read from a WAV file.
 
 Measured per run: reading the file, features, network, AAM decoding of every frame straight
 into I420 (time spent producing frames) and encoding (H.264 x264 ``ultrafast`` at constant QP
@@ -53,6 +54,7 @@ from talkinghead.audio import load_audio, resample, write_wav  # noqa: E402
 from talkinghead.bundle import load_bundle, write_bundle  # noqa: E402
 from talkinghead.models import build_model, count_parameters  # noqa: E402
 from talkinghead.synthesize import synthesize  # noqa: E402
+from talkinghead.synthetic.test_faces import test_faces  # noqa: E402
 from talkinghead.training import NormStats  # noqa: E402
 
 SR = 44100
@@ -65,7 +67,7 @@ def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Pat
     """Real-size random-weight networks (BBF 262, causal UUF 262 with the workflow's input
     delay) and a 320x256 AAM; ``variant``: the acoustic feature set (paper or robust)."""
     settings = dict(SETTINGS, variant=variant)
-    frames, shapes = aam.synthetic_faces(30, frame_size=(256, 320), seed=0)
+    frames, shapes = test_faces(30, frame_size=(256, 320), seed=0)
     face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
     n = acoustic.n_frames_for(signal.size, SR, FPS)
     feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **settings)

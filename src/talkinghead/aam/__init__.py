@@ -145,21 +145,3 @@ __all__ = [
     "similarity_align",
     "stock_fitter",
 ]
-
-
-def __getattr__(name: str):
-    """``aam.synthetic_faces``: the test faces' old name, kept for callers not yet moved to
-    :func:`talkinghead.synthetic.test_faces.test_faces` (deprecated)."""
-    if name == "synthetic_faces":
-        import warnings
-
-        from talkinghead.synthetic.test_faces import test_faces
-
-        warnings.warn(
-            "talkinghead.aam.synthetic_faces is deprecated: use "
-            "talkinghead.synthetic.test_faces.test_faces",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return test_faces
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
