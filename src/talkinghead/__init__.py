@@ -5,6 +5,7 @@ and intonation from speech" (BLSTM regression from low-level acoustic features
 to AAM facial codes, trained on SAVEE speaker DC). Modules follow the paper:
 
 - :mod:`talkinghead.savee`      -- SAVEE layout, clip ids, manifest, split (2.1, 4.1.1)
+- :mod:`talkinghead.synthetic`  -- the generated default corpus in SAVEE's layout
 - :mod:`talkinghead.frames`     -- paired audio/image frames at the video rate (2.1)
 - :mod:`talkinghead.audio`, :mod:`talkinghead.video` -- reading and writing media
 - :mod:`talkinghead.landmarks`  -- iBUG ``.pts`` annotations (3.2)
@@ -12,9 +13,10 @@ to AAM facial codes, trained on SAVEE speaker DC). Modules follow the paper:
 - :mod:`talkinghead.acoustic`   -- MFCC, energy, deltas, F0 (3.1)
 - :mod:`talkinghead.phonetic`   -- triphone + position + emotion input (4.1.2)
 - :mod:`talkinghead.models`, :mod:`talkinghead.training` -- FBF/BFF/BBF (2.2, 4.2)
-- :mod:`talkinghead.metrics`    -- CORR and friends (4.3)
-- :mod:`talkinghead.questionnaire` -- the user study (4.4)
-- :mod:`talkinghead.synthesize` -- the synthesis part on anyone's speech (2, Fig. 1)
+- :mod:`talkinghead.metrics`, :mod:`talkinghead.evaluation` -- CORR, Table 1 (4.3)
+- :mod:`talkinghead.study`      -- the user study (4.4)
+- :mod:`talkinghead.synthesize`, :mod:`talkinghead.streaming` -- the synthesis part on
+  anyone's speech, offline and live (2, Fig. 1)
 """
 
 __version__ = "0.1.0"

@@ -3,7 +3,7 @@
 :func:`make_study_design` pairs and blinds the stimuli and returns ``(design, key)``;
 :func:`check_design` checks that a design (and key) are well-formed and belong together;
 :func:`presentation_order` is the order the page shows the items to one respondent, computed
-with the same PRNG as the page's JavaScript (``questionnaire_assets/questionnaire.js``).
+with the same PRNG as the page's JavaScript (``study/assets/questionnaire.js``).
 
 Design (``design.json``; what respondents see, reveals no method or clip)
 -------------------------------------------------------------------------

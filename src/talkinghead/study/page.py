@@ -1,7 +1,7 @@
 """The questionnaire page respondents open, the study folder they get, and a screenshot of it.
 
 :func:`render_questionnaire` makes the self-contained page (HTML with the CSS, the JavaScript
-of ``questionnaire_assets/`` and the design inlined); :func:`write_study` writes the study
+of ``study/assets/`` and the design inlined); :func:`write_study` writes the study
 folder respondents receive (``index.html``, ``design.json``, ``videos/``) and the key *outside*
 it; :func:`screenshot_page` saves a PNG of the page in headless Chromium.
 
@@ -38,7 +38,7 @@ BROWSER_ARGS = [
 
 
 def _asset(name: str) -> str:
-    return resources.files("talkinghead").joinpath("questionnaire_assets", name).read_text("utf-8")
+    return resources.files("talkinghead.study").joinpath("assets", name).read_text("utf-8")
 
 
 def _write_utf8(path: Path, text: str) -> None:
