@@ -53,7 +53,8 @@ from talkinghead import aam, acoustic, objective, savee  # noqa: E402
 from talkinghead import evaluation as ev  # noqa: E402
 from talkinghead import experiment as ex  # noqa: E402
 from talkinghead import voice_transfer as vt  # noqa: E402
-from talkinghead.synthesize import export_bundle, load_bundle, predict_codes  # noqa: E402
+from talkinghead.bundle import export_bundle, load_bundle  # noqa: E402
+from talkinghead.synthesize import speech_codes  # noqa: E402
 from talkinghead.synthetic import plan_from_config  # noqa: E402
 from talkinghead.training import fit_stats  # noqa: E402
 
@@ -157,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
             score = vt.transfer_scores(true, marks, short, emotions, classifier, fps)
             rows.append({"voice": voice, "model": "true", "network": "corpus codes"} | score)
         for label, bundle in models.items():
-            pred = {c: predict_codes(bundle, a, sr) for c, a in audio.items()}
+            pred = {c: speech_codes(bundle, a, sr) for c, a in audio.items()}
             marks = {c: aam.decode_landmarks(bundle.aam, y) for c, y in pred.items()}
             score = vt.transfer_scores(pred, marks, loud, emotions, classifier, fps)
             name = bundle.manifest["network_name"]
