@@ -9,14 +9,18 @@ corpus:
   transcripts: ""
   phone_labels: PhoneLabels
 
+# the video and audio format every stage assumes, whatever the corpus (SAVEE's: 60 fps,
+# 44.1 kHz); the synthetic corpus is generated at it
+media:
+  fps: 60
+  sample_rate: 44100
+
 synthetic:
   seed: 0
   n_per_emotion: 15
   n_neutral: 30
-  fps: 60
   width: 320
   height: 256
-  sample_rate: 44100
   annotated_frames_per_clip: 50
   annotator_noise_px: 0.7
   sentences: full

@@ -1,7 +1,10 @@
-# Real SAVEE speaker DC (registration needed; never shipped): the paper's experiment. Set
-# corpus.root to the unpacked download (in a copy of this file), add the
-# landmark annotations and phone labels or transcripts (README, "Real SAVEE"). Keys:
-# config/README.md.
+# Real SAVEE speaker DC (registration needed; never shipped): the paper's experiment. Only
+# what differs from the default config/config.yaml, which Snakemake reads first and this file
+# is merged over (`snakemake --configfile config/savee.yaml`). Set corpus.root to the
+# unpacked download (in a copy of this file), add the landmark annotations and phone labels
+# or transcripts (README, "Real SAVEE"). Every other setting (media: 60 fps, 44.1 kHz as
+# SAVEE's; the AAM on 5,400 annotated frames; the networks; the evaluation) is the
+# default's. Keys: config/README.md.
 corpus:
   name: savee_DC
   kind: savee
@@ -9,96 +12,3 @@ corpus:
   speaker: DC
   transcripts: ""
   phone_labels: PhoneLabels
-
-synthetic:
-  seed: 0
-  n_per_emotion: 15
-  n_neutral: 30
-  fps: 60
-  width: 320
-  height: 256
-  sample_rate: 44100
-  annotated_frames_per_clip: 50
-  annotator_noise_px: 0.7
-  sentences: full
-
-split:
-  seed: 0
-  n_val: 6
-  n_test: 6
-
-frames:
-  window_s: 0.0333333
-
-acoustic:
-  preemphasis: 0.97
-  n_filters: 20
-  n_ceps: 12
-  lifter: 22
-  delta_window: 2
-  f0_method: swipe
-  f0_min: 60.0
-  f0_max: 400.0
-  f0_mode: raw
-
-phonetic:
-  silence_phone: pau
-  alignment_check_clips: 20
-
-aam:
-  n_shape: 8
-  n_appearance: 8
-  scales: [0.5, 1.0]
-  max_iters: [20, 12]
-  fail_threshold: null
-  true_code_clips: test
-  # The paper built its AAM on 5,400 annotated frames; the build streams them in batches, so
-  # its memory does not grow with the number of frames.
-  max_training_frames: 5400
-  batch_size: 100
-  working_components: 100
-  export_frames: 5400
-  seed: 0
-
-train:
-  inputs: [acoustic, phonetic]
-  archs: [FBF, BFF, BBF]
-  widths:
-    acoustic: {FBF: 312, BFF: 418, BBF: 262}
-    phonetic: {FBF: 624, BFF: 806, BBF: 516}
-  dropout: 0.5
-  learning_rate:
-    acoustic: 0.1
-    phonetic: 0.001
-  lr_candidates: [0.1, 0.01, 0.001]
-  select_lr: true
-  lr_probe_epochs: 8
-  batch_size: 12
-  max_epochs: 60
-  patience: 10
-  seeds: [0, 1, 2]
-  phones_only: [BBF]
-  device: cpu
-  causal:
-    enabled: true
-    arch: UUF
-    width: 262
-    # frames the causal network reads its input late (it learns to anticipate the face):
-    # streaming look-ahead 83 ms - 16.7 ms each (low-latency mode, 60 fps)
-    input_delay: 2
-
-evaluate:
-  bootstrap: 1000
-  headline: corr_time
-  realistic: true
-  n_strip_clips: 1
-
-stimuli:
-  network: BBF
-  seed: 0
-
-questionnaire:
-  answers: answers
-
-synthesize:
-  inputs: inputs

@@ -39,6 +39,15 @@ properties:
           Video frames by which a clip's audio and video durations may differ at ingest
           (more is taken for a truncated or mismatched file).
     required: [name, kind, root, speaker]
+  media:
+    type: object
+    additionalProperties: false
+    description: >-
+      The video and audio format of the corpus, whatever its kind (the synthetic corpus is
+      generated at it): frame times, the plotted time axes, the streaming look-ahead.
+    properties:
+      fps: {type: number, exclusiveMinimum: 0, default: 60}
+      sample_rate: {type: integer, minimum: 8000, maximum: 192000, default: 44100}
   synthetic:
     type: object
     additionalProperties: false
@@ -46,10 +55,8 @@ properties:
       seed: {type: integer, minimum: 0, default: 0}
       n_per_emotion: {type: integer, minimum: 1, maximum: 99, default: 15}
       n_neutral: {type: integer, minimum: 1, maximum: 99, default: 30}
-      fps: {type: number, exclusiveMinimum: 0, default: 60}
       width: {type: integer, minimum: 64, default: 320}
       height: {type: integer, minimum: 64, default: 256}
-      sample_rate: {type: integer, minimum: 8000, maximum: 192000, default: 44100}
       annotated_frames_per_clip: {type: integer, minimum: 0, default: 50}
       annotator_noise_px: {type: number, minimum: 0, default: 0.7}
       sentences:
@@ -333,7 +340,7 @@ properties:
         minItems: 2
         maxItems: 2
         default: [15.0, 45.0]
-required: [corpus, synthetic, split, frames, acoustic, phonetic, aam, train, evaluate, stimuli]
+required: [corpus, media, synthetic, split, frames, acoustic, phonetic, aam, train, evaluate, stimuli]
 $defs:
   widths:
     type: object

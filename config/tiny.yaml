@@ -12,10 +12,8 @@ synthetic:
   seed: 0
   n_per_emotion: 1
   n_neutral: 3
-  fps: 60
   width: 320
   height: 256
-  sample_rate: 44100
   annotated_frames_per_clip: 12
   annotator_noise_px: 0.7
   sentences: short

@@ -16,9 +16,8 @@ def load(name):
     return yaml.safe_load((REPO / "config" / name).read_text())
 
 
-@pytest.mark.parametrize("name", ["config.yaml", "savee.yaml"])
-def test_full_configs_validate(name):
-    validate(load(name), SCHEMA)
+def test_default_config_validates():
+    validate(load("config.yaml"), SCHEMA)
 
 
 def test_tiny_config_validates_over_the_default():
@@ -26,6 +25,28 @@ def test_tiny_config_validates_over_the_default():
     update_config(config, load("tiny.yaml"))
     validate(config, SCHEMA)
     assert config["corpus"]["name"] == "tiny" and config["train"]["max_epochs"] < 10
+
+
+def test_savee_config_states_only_the_corpus():
+    """savee.yaml is merged over the default: the media format and every other setting are
+    the default's; alone it is not a whole config."""
+    over = load("savee.yaml")
+    assert set(over) == {"corpus"} and over["corpus"]["kind"] == "savee"
+    config = load("config.yaml")
+    update_config(config, over)
+    validate(config, SCHEMA)
+    assert config["media"] == {"fps": 60, "sample_rate": 44100}
+    assert config["corpus"]["speaker"] == "DC" and config["aam"] == load("config.yaml")["aam"]
+    with pytest.raises(WorkflowError, match="'media' is a required property"):
+        validate(over, SCHEMA)
+
+
+def test_media_is_its_own_section():
+    config = load("config.yaml")
+    assert "fps" not in config["synthetic"] and "sample_rate" not in config["synthetic"]
+    config["media"]["sample_rate"] = 4000
+    with pytest.raises(WorkflowError, match="less than the minimum"):
+        validate(config, SCHEMA)
 
 
 @pytest.mark.parametrize(

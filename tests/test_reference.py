@@ -86,5 +86,8 @@ def test_absent_or_other_corpus_reference_is_no_reference(tmp_path):
     reference.write_snapshot(path, ours)
     assert reference.compare(reference.read_reference(path), ours)["status"] == "same"
     path.write_text('{"format": "something else"}')
-    with pytest.raises(InputError, match="not a talkinghead reference"):
+    with pytest.raises(InputError, match="not a talkinghead-reference file"):
+        reference.read_reference(path)
+    path.write_text('{"format": "talkinghead-reference", "version": 99}')
+    with pytest.raises(InputError, match="version 99.*record a new reference"):
         reference.read_reference(path)

@@ -34,7 +34,7 @@ def test_savee_tree_to_paired_frames(tiny_savee, tmp_path):
 def test_bad_config_value_is_named(tiny_savee, tmp_path):
     config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
     config["corpus"].update(root=str(tiny_savee))
-    config["split"]["n_test"] = "six"
+    config["split"] = {"n_test": "six"}  # merged over the default split
     cfg = tmp_path / "bad.yaml"
     cfg.write_text(yaml.safe_dump(config))
     proc = run_snakemake(tmp_path, "-n", configfile=cfg)
@@ -58,7 +58,7 @@ def test_clip_without_wav_uses_its_own_audio(tiny_savee, tmp_path):
     config = yaml.safe_load((REPO / "config" / "savee.yaml").read_text())
     config["corpus"].update(name="dc", root=str(tiny_savee), transcripts="")
     config["split"] = {"seed": 0, "n_val": 2, "n_test": 2}
-    config["aam"]["n_shape"] = config["aam"]["n_appearance"] = 1  # (no annotations here)
+    config["aam"] = {"n_shape": 1, "n_appearance": 1}  # (no annotations here)
     cfg = tmp_path / "dc.yaml"
     cfg.write_text(yaml.safe_dump(config))
     proc = run_snakemake(tmp_path, "-n", "results/dc/frames/a1.npz", configfile=cfg)

@@ -55,7 +55,7 @@ def _check_f0(config: dict) -> None:
         )
     rate = F0_ANALYSIS_RATE
     if config["corpus"]["kind"] == "synthetic":
-        rate = min(rate, int(config["synthetic"]["sample_rate"]))
+        rate = min(rate, int(config["media"]["sample_rate"]))
     if f0_max >= rate / 2:
         raise InputError(
             f"acoustic.f0_max ({f0_max:g} Hz) must be below the Nyquist rate of the F0 "

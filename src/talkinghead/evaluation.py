@@ -29,6 +29,8 @@ import pandas as pd
 
 from talkinghead import metrics
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_times
+from talkinghead.networks import PAPER_LAYOUTS, parse_network  # noqa: F401 (re-exported)
 from talkinghead.savee import EMOTIONS, parse_clip_id
 
 #: Paper Table 1 (SAVEE speaker DC, 6 test clips).
@@ -36,7 +38,6 @@ PAPER_TABLE1 = {
     "acoustic": {"FBF": 0.37770, "BFF": 0.38393, "BBF": 0.38857},
     "phonetic": {"FBF": 0.14549, "BFF": 0.15364, "BBF": 0.17053},
 }
-PAPER_LAYOUTS = ("FBF", "BFF", "BBF")
 #: What each row's input is.
 METHOD_NAMES = {
     "acoustic": "proposed (acoustic)",
@@ -50,15 +51,6 @@ METHOD_NAMES = {
 READINGS = ("corr_frame", "corr_time")
 SCORES = (*READINGS, "rmse")
 LABEL_ONLY_ARCH = "mean code"
-
-
-def parse_network(name: str) -> tuple[str, str, int]:
-    """``acoustic_BBF_s0`` -> ``("acoustic", "BBF", 0)``."""
-    try:
-        inp, arch, seed = name.rsplit("_", 2)
-        return inp, arch, int(seed.removeprefix("s"))
-    except ValueError:
-        raise InputError(f"network name {name!r}: expected <input>_<layout>_s<seed>") from None
 
 
 def code_groups(n_shape: int, n_dims: int = 16) -> dict[str, slice]:
@@ -453,7 +445,7 @@ def plot_trajectories(
     axes = fig.subplots(len(dims), 1, sharex=True, squeeze=False)[:, 0]
     for ax, d in zip(axes, dims, strict=True):
         for label, codes in series.items():
-            t = (np.arange(len(codes)) + 0.5) / fps
+            t = frame_times(len(codes), fps)
             ax.plot(t, codes[:, d], label=label, lw=1.5 if label == "fitted (truth)" else 1)
         kind = "shape" if d < 8 else "appearance"
         ax.set_ylabel(f"{kind} {d % 8 + 1}")

@@ -47,6 +47,7 @@ import pandas as pd
 
 from talkinghead.errors import InputError
 from talkinghead.evaluation import label_only_codes
+from talkinghead.frames import frame_times
 from talkinghead.metrics import corr_frame, corr_time
 from talkinghead.savee import EMOTIONS, parse_clip_id
 from talkinghead.synthetic import face as face_mod
@@ -95,7 +96,7 @@ def label_tracks(truth: Mapping, emotion: str) -> face_mod.FaceTracks:
     other driver at its mean (affect 0, loudness gain 1, posture only, no brow or blink)."""
     t = truth_tracks(truth)
     n = len(t.affect)
-    times = (np.arange(n) + 0.5) / float(truth["fps"])
+    times = frame_times(n, float(truth["fps"]))
     speech = tuple(float(v) for v in _arr(truth, "speech_span"))
     envelope = face_mod.expression_envelope(times, speech, emotion)
     head = face_mod.posture_head(emotion, envelope, _basis(truth).u)

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from talkinghead.errors import InputError
+from talkinghead.io import write_text_atomic
 
 Label = tuple[float, float, str]
 
@@ -117,13 +118,10 @@ def write_lab(path: str | os.PathLike, labels: Sequence[Label]) -> None:
     """Write ``[(start_s, end_s, phone)]`` as an HTK label file (integer 100 ns units)."""
     path = Path(path)
     labels = _validate_labels(labels, str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
     lines = [
         f"{round(s * HTK_UNITS_PER_S)} {round(e * HTK_UNITS_PER_S)} {p}\n" for s, e, p in labels
     ]
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(lines), encoding="utf-8")
-    os.replace(tmp, path)
+    write_text_atomic(path, "".join(lines))
 
 
 _TG_TOKEN = re.compile(r'"((?:[^"]|"")*)"|(?<![\w\[])(-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)(?![\w\]])')

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from talkinghead.errors import InputError
+from talkinghead.io import check_header, file_header, write_text_atomic
 
 FORMAT = "talkinghead-reference"
 VERSION = 1
@@ -121,7 +122,7 @@ def snapshot(
 ) -> dict[str, object]:
     """The fingerprint of a run: ``stages`` (name -> output paths, in the DAG's order) and the
     Table 1 values ``table`` (rows with ``network`` and scores)."""
-    out: dict[str, object] = {"format": FORMAT, "version": VERSION, "corpus": corpus}
+    out: dict[str, object] = file_header(FORMAT, VERSION, corpus=corpus)
     out["order"] = list(stages)
     out["stages"] = {
         name: {item_key(p): item_fingerprint(p) for p in paths} for name, paths in stages.items()
@@ -139,18 +140,12 @@ def read_reference(path: str | os.PathLike) -> dict | None:
         data = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: not a reference file ({exc})") from exc
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise InputError(f"{path}: not a talkinghead reference file")
-    return data
+    return check_header(data, FORMAT, VERSION, str(path), "record a new reference")
 
 
 def write_snapshot(path: str | os.PathLike, data: Mapping) -> None:
     """Write a snapshot as JSON (sorted keys, one item a line), atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 
 def _relative(a: float, b: float) -> float:

@@ -12,7 +12,6 @@ A clip id is the video name without extension (``a1``, ``sa15``, ``n30``).
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from dataclasses import dataclass
@@ -157,15 +156,6 @@ def discover_clips(root: str | os.PathLike, speaker: str) -> list[ClipFiles]:
         raise InputError(f"{video_dir}: several files for clip(s) {', '.join(dupes)}")
     order = {code: i for i, code in enumerate(EMOTION_CODES)}
     return sorted(clips, key=lambda c: (order[c.emotion], c.number))
-
-
-def file_digest(path: str | os.PathLike, n_bytes: int = 1 << 20) -> str:
-    """Short content digest of a file's first MiB and size (for the manifest's provenance)."""
-    path = Path(path)
-    h = hashlib.sha1(str(path.stat().st_size).encode())
-    with path.open("rb") as f:
-        h.update(f.read(n_bytes))
-    return h.hexdigest()[:12]
 
 
 MANIFEST_COLUMNS = [

@@ -98,6 +98,3 @@ rule aam_summary:
         runtime=30,
     script:
         "../scripts/aam_summary.py"
-
-
-AAM_TARGETS = [f"{RESULTS}/aam/failures.tsv"]

@@ -5,7 +5,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 
-from talkinghead import savee  # noqa: E402
+from talkinghead import networks, savee  # noqa: E402
+from talkinghead.synthetic.corpus import plan_from_config  # noqa: E402
 
 CORPUS = config["corpus"]
 RESULTS = f"results/{CORPUS['name']}"
@@ -15,17 +16,20 @@ SYNTHETIC = CORPUS["kind"] == "synthetic"
 LOGS = f"{RESULTS}/logs"
 ENV = "../../envs/talkinghead.yaml"
 BENCH = f"{RESULTS}/benchmarks"
+MEDIA = config["media"]
+#: Where the generator writes each synthetic clip before it is placed in the corpus root.
+STAGE = f"{RESULTS}/generated"
+REFERENCE = f"reference/{CORPUS['name']}.json"
+SWEEP = config.get("coupling_sweep", {})
+SYNTH_IN = config["synthesize"]["inputs"]
+GPU = 1 if config["train"]["device"] == "cuda" else 0
 
 
 def corpus_clip_ids():
     """Clip ids of the corpus: planned from the config (synthetic) or found on disk (SAVEE)."""
     if SYNTHETIC:
-        syn = config["synthetic"]
-        counts = {
-            e: (syn["n_neutral"] if e == "n" else syn["n_per_emotion"])
-            for e in savee.EMOTION_CODES
-        }
-        return [f"{e}{i}" for e in savee.EMOTION_CODES for i in range(1, counts[e] + 1)]
+        plan = plan_from_config(config["synthetic"], config["split"], SPK)
+        return [p.clip_id for p in plan]
     try:
         return [c.clip_id for c in savee.discover_clips(ROOT, SPK)]
     except savee.InputError as exc:
@@ -122,24 +126,103 @@ def clip_frames(wildcards):
     }
 
 
-def all_targets():
-    """What `snakemake` builds by default: everything up to the report's inputs."""
-    targets = [f"{RESULTS}/manifest.tsv", f"{RESULTS}/corpus_summary.tsv"]
-    targets += frames_of(CLIPS)
-    for extra in (
-        "LANDMARK_TARGETS",
-        "AAM_TARGETS",
-        "RENDER_TARGETS",
-        "FEATURE_TARGETS",
-        "TRAIN_TARGETS",
-        "EVAL_TARGETS",
-        "ORACLE_TARGETS",
-        "STIMULI_TARGETS",
-        "SYNTH_TARGETS",
-        "REPORT_TARGETS",
-    ):
-        targets += globals().get(extra, [])
+def synthetic_settings():
+    """The ``synthetic`` section with the media format in it (``fps``, ``sample_rate``): what
+    the corpus generator's jobs read, its keys in the order those jobs have always recorded.
+    """
+    syn = config["synthetic"]
+    first = {k: syn[k] for k in ("seed", "n_per_emotion", "n_neutral") if k in syn}
+    size = {k: syn[k] for k in ("width", "height") if k in syn}
+    rest = {k: v for k, v in syn.items() if k not in first and k not in size}
+    return (
+        first
+        | {"fps": MEDIA["fps"]}
+        | size
+        | {"sample_rate": MEDIA["sample_rate"]}
+        | rest
+    )
+
+
+def corpus_targets():
+    """The manifest, the corpus summary, every clip's paired frames (corpus.smk)."""
+    return [
+        f"{RESULTS}/manifest.tsv",
+        f"{RESULTS}/corpus_summary.tsv",
+        *frames_of(CLIPS),
+    ]
+
+
+def aam_targets():
+    """The AAM, its codes and accuracy (aam.smk)."""
+    return [f"{RESULTS}/aam/failures.tsv"]
+
+
+def render_targets():
+    """The renderer's quality check (render.smk)."""
+    return [f"{RESULTS}/render/quality.tsv"]
+
+
+def feature_targets():
+    """Every input's features and statistics, the phone alignment check (features.smk)."""
+    targets = expand(f"{RESULTS}/features/{{inp}}/{{clip}}.npy", inp=INPUTS, clip=CLIPS)
+    targets += expand(f"{RESULTS}/features/{{inp}}_stats.npz", inp=INPUTS)
+    if SYNTHETIC:
+        targets.append(f"{RESULTS}/features/alignment_check.tsv")
     return targets
+
+
+def train_targets():
+    """Every evaluated network (train.smk)."""
+    return expand(f"{RESULTS}/train/{{net}}.pt", net=NETWORKS)
+
+
+def eval_targets():
+    """Table 1 and the comparison with the reference run (evaluate.smk)."""
+    return [f"{RESULTS}/evaluate/table1.csv", f"{RESULTS}/reference/comparison.md"]
+
+
+def oracle_targets():
+    """The voice profile, and the oracle budget of the synthetic corpus (oracle.smk)."""
+    targets = [f"{RESULTS}/oracle/voice_profile.tsv"]
+    if SYNTHETIC:
+        targets.append(f"{RESULTS}/oracle/budget.tsv")
+    return targets
+
+
+def stimuli_targets():
+    """The objective measures, Fig. 4, the questionnaire's results (stimuli.smk)."""
+    return [
+        f"{RESULTS}/questionnaire/objective.tsv",
+        f"{RESULTS}/stimuli/fig4_every20.png",
+        f"{RESULTS}/questionnaire/results.json",
+    ]
+
+
+def synth_targets():
+    """The exported model, the demo, a video of every wav in the inputs folder
+    (synthesize.smk)."""
+    names = sorted(p.stem for p in Path(SYNTH_IN).glob("*.wav"))
+    return [
+        f"{RESULTS}/model/model.json",
+        f"{RESULTS}/synthesized/demo_arctic_a0007.mp4",
+        *expand(f"{RESULTS}/synthesized/{{name}}.mp4", name=names),
+    ]
+
+
+def all_targets():
+    """What `snakemake` builds by default: everything up to the report's inputs, stage by
+    stage in the paper's order (the report gathers every output marked report())."""
+    return (
+        corpus_targets()
+        + aam_targets()
+        + render_targets()
+        + feature_targets()
+        + train_targets()
+        + eval_targets()
+        + oracle_targets()
+        + stimuli_targets()
+        + synth_targets()
+    )
 
 
 def annotation_inputs(wildcards):
@@ -241,22 +324,18 @@ def training_data(wildcards):
     }
 
 
-def network_names():
-    """Every trained network, ``{input}_{layout}_s{seed}``, one per seed: the paper's six, the
-    phones-only baseline's layouts, the causal network."""
-    names = expand("{inp}_{arch}_s{seed}", inp=INPUTS, arch=ARCHS, seed=SEEDS)
-    if "phonetic" in INPUTS:
-        names += expand("phones_{arch}_s{seed}", arch=TRAIN["phones_only"], seed=SEEDS)
-    if TRAIN["causal"]["enabled"]:
-        names += expand(
-            "acoustic_{arch}_s{seed}", arch=TRAIN["causal"]["arch"], seed=causal_seeds()
-        )
-    return names
+#: Every network the workflow trains (``talkinghead.networks``): name -> input, layout, seed,
+#: whether it is causal, evaluated (Table 1), exported (the model bundle's).
+NETWORK_TABLE = networks.plan_networks(TRAIN, config["synthesize"])
+#: The evaluated networks, ``{input}_{layout}_s{seed}``: the paper's six per seed, the
+#: phones-only baseline's layouts, the causal network.
+NETWORKS = [n for n, net in NETWORK_TABLE.items() if net.evaluated]
 
 
-def causal_seeds():
-    """Seeds the causal network is trained with: its own list, else ``train.seeds``."""
-    return TRAIN["causal"].get("seeds") or SEEDS
+def network_of(wildcards):
+    """The table's entry of a training job's network (one asked for by hand: by its layout)."""
+    name = networks.network_name(wildcards.inp, wildcards.arch, wildcards.seed)
+    return networks.lookup(NETWORK_TABLE, name, TRAIN["causal"]["arch"])
 
 
 def transcripts_path():
@@ -284,9 +363,7 @@ def reference_stages(wildcards=None):
             f"{RESULTS}/features/{features}/{{clip}}.npy", clip=CLIPS
         )
     stages["codes"] = expand(f"{RESULTS}/codes/{{clip}}.npz", clip=CLIPS)
-    stages["predictions"] = expand(
-        f"{RESULTS}/predictions/{{net}}.npz", net=network_names()
-    )
+    stages["predictions"] = expand(f"{RESULTS}/predictions/{{net}}.npz", net=NETWORKS)
     return stages
 
 
@@ -299,17 +376,14 @@ def answer_files(wildcards):
 
 def network_width(wildcards):
     """Units per layer of a network: the paper's table, or the causal network's width."""
-    widths = TRAIN["widths"][hyper_features(wildcards.inp)]
-    if wildcards.arch in widths:
-        return widths[wildcards.arch]
-    return TRAIN["causal"]["width"]
+    if network_of(wildcards).causal:
+        return TRAIN["causal"]["width"]
+    return TRAIN["widths"][hyper_features(wildcards.inp)][wildcards.arch]
 
 
 def network_input_delay(wildcards):
     """Frames a network reads its input late: the causal network's setting, else 0."""
-    if wildcards.arch in TRAIN["widths"][hyper_features(wildcards.inp)]:
-        return 0
-    return TRAIN["causal"]["input_delay"]
+    return TRAIN["causal"]["input_delay"] if network_of(wildcards).causal else 0
 
 
 def sweep_rho(rho):
@@ -349,22 +423,17 @@ def sweep_results(wildcards=None):
     }
 
 
-def robust_networks():
-    """The networks trained on robust, augmented features for the exported model (seed 0):
-    ``(bidirectional, causal or None)``."""
-    causal = TRAIN["causal"]
-    return (
-        f"robust_{config['synthesize']['robust_arch']}_s0",
-        f"robust_{causal['arch']}_s0" if causal["enabled"] else None,
-    )
+#: ``(networks the export chooses from, its causal network (at most one))``: the Table 1
+#: acoustic networks and the first causal one, or the robust pair (``synthesize.features``).
+EXPORTED_NETS, EXPORTED_CAUSAL = networks.exported(NETWORK_TABLE)
 
 
-def exported_networks():
-    """``(networks the export chooses from, causal networks (at most one))``: the Table 1
-    acoustic networks and the first causal one, or the robust pair
-    (``synthesize.features``)."""
-    if config["synthesize"]["features"] == "robust":
-        net, causal = robust_networks()
-        return [net], [causal] if causal else []
-    acoustic = [n for n in NETWORKS if n.startswith("acoustic_")]
-    return [n for n in acoustic if "U" not in n], [n for n in acoustic if "U" in n][:1]
+def method_codes():
+    """Codes each stimulus method shows, ``{clip}`` left in: the fitted ones (original) and the
+    predictions of ``stimuli.network`` on both inputs (first seed)."""
+    net = config["stimuli"]["network"]
+    return {
+        "original": f"{RESULTS}/codes/{{clip}}.npz",
+        "proposed": f"{RESULTS}/predictions/acoustic_{net}_s{SEEDS[0]}.npz",
+        "phoneme": f"{RESULTS}/predictions/phonetic_{net}_s{SEEDS[0]}.npz",
+    }

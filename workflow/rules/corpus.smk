@@ -3,7 +3,6 @@
 # (recorded as frame times and audio windows; the images stay in the clip's video).
 
 if SYNTHETIC:
-    STAGE = f"{RESULTS}/generated"
 
     # The generator writes each clip as a SAVEE tree of its own under STAGE/<clip>; the two
     # rules below hard-link its files into the corpus root under SAVEE's names. (A rule's
@@ -23,7 +22,7 @@ if SYNTHETIC:
             mem_mb=1500,
             runtime=10,
         params:
-            synthetic=config["synthetic"],
+            synthetic=synthetic_settings(),
             split=config["split"],
             speaker=SPK,
         script:
@@ -95,7 +94,7 @@ if SYNTHETIC:
             mem_mb=500,
             runtime=5,
         params:
-            synthetic=config["synthetic"],
+            synthetic=synthetic_settings(),
             split=config["split"],
             speaker=SPK,
         script:

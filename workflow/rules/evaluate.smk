@@ -2,7 +2,6 @@
 # interval over seeds and clips, both readings of CORR, paired differences and verdicts), the
 # baselines (label only, phones only, realistic phoneme-based), the AAM ceiling, breakdowns per
 # emotion and code dimension, and the comparison with the committed reference run.
-REFERENCE = f"reference/{CORPUS['name']}.json"
 
 
 rule realistic_inputs:
@@ -112,8 +111,8 @@ rule evaluate:
         headline=config["evaluate"]["headline"],
         n_shape=AAM["n_shape"],
         corpus=CORPUS["name"],
-        fps=config["synthetic"]["fps"],
-        sr=config["synthetic"]["sample_rate"],
+        fps=MEDIA["fps"],
+        sr=MEDIA["sample_rate"],
     script:
         "../scripts/evaluate.py"
 
@@ -166,9 +165,3 @@ rule reference_snapshot:
         runtime=5,
     script:
         "../scripts/reference_snapshot.py"
-
-
-EVAL_TARGETS = [
-    f"{RESULTS}/evaluate/table1.csv",
-    f"{RESULTS}/reference/comparison.md",
-]

@@ -156,11 +156,3 @@ rule alignment_check:
         labels=f"{ROOT}/{CORPUS['phone_labels']}/{SPK}",
     script:
         "../scripts/alignment_check.py"
-
-
-FEATURE_TARGETS = expand(
-    f"{RESULTS}/features/{{inp}}/{{clip}}.npy", inp=INPUTS, clip=CLIPS
-)
-FEATURE_TARGETS += expand(f"{RESULTS}/features/{{inp}}_stats.npz", inp=INPUTS)
-if SYNTHETIC:
-    FEATURE_TARGETS.append(f"{RESULTS}/features/alignment_check.tsv")

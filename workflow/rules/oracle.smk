@@ -32,8 +32,6 @@ rule voice_profile:
         "../scripts/voice_profile.py"
 
 
-ORACLE_TARGETS = [f"{RESULTS}/oracle/voice_profile.tsv"]
-
 if SYNTHETIC:
 
     rule oracle_budget:
@@ -71,5 +69,3 @@ if SYNTHETIC:
             corpus=CORPUS["name"],
         script:
             "../scripts/oracle_budget.py"
-
-    ORACLE_TARGETS.append(f"{RESULTS}/oracle/budget.tsv")

@@ -31,6 +31,3 @@ rule render_quality:
         runtime=30,
     script:
         "../scripts/render_quality.py"
-
-
-RENDER_TARGETS = [f"{RESULTS}/render/quality.tsv"]

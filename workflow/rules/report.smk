@@ -1,2 +1,1 @@
 # Report assembly: `snakemake --report report.html` gathers every output marked report().
-REPORT_TARGETS = []

@@ -26,7 +26,7 @@ rule robust_features:
     params:
         acoustic=lambda wc: acoustic_settings(Namespace(inp="robust")),
         augment=AUGMENT,
-        fps=config["synthetic"]["fps"],
+        fps=MEDIA["fps"],
         clips=CLIPS,
         train_clips=TRAIN_CLIPS,
         val_clips=VAL_CLIPS,

@@ -1,12 +1,6 @@
 # Paper 4.4: talking heads decoded through the AAM (original = the fitted codes, proposed and
 # phoneme-based = the BBF predictions), the frame strips of Figs. 4 and 5, the blinded study
 # with its questionnaire page, the analysis of answers, and objective stand-ins.
-STIM_NET = config["stimuli"]["network"]
-METHOD_CODES = {
-    "original": f"{RESULTS}/codes/{{clip}}.npz",
-    "proposed": f"{RESULTS}/predictions/acoustic_{STIM_NET}_s{SEEDS[0]}.npz",
-    "phoneme": f"{RESULTS}/predictions/phonetic_{STIM_NET}_s{SEEDS[0]}.npz",
-}
 
 
 wildcard_constraints:
@@ -16,7 +10,7 @@ wildcard_constraints:
 rule render_stimulus:
     input:
         model=f"{RESULTS}/aam/model.npz",
-        codes=lambda wc: METHOD_CODES[wc.method].format(clip=wc.clip),
+        codes=lambda wc: method_codes()[wc.method].format(clip=wc.clip),
         frames=f"{RESULTS}/frames/{{clip}}.npz",
     output:
         voice=report(
@@ -45,8 +39,8 @@ rule frame_strips:
     input:
         model=f"{RESULTS}/aam/model.npz",
         frames=frames_of(TEST_CLIPS[: config["evaluate"]["n_strip_clips"]]),
-        proposed=METHOD_CODES["proposed"],
-        phoneme=METHOD_CODES["phoneme"],
+        proposed=method_codes()["proposed"],
+        phoneme=method_codes()["phoneme"],
     output:
         fig4=report(
             f"{RESULTS}/stimuli/fig4_every20.png",
@@ -77,7 +71,7 @@ rule questionnaire:
         videos=expand(
             f"{RESULTS}/stimuli/videos/{{clip}}_{{method}}_{{track}}.mp4",
             clip=TEST_CLIPS,
-            method=list(METHOD_CODES),
+            method=list(method_codes()),
             track=["voice", "silent"],
         ),
     output:
@@ -149,8 +143,8 @@ rule objective:
         model=f"{RESULTS}/aam/model.npz",
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TRAIN_CLIPS + TEST_CLIPS),
         features=expand(f"{RESULTS}/features/acoustic/{{clip}}.npy", clip=TEST_CLIPS),
-        proposed=METHOD_CODES["proposed"],
-        phoneme=METHOD_CODES["phoneme"],
+        proposed=method_codes()["proposed"],
+        phoneme=method_codes()["phoneme"],
     output:
         report(
             f"{RESULTS}/questionnaire/objective.tsv",
@@ -169,13 +163,6 @@ rule objective:
         runtime=10,
     params:
         split=SPLIT,
-        fps=config["synthetic"]["fps"],
+        fps=MEDIA["fps"],
     script:
         "../scripts/objective.py"
-
-
-STIMULI_TARGETS = [
-    f"{RESULTS}/questionnaire/objective.tsv",
-    f"{RESULTS}/stimuli/fig4_every20.png",
-    f"{RESULTS}/questionnaire/results.json",
-]

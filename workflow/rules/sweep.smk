@@ -2,8 +2,6 @@
 # the default corpus's faces rebuilt at each rho of the fixed grid from the stored ground truth
 # (same voices), coded from the true landmarks (the AAM's shape codes, no fitting), BBF trained
 # on both inputs for every seed; CORR(proposed) - CORR(phoneme-based) beside the oracle headroom.
-SWEEP = config.get("coupling_sweep", {})
-
 if SYNTHETIC and SWEEP:
 
     rule sweep_codes:
@@ -25,7 +23,7 @@ if SYNTHETIC and SWEEP:
             mem_mb=3000,
             runtime=20,
         params:
-            synthetic=config["synthetic"],
+            synthetic=synthetic_settings(),
             split=config["split"],
             speaker=SPK,
             clip_split=SPLIT,

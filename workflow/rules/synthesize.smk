@@ -1,15 +1,13 @@
 # Paper 2 (the synthesis part, Fig. 1) on anyone's speech: the trained model exported as a
 # bundle the command line uses, and NAME.wav in the inputs folder turned into NAME.mp4.
 # synthesize.features: robust (networks trained on robust, augmented features) or paper.
-ACOUSTIC_NETS, CAUSAL_NETS = exported_networks()
-SYNTH_IN = config["synthesize"]["inputs"]
 
 
 rule export_model:
     input:
-        networks=expand(f"{RESULTS}/train/{{net}}.pt", net=ACOUSTIC_NETS),
-        predictions=expand(f"{RESULTS}/predictions/{{net}}.npz", net=ACOUSTIC_NETS),
-        causal=expand(f"{RESULTS}/train/{{net}}.pt", net=CAUSAL_NETS),
+        networks=expand(f"{RESULTS}/train/{{net}}.pt", net=EXPORTED_NETS),
+        predictions=expand(f"{RESULTS}/predictions/{{net}}.npz", net=EXPORTED_NETS),
+        causal=expand(f"{RESULTS}/train/{{net}}.pt", net=EXPORTED_CAUSAL),
         codes=expand(f"{RESULTS}/codes/{{clip}}.npz", clip=TRAIN_CLIPS + VAL_CLIPS),
         aam=f"{RESULTS}/aam/model.npz",
         manifest=f"{RESULTS}/manifest.tsv",
@@ -17,7 +15,7 @@ rule export_model:
         bundle=f"{RESULTS}/model/model.json",
         network=f"{RESULTS}/model/network.pt",
         aam=f"{RESULTS}/model/aam.npz",
-        causal=f"{RESULTS}/model/causal.pt" if CAUSAL_NETS else [],
+        causal=f"{RESULTS}/model/causal.pt" if EXPORTED_CAUSAL else [],
     log:
         f"{LOGS}/export_model.log",
     benchmark:
@@ -29,7 +27,7 @@ rule export_model:
         mem_mb=1000,
         runtime=5,
     params:
-        networks=ACOUSTIC_NETS,
+        networks=EXPORTED_NETS,
         split=SPLIT,
         corpus=CORPUS["name"],
     script:
@@ -88,13 +86,3 @@ rule synthesize_demo:
         runtime=10,
     script:
         "../scripts/synthesize.py"
-
-
-SYNTH_TARGETS = [
-    f"{RESULTS}/model/model.json",
-    f"{RESULTS}/synthesized/demo_arctic_a0007.mp4",
-]
-SYNTH_TARGETS += expand(
-    f"{RESULTS}/synthesized/{{name}}.mp4",
-    name=sorted(p.stem for p in Path(SYNTH_IN).glob("*.wav")),
-)

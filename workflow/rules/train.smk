@@ -2,7 +2,6 @@
 # RMSprop, early stopping on the validation clips; plus the causal network for streaming and
 # the phones-only baseline. Every network once per training seed, one job each; the learning
 # rate is probed once per feature set (first seed) and shared by every seed and layout.
-GPU = 1 if TRAIN["device"] == "cuda" else 0
 
 
 rule select_lr:
@@ -79,7 +78,3 @@ rule train_network:
         drop_emotion=lambda wc: NETWORK_INPUTS[wc.inp]["drop_emotion"],
     script:
         "../scripts/train_network.py"
-
-
-NETWORKS = network_names()
-TRAIN_TARGETS = expand(f"{RESULTS}/train/{{net}}.pt", net=NETWORKS)

@@ -51,7 +51,7 @@ with rule_log(snakemake) as log:
         "input_stats": x_stats,
         "code_stats": y_stats,
         "features": snakemake.params.acoustic,
-        "fps": float(snakemake.config["synthetic"]["fps"]),
+        "fps": float(snakemake.config["media"]["fps"]),
         "corpus": snakemake.config["corpus"]["name"],
     }
     save_checkpoint(snakemake.output.model, model, meta)

@@ -26,6 +26,7 @@ import numpy as np
 from talkinghead.audio import resample, write_wav
 from talkinghead.errors import InputError
 from talkinghead.frames import frame_times
+from talkinghead.io import write_text_atomic
 from talkinghead.landmarks import write_pts
 from talkinghead.savee import EMOTION_CODES, EMOTIONS, split_clips
 from talkinghead.synthetic import face as face_mod
@@ -285,14 +286,8 @@ def write_transcripts(root: str | os.PathLike, plan: list[ClipPlan]) -> Path:
     """Write ``<root>/transcripts.tsv`` (columns clip, text; header line), atomically."""
     if not plan:
         raise InputError("write_transcripts: the plan holds no clips")
-    root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
     lines = ["clip\ttext"] + [f"{p.clip_id}\t{p.text}" for p in plan]
-    path = root / "transcripts.tsv"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
-    return path
+    return write_text_atomic(Path(root) / "transcripts.tsv", "\n".join(lines) + "\n")
 
 
 # --------------------------------------------------------------------------- writing helpers
@@ -307,12 +302,9 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 def write_htk_lab(path: Path, names: tuple[str, ...], starts: np.ndarray, ends: np.ndarray) -> None:
     """HTK label file: ``start end phone`` per line, times in 100 ns units, atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     b = np.round(np.concatenate([starts[:1], ends]) * 1e7).astype(np.int64)
     lines = [f"{b[k]} {b[k + 1]} {n}" for k, n in enumerate(names)]
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 def _replace_dir(final: Path, build) -> None:

@@ -1,0 +1,60 @@
+"""The network table: which networks the workflow trains, scores and exports."""
+
+import pytest
+import yaml
+
+from talkinghead import networks
+from talkinghead.errors import InputError
+
+from .conftest import REPO
+
+
+def default_sections():
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    return config["train"], config["synthesize"]
+
+
+def test_default_table_is_the_papers_networks_baselines_and_the_robust_pair():
+    train, synth = default_sections()
+    table = networks.plan_networks(train, synth)
+    evaluated = [n for n, net in table.items() if net.evaluated]
+    assert evaluated[:3] == ["acoustic_FBF_s0", "acoustic_FBF_s1", "acoustic_FBF_s2"]
+    assert len(evaluated) == 2 * 3 * 3 + 3 + 1  # six per seed, phones-only BBF, causal UUF
+    assert evaluated[-1] == "acoustic_UUF_s0" and table["acoustic_UUF_s0"].causal
+    assert not any(table[n].causal for n in evaluated[:-1])
+    assert networks.exported(table) == (["robust_FBF_s0"], ["robust_UUF_s0"])
+    assert not table["robust_FBF_s0"].evaluated and table["robust_UUF_s0"].causal
+
+
+def test_paper_features_export_the_acoustic_networks_and_the_first_causal_one():
+    train, synth = default_sections()
+    train = train | {"causal": train["causal"] | {"seeds": [3, 4]}}
+    table = networks.plan_networks(train, synth | {"features": "paper"})
+    chosen, causal = networks.exported(table)
+    assert chosen == [f"acoustic_{a}_s{s}" for a in ("FBF", "BFF", "BBF") for s in (0, 1, 2)]
+    assert causal == ["acoustic_UUF_s3"] and "acoustic_UUF_s4" in table
+    assert not any(n.startswith("robust") for n in table)
+
+
+def test_no_phonetic_input_no_phones_baseline_no_causal_when_disabled():
+    train, synth = default_sections()
+    train = train | {"inputs": ["acoustic"], "causal": {"enabled": False, "arch": "UUF"}}
+    table = networks.plan_networks(train, synth | {"features": "paper"})
+    assert {net.input for net in table.values()} == {"acoustic"}
+    assert not any(net.causal for net in table.values())
+    assert networks.exported(table)[1] == []
+
+
+def test_names_round_trip_and_a_bad_name_is_named():
+    assert networks.parse_network("phones_BBF_s12") == ("phones", "BBF", 12)
+    assert networks.network_name("phones", "BBF", "12") == "phones_BBF_s12"
+    with pytest.raises(InputError, match="expected <input>_<layout>_s<seed>"):
+        networks.parse_network("acoustic")
+
+
+def test_lookup_outside_the_table_goes_by_the_causal_layout():
+    table = networks.plan_networks(*default_sections())
+    assert networks.lookup(table, "acoustic_BBF_s0", "UUF") is table["acoustic_BBF_s0"]
+    extra = networks.lookup(table, "acoustic_UUF_s7", "UUF")
+    assert extra.causal and not extra.evaluated and extra.seed == 7
+    assert not networks.lookup(table, "robust_BBF_s0", "UUF").causal
