@@ -205,3 +205,93 @@ def test_annotated_training_frames_use_training_clips_only(tmp_path):
         np.testing.assert_array_equal(frame, truth)
     few, shapes_few = ex.annotated_training_frames(tmp_path / "ann.npz", paths, 2, seed=0)
     assert len(list(few)) == len(shapes_few) == 2
+
+
+def test_lr_candidates_and_selection_table():
+    from types import SimpleNamespace
+
+    settings = {"lr_candidates": [0.01, 0.001], "learning_rate": {"acoustic": 0.1}}
+    assert ex.lr_candidates(settings, "acoustic") == [0.1, 0.01, 0.001]
+    settings["lr_candidates"] = [0.1, 0.01]
+    assert ex.lr_candidates(settings, "acoustic") == [0.1, 0.01]
+    result = SimpleNamespace(
+        best_val_loss=0.5, best_epoch=3, diverged=False, history=[{"train_loss": 0.4}]
+    )
+    table = ex.lr_selection_table({0.1: result, 0.01: result}, best_lr=0.01, paper_lr=0.1)
+    assert table["lr"].tolist() == [0.1, 0.01]
+    assert table["paper"].tolist() == [True, False] and table["chosen"].tolist() == [False, True]
+    assert table["final_train_loss"].tolist() == [0.4, 0.4]
+
+
+def write_codes(folder, clips, rng, n_frames=30):
+    folder.mkdir(parents=True, exist_ok=True)
+    codes = {c: rng.standard_normal((n_frames, 16)).astype(np.float32) for c in clips}
+    for c, y in codes.items():
+        np.savez(folder / f"{c}.npz", codes=y)
+    return codes, [str(folder / f"{c}.npz") for c in clips]
+
+
+SPLIT8 = {"a1": "train", "a2": "train", "n1": "train", "n2": "train"}
+SPLIT8 |= {"a3": "val", "n3": "val", "a4": "test", "n4": "test"}
+
+
+def test_validation_scores_pick_the_network_best_on_validation(tmp_path):
+    rng = np.random.default_rng(0)
+    codes, paths = write_codes(tmp_path / "codes", list(SPLIT8), rng)
+    good, bad = tmp_path / "good.npz", tmp_path / "bad.npz"
+    np.savez(good, **{c: codes[c] + 0.1 * rng.standard_normal(codes[c].shape) for c in codes})
+    np.savez(bad, **{c: rng.standard_normal(codes[c].shape) for c in codes})
+    scores = ex.validation_scores({"bad": bad, "good": good}, paths, SPLIT8)
+    assert list(scores) == ["bad", "good"] and scores["good"] > 0.9 > 0.3 > scores["bad"]
+    assert ex.best_network(scores) == "good"
+    assert ex.best_network({"a": None, "b": -0.5}) == "b"
+    assert ex.best_network({"a": 0.2, "b": 0.2}) == "a"
+
+
+def test_robust_sessions_seeded_training_order_then_val_and_test():
+    train = [f"a{i}" for i in range(1, 8)]
+    sessions = ex.robust_sessions(train, ["v1"], ["t1", "t2"], seed=3, size=3)
+    order = list(train)
+    np.random.default_rng(3).shuffle(order)  # the order the workflow has always used
+    assert sessions == [order[:3], order[3:6], order[6:], ["v1"], ["t1", "t2"]]
+    assert ex.robust_sessions([], ["v1"], [], seed=0, size=2) == [["v1"]]
+
+
+def test_score_run_and_table1_outputs(tmp_path):
+    import json
+
+    from talkinghead.models import build_model
+    from talkinghead.table1 import score_run, write_table1
+    from talkinghead.training import save_checkpoint
+
+    rng = np.random.default_rng(1)
+    codes, paths = write_codes(tmp_path / "codes", list(SPLIT8), rng)
+    names, preds, nets = ["acoustic_BBF_s0", "phonetic_BBF_s0"], [], []
+    for k, name in enumerate(names):
+        noise = 0.2 + k
+        pred = tmp_path / f"{name}.npz"
+        np.savez(pred, **{c: codes[c] + noise * rng.standard_normal((30, 16)) for c in codes})
+        meta = {"input_stats": NormStats(np.zeros(4), np.ones(4))}
+        meta["code_stats"] = NormStats(np.zeros(16), np.ones(16))
+        save_checkpoint(tmp_path / f"{name}.pt", build_model("BBF", 4, 6, 16), meta)
+        preds.append(pred)
+        nets.append(tmp_path / f"{name}.pt")
+    run = score_run(names, preds, nets, paths, SPLIT8, n_shape=8, sample_rate=44100)
+    assert run.test == ["a4", "n4"]
+    rows = run.per_clip.groupby("input").size().to_dict()
+    assert rows == {"acoustic": 2, "phonetic": 2, "label_only": 2}
+    assert run.sizes[("acoustic", "BBF")] > 0 and run.lookahead[("acoustic", "BBF")] is None
+    keys = ["per_clip", "table", "differences", "findings", "markdown", "by_emotion"]
+    keys += ["by_dimension", "emotions", "dimensions", "bars", "trajectories"]
+    out = {k: tmp_path / "out" / f"{k}.{'png' if k in keys[7:] else 'txt'}" for k in keys}
+    (tmp_path / "out").mkdir()
+    markdown = write_table1(
+        run, out, bootstrap=20, headline="corr_time", corpus="demo", n_shape=8, fps=60,
+        first_seed=0,
+    )  # fmt: skip
+    assert all(p.is_file() and p.stat().st_size > 0 for p in out.values())
+    table = pd.read_csv(out["table"])
+    acoustic = table[table["input"] == "acoustic"].iloc[0]
+    assert acoustic["corr_time"] > table[table["input"] == "phonetic"].iloc[0]["corr_time"]
+    assert json.loads(out["findings"].read_text())["corpus"] == "demo"
+    assert out["markdown"].read_text() == markdown and "demo" in markdown

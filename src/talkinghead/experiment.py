@@ -211,3 +211,68 @@ def realistic_phonetic_inputs(
         mapped, frame_times, phones, EMOTION_CODES.index(emotion), edge_phone=edge
     )
     return x, unmapped
+
+
+def lr_candidates(settings: dict, inp: str) -> list[float]:
+    """Learning rates probed for input ``inp``: ``lr_candidates`` and the paper's rate,
+    highest first."""
+    return sorted({*settings["lr_candidates"], settings["learning_rate"][inp]}, reverse=True)
+
+
+def lr_selection_table(results: dict, best_lr: float, paper_lr: float):
+    """One row per probed rate (``results``: rate -> training result): ``lr, paper,
+    best_val_loss, best_epoch, diverged, final_train_loss, chosen`` (``lr_<inp>.tsv``)."""
+    import pandas as pd
+
+    rows = [
+        {
+            "lr": lr,
+            "paper": lr == paper_lr,
+            "best_val_loss": r.best_val_loss,
+            "best_epoch": r.best_epoch,
+            "diverged": r.diverged,
+            "final_train_loss": r.history[-1]["train_loss"],
+            "chosen": lr == best_lr,
+        }
+        for lr, r in results.items()
+    ]
+    return pd.DataFrame(rows)
+
+
+def validation_scores(
+    predictions: dict[str, str | os.PathLike],
+    code_paths: Sequence[str | os.PathLike],
+    split: dict[str, str],
+) -> dict[str, float | None]:
+    """Mean per-frame CORR of each network on the validation clips (``predictions``: name ->
+    its predictions ``.npz``; codes standardised with the training clips'); None where not
+    finite (JSON-safe)."""
+    from talkinghead.evaluation import score_clips
+
+    codes = {clip_of(p): load_codes(p) for p in code_paths}
+    stats = fit_stats([y for c, y in codes.items() if split[c] == "train"])
+    val = sorted(c for c in codes if split[c] == "val")
+    scores = {}
+    for name, path in predictions.items():
+        with np.load(path) as data:
+            predicted = {c: data[c] for c in val}
+        value = score_clips(predicted, codes, val, stats.mean, stats.std)["corr_frame"].mean()
+        scores[name] = float(value) if np.isfinite(value) else None
+    return scores
+
+
+def best_network(scores: dict[str, float | None]) -> str:
+    """The network of highest score (a None score ranks below any CORR); the first on ties."""
+    return max(scores, key=lambda k: -2.0 if scores[k] is None else scores[k])
+
+
+def robust_sessions(
+    train: Sequence[str], val: Sequence[str], test: Sequence[str], seed: int, size: int
+) -> list[list[str]]:
+    """Clips heard one after the other as sessions by the robust features: the training clips
+    in a seeded order, ``size`` a session, then the validation clips and the test clips one
+    session each (empty sessions left out)."""
+    order = list(train)
+    np.random.default_rng(seed).shuffle(order)
+    sessions = [order[i : i + size] for i in range(0, len(order), size)]
+    return [s for s in [*sessions, list(val), list(test)] if s]

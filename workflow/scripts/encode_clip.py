@@ -1,11 +1,10 @@
 """Encode every frame of a clip to its 16-dim facial code (paper 3.2), flagging lost frames."""
 
-import os
-
 import numpy as np
 
 from talkinghead import aam
 from talkinghead.frames import iter_images
+from talkinghead.io import atomic_output
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
@@ -17,9 +16,8 @@ with rule_log(snakemake) as log:
         max_iters=settings["max_iters"],
         fail_threshold=settings["fail_threshold"],
     )
-    tmp = snakemake.output[0] + ".part.npz"
-    np.savez(tmp, **{k: np.asarray(v) for k, v in result.items()})
-    os.replace(tmp, snakemake.output[0])
+    with atomic_output(snakemake.output[0]) as tmp:  # (tmp ends in .npz: kept as it is)
+        np.savez(tmp, **{k: np.asarray(v) for k, v in result.items()})
     failed = [i for i, s in enumerate(result["status"]) if s.startswith("failed")]
     log.info(
         "%s: %d frames, %d failed, %d re-initialised",

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from talkinghead import experiment as ex
 from talkinghead.acoustic import session_features
 from talkinghead.augment import apply_rendition, draw_rendition
 from talkinghead.frames import load_paired
@@ -25,13 +26,11 @@ with rule_log(snakemake) as log:
     copies = {}  # (copy, clip) -> output path, from features/robust_aug/<copy>/<clip>.npy
     for path in snakemake.output.augmented:
         copies[int(Path(path).parent.name), Path(path).stem] = path
-    train = list(snakemake.params.train_clips)
-    np.random.default_rng(seed).shuffle(train)
-    sessions = [train[i : i + size] for i in range(0, len(train), size)]
-    sessions += [list(snakemake.params.val_clips), list(snakemake.params.test_clips)]
+    p = snakemake.params
+    sessions = ex.robust_sessions(p.train_clips, p.val_clips, p.test_clips, seed, size)
     rows = ["session\tcopy\tclips\t" + "\t".join(draw_rendition(np.random.default_rng(0)))]
     n_aug = 0
-    for j, session in enumerate(s for s in sessions if s):
+    for j, session in enumerate(sessions):
         paired = [load_paired(frames[c]) for c in session]
         clips = [(p.audio, p.sr, p.frame_times) for p in paired]
         for clip, rows_of in zip(session, session_features(clips, fps, **settings), strict=True):

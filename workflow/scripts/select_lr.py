@@ -2,8 +2,6 @@
 
 import dataclasses
 
-import pandas as pd
-
 from talkinghead import experiment as ex
 from talkinghead.runlog import rule_log
 from talkinghead.training import plot_history, select_learning_rate
@@ -17,7 +15,6 @@ with rule_log(snakemake) as log:
     train_x, train_y = ex.standardised(data["train"], x_stats, y_stats)
     val_x, val_y = ex.standardised(data["val"], x_stats, y_stats)
     paper_lr = settings["learning_rate"][inp]
-    candidates = sorted({*settings["lr_candidates"], paper_lr}, reverse=True)
     config = ex.train_config(settings, inp, paper_lr, settings["seeds"][0], snakemake.threads)
     config = dataclasses.replace(config, max_epochs=settings["lr_probe_epochs"])
     selection = select_learning_rate(
@@ -28,24 +25,13 @@ with rule_log(snakemake) as log:
         train_y,
         val_x,
         val_y,
-        candidates,
+        ex.lr_candidates(settings, inp),
         config=config,
         dropout=settings["dropout"],
         log=log.info,
     )
-    rows = [
-        {
-            "lr": lr,
-            "paper": lr == paper_lr,
-            "best_val_loss": r.best_val_loss,
-            "best_epoch": r.best_epoch,
-            "diverged": r.diverged,
-            "final_train_loss": r.history[-1]["train_loss"],
-            "chosen": lr == selection.best_lr,
-        }
-        for lr, r in selection.results.items()
-    ]
-    pd.DataFrame(rows).to_csv(snakemake.output.table, sep="\t", index=False)
+    table = ex.lr_selection_table(selection.results, selection.best_lr, paper_lr)
+    table.to_csv(snakemake.output.table, sep="\t", index=False)
     fig = plot_history(
         {f"lr {lr:g}": r.history for lr, r in selection.results.items()},
         title=f"{inp} {snakemake.params.arch}: learning rates on the validation split",
