@@ -295,3 +295,28 @@ def test_score_run_and_table1_outputs(tmp_path):
     assert acoustic["corr_time"] > table[table["input"] == "phonetic"].iloc[0]["corr_time"]
     assert json.loads(out["findings"].read_text())["corpus"] == "demo"
     assert out["markdown"].read_text() == markdown and "demo" in markdown
+
+
+def test_train_network_trains_records_and_predicts_held_out_clips(tmp_path):
+    rng = np.random.default_rng(2)
+    codes, code_paths = write_codes(tmp_path / "codes", list(SPLIT8), rng, n_frames=12)
+    feats = []
+    for c, y in codes.items():  # inputs that carry the codes, plus a 7-column emotion one-hot
+        x = np.hstack([y[:, :3], np.eye(7)[[0 if c.startswith("a") else 4] * len(y)]])
+        np.save(tmp_path / f"{c}.npy", x)
+        feats.append(str(tmp_path / f"{c}.npy"))
+    np.savez(tmp_path / "stats.npz", mean=np.zeros(10), std=np.ones(10))
+    settings = {"learning_rate": {"acoustic": 0.01}, "max_epochs": 2, "patience": 2}
+    settings |= {"batch_size": 2, "device": "cpu", "dropout": 0.0}
+    lines = []
+    kwargs = dict(inp="phones", arch="UUF", seed=0, width=5, features="phonetic")
+    kwargs |= dict(hyper="acoustic", fps=60, corpus="demo", input_delay=1, drop_emotion=True)
+    net = ex.train_network(
+        feats, code_paths, SPLIT8, tmp_path / "stats.npz", settings, **kwargs, log=lines.append
+    )
+    assert sorted(net.predicted) == ["a3", "a4", "n3", "n4"]
+    assert net.predicted["a4"].shape == (12, 16)
+    assert net.meta["input_stats"].mean.shape == (3,) and net.meta["drop_emotion"] is True
+    assert net.meta["lr"] == 0.01 and net.meta["fps"] == 60.0 and net.meta["corpus"] == "demo"
+    assert net.model.input_delay == 1 and net.result.history[-1]["epoch"] == 2
+    assert lines[0].startswith("phones UUF: width 5,") and "input delay 1 frames" in lines[0]

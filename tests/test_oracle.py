@@ -91,3 +91,14 @@ def test_bad_input_is_named(corpora):
         oracle.without(truth, "label")
     with pytest.raises(InputError, match="no ground truth"):
         oracle.oracle_budget({}, encode, [], {})
+
+
+def test_budget_clips_and_given_codes_give_the_same_budget(corpora):
+    truths = corpora["on"]
+    split = {"a1": "train", "h1": "train", "n1": "test", "n2": "val"}
+    train, sets = oracle.budget_clips(list(truths), split)
+    assert train == ["a1", "h1"] and sets == {"test": ["n1"], "all": list(truths)}
+    shares, ceilings = oracle.oracle_budget(truths, encode, train, sets)
+    codes = oracle.true_codes(truths, encode)
+    again = oracle.oracle_budget(truths, encode, train, sets, codes=codes)
+    assert shares.equals(again[0]) and ceilings.equals(again[1])

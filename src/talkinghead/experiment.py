@@ -276,3 +276,85 @@ def robust_sessions(
     np.random.default_rng(seed).shuffle(order)
     sessions = [order[i : i + size] for i in range(0, len(order), size)]
     return [s for s in [*sessions, list(val), list(test)] if s]
+
+
+@dataclass
+class TrainedNetwork:
+    """A network trained by :func:`train_network`: the model, its checkpoint's record, the
+    training result (history, best epoch) and its predictions of the validation and test
+    clips (clip -> ``(frames, 16)`` codes in original units)."""
+
+    model: object
+    meta: dict
+    result: object
+    predicted: dict[str, np.ndarray]
+
+
+def train_network(
+    feature_paths: Sequence[str],
+    code_paths: Sequence[str],
+    split: dict[str, str],
+    stats_path: str | os.PathLike,
+    settings: dict,
+    *,
+    inp: str,
+    arch: str,
+    seed: int,
+    width: int,
+    features: str,
+    hyper: str,
+    fps: float,
+    corpus: str,
+    input_delay: int = 0,
+    drop_emotion: bool = False,
+    lr_table: str | None = None,
+    acoustic: dict | None = None,
+    threads: int = 1,
+    log=log.info,
+) -> TrainedNetwork:
+    """Train one network (paper 4.2): layout ``arch`` of ``width`` units on input ``inp``
+    (feature set ``features``; ``drop_emotion``: without the emotion one-hot), seed
+    ``seed``, at the learning rate chosen for feature set ``hyper`` (``lr_table``, else the
+    paper's; ``settings``: the ``train`` config section); then predict the held-out clips.
+    ``acoustic``, ``fps`` and ``corpus`` go into the checkpoint's record."""
+    from talkinghead.models import build_model, count_parameters
+    from talkinghead.training import train
+
+    data = load_split_data(feature_paths, code_paths, split)
+    x_stats, y_stats = load_stats(stats_path), code_stats(data["train"])
+    if drop_emotion:
+        data, x_stats = without_emotion(data, x_stats)
+    train_x, train_y = standardised(data["train"], x_stats, y_stats)
+    val_x, val_y = standardised(data["val"], x_stats, y_stats)
+    lr = chosen_learning_rate(settings, hyper, lr_table or None)
+    config = train_config(settings, hyper, lr, int(seed), threads)
+    model = build_model(
+        arch,
+        train_x[0].shape[1],
+        width,
+        16,
+        settings["dropout"],
+        seed=int(seed),
+        input_delay=input_delay,
+    )
+    log(
+        f"{inp} {arch}: width {width:d}, {count_parameters(model):d} parameters, "
+        f"input delay {model.input_delay:d} frames, lr {lr:g}"
+    )
+    result = train(model, train_x, train_y, val_x, val_y, config, log=log)
+    meta = {
+        "input": inp,
+        "feature_set": features,
+        "drop_emotion": bool(drop_emotion),
+        "seed": int(seed),
+        "lr": lr,
+        "best_epoch": result.best_epoch,
+        "parameters": count_parameters(model),
+        "input_stats": x_stats,
+        "code_stats": y_stats,
+        "features": acoustic,
+        "fps": float(fps),
+        "corpus": corpus,
+    }
+    predicted = predict_clips(model, [data["val"], data["test"]], x_stats, y_stats)
+    return TrainedNetwork(model, meta, result, predicted)

@@ -205,17 +205,27 @@ def oracle_budget(
     encode: Encoder,
     train_clips: Sequence[str],
     clip_sets: Mapping[str, Sequence[str]],
+    codes: Mapping[str, np.ndarray] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """``(variance shares, ceilings)``: :func:`variance_shares` and :func:`ceilings`."""
+    """``(variance shares, ceilings)``: :func:`variance_shares` and :func:`ceilings`
+    (``codes``: the clips' :func:`true_codes`, computed here when not given)."""
     if not truths:
         raise InputError("oracle_budget: no ground truth")
     missing = [c for c in train_clips if c not in truths]
     if missing:
         raise InputError(f"oracle_budget: training clips without ground truth: {missing[:5]}")
-    codes = true_codes(truths, encode)
+    codes = true_codes(truths, encode) if codes is None else codes
     shares = variance_shares(truths, encode, codes)
     predictions = oracle_codes(truths, encode, codes, train_clips)
     return shares, ceilings(predictions, codes, train_clips, clip_sets)
+
+
+def budget_clips(
+    clips: Sequence[str], split: Mapping[str, str]
+) -> tuple[list[str], dict[str, list[str]]]:
+    """``(training clips, clip sets)`` of the budget: the sets are the test clips and all."""
+    train = [c for c in clips if split[c] == "train"]
+    return train, {"test": [c for c in clips if split[c] == "test"], "all": list(clips)}
 
 
 def plot_budget(shares: pd.DataFrame, table: pd.DataFrame, title: str = ""):

@@ -9,9 +9,7 @@ from talkinghead.runlog import rule_log
 with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
     truths = {ex.clip_of(p): dict(np.load(p)) for p in snakemake.input.truth}
-    split = snakemake.params.split
-    train = [c for c in truths if split[c] == "train"]
-    sets = {"test": [c for c in truths if split[c] == "test"], "all": list(truths)}
+    train, sets = oracle.budget_clips(list(truths), snakemake.params.split)
 
     def encode(shapes):
         return aam.shape_code_from_landmarks(model, shapes).astype(np.float64)

@@ -28,12 +28,8 @@ with rule_log(snakemake) as log:
     out = Path(snakemake.output.codes)
     for clip, c in codes.items():
         write_npz(out / f"{clip}.npz", {"codes": c.astype(np.float32)})
-    split = snakemake.params.clip_split
-    train = [c for c in truths if split[c] == "train"]
-    sets = {"test": [c for c in truths if split[c] == "test"], "all": list(truths)}
-    shares = oracle.variance_shares(truths, encode, codes)
-    predicted = oracle.oracle_codes(truths, encode, codes, train)
-    ceilings = oracle.ceilings(predicted, codes, train, sets)
+    train, sets = oracle.budget_clips(list(truths), snakemake.params.clip_split)
+    shares, ceilings = oracle.oracle_budget(truths, encode, train, sets, codes=codes)
     shares.to_csv(snakemake.output.shares, sep="\t", index=False, float_format="%.4f")
     ceilings.to_csv(snakemake.output.ceilings, sep="\t", index=False, float_format="%.4f")
     log.info("rho %g\n%s\n%s", rho, shares.to_string(index=False), ceilings.to_string(index=False))
