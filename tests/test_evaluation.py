@@ -320,3 +320,15 @@ def test_train_network_trains_records_and_predicts_held_out_clips(tmp_path):
     assert net.meta["lr"] == 0.01 and net.meta["fps"] == 60.0 and net.meta["corpus"] == "demo"
     assert net.model.input_delay == 1 and net.result.history[-1]["epoch"] == 2
     assert lines[0].startswith("phones UUF: width 5,") and "input delay 1 frames" in lines[0]
+
+
+def test_aam_accuracy_table_rows():
+    status = np.array(["ok", "reinitialised", "failed: diverged", "reinitialised"])
+    fits = {"a1": {"codes": np.zeros((4, 16)), "status": status}}
+    fits["n1"] = {"codes": np.zeros((2, 16)), "status": np.array(["ok", "ok"])}
+    table = ex.aam_accuracy_table(fits, 1, ("a1", 3.5))
+    assert table["value"].tolist() == [6, 1, 2, 3.5]
+    assert table["metric"].iloc[3] == "reconstruction RMSE, clip a1 (grey levels)"
+    full = ex.aam_accuracy_table(fits, 1, ("a1", 3.5), np.arange(101) / 100.0, 0.9)
+    assert full["value"].tolist()[4:] == [0.5, 0.95, 0.9]
+    assert full["metric"].iloc[4].startswith("landmark error median")

@@ -358,3 +358,46 @@ def train_network(
     }
     predicted = predict_clips(model, [data["val"], data["test"]], x_stats, y_stats)
     return TrainedNetwork(model, meta, result, predicted)
+
+
+def aam_accuracy_table(
+    fits: dict[str, dict],
+    n_failed: int,
+    reconstruction: tuple[str, float],
+    landmark_errors: np.ndarray | None = None,
+    code_corr: float | None = None,
+):
+    """The AAM's accuracy table (``metric, value``): frames encoded, failed, re-initialised
+    (``fits``: clip -> its encode_clip record), the reconstruction RMSE of one clip
+    (``(clip, grey levels)``), and on the synthetic corpus the landmark error's median and
+    95th percentile (fractions of the inter-ocular distance) and the correlation over time of
+    fitted and true-landmark codes."""
+    import pandas as pd
+
+    example, rmse = reconstruction
+    rows = [
+        {"metric": "frames encoded", "value": sum(len(f["codes"]) for f in fits.values())},
+        {"metric": "frames failed", "value": n_failed},
+        {
+            "metric": "frames re-initialised",
+            "value": sum(int(np.sum(f["status"] == "reinitialised")) for f in fits.values()),
+        },
+        {"metric": f"reconstruction RMSE, clip {example} (grey levels)", "value": rmse},
+    ]
+    if landmark_errors is not None:
+        what = "(fraction of inter-ocular distance)"
+        rows += [
+            {"metric": f"landmark error median {what}", "value": float(np.median(landmark_errors))},
+            {
+                "metric": f"landmark error p95 {what}",
+                "value": float(np.percentile(landmark_errors, 95)),
+            },
+        ]
+    if code_corr is not None:
+        rows.append(
+            {
+                "metric": "correlation over time, fitted vs true-landmark codes (mean)",
+                "value": code_corr,
+            }
+        )
+    return pd.DataFrame(rows)

@@ -1,7 +1,6 @@
 """Lost frames, fit accuracy against the true landmarks (default corpus) and reconstruction."""
 
 import numpy as np
-import pandas as pd
 
 from talkinghead import aam
 from talkinghead import evaluation as ev
@@ -15,33 +14,14 @@ with rule_log(snakemake) as log:
     fits = {ex.clip_of(p): dict(np.load(p)) for p in snakemake.input.codes}
     failures = ex.failure_table({c: list(f["status"]) for c, f in fits.items()})
     failures.to_csv(snakemake.output.failures, sep="\t", index=False)
-    n_frames = sum(len(f["codes"]) for f in fits.values())
-    rows = [
-        {"metric": "frames encoded", "value": n_frames},
-        {"metric": "frames failed", "value": len(failures)},
-        {
-            "metric": "frames re-initialised",
-            "value": sum(int(np.sum(f["status"] == "reinitialised")) for f in fits.values()),
-        },
-    ]
     example = ex.clip_of(snakemake.input.example[0])
     original = load_images(snakemake.input.example[0])
     decoded = aam.decode(model, fits[example]["codes"], placement=fits[example]["poses"])
     recon = float(np.sqrt(np.mean((decoded.astype(float) - original.astype(float)) ** 2)))
-    rows.append({"metric": f"reconstruction RMSE, clip {example} (grey levels)", "value": recon})
+    errors = corr = None
     if snakemake.output.true_codes:
         truth = {ex.clip_of(p): np.load(p)["landmarks"] for p in snakemake.input.truth}
         errors = np.concatenate([ex.landmark_errors(fits[c]["landmarks"], truth[c]) for c in fits])
-        rows += [
-            {
-                "metric": "landmark error median (fraction of inter-ocular distance)",
-                "value": float(np.median(errors)),
-            },
-            {
-                "metric": "landmark error p95 (fraction of inter-ocular distance)",
-                "value": float(np.percentile(errors, 95)),
-            },
-        ]
         true_codes = {}
         for path in snakemake.input.truth_frames:
             clip = ex.clip_of(path)
@@ -49,10 +29,7 @@ with rule_log(snakemake) as log:
         np.savez(snakemake.output.true_codes, **true_codes)
         clips = sorted(true_codes)
         corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])
-        rows.append(
-            {"metric": "correlation over time, fitted vs true-landmark codes (mean)", "value": corr}
-        )
-    table = pd.DataFrame(rows)
+    table = ex.aam_accuracy_table(fits, len(failures), (example, recon), errors, corr)
     table.to_csv(snakemake.output.accuracy, sep="\t", index=False)
     fig = ev.plot_frame_strip(
         {"original": original, "AAM encode+decode": decoded},
