@@ -211,3 +211,193 @@ def realistic_phonetic_inputs(
         mapped, frame_times, phones, EMOTION_CODES.index(emotion), edge_phone=edge
     )
     return x, unmapped
+
+
+def lr_candidates(settings: dict, inp: str) -> list[float]:
+    """Learning rates probed for input ``inp``: ``lr_candidates`` and the paper's rate,
+    highest first."""
+    return sorted({*settings["lr_candidates"], settings["learning_rate"][inp]}, reverse=True)
+
+
+def lr_selection_table(results: dict, best_lr: float, paper_lr: float):
+    """One row per probed rate (``results``: rate -> training result): ``lr, paper,
+    best_val_loss, best_epoch, diverged, final_train_loss, chosen`` (``lr_<inp>.tsv``)."""
+    import pandas as pd
+
+    rows = [
+        {
+            "lr": lr,
+            "paper": lr == paper_lr,
+            "best_val_loss": r.best_val_loss,
+            "best_epoch": r.best_epoch,
+            "diverged": r.diverged,
+            "final_train_loss": r.history[-1]["train_loss"],
+            "chosen": lr == best_lr,
+        }
+        for lr, r in results.items()
+    ]
+    return pd.DataFrame(rows)
+
+
+def validation_scores(
+    predictions: dict[str, str | os.PathLike],
+    code_paths: Sequence[str | os.PathLike],
+    split: dict[str, str],
+) -> dict[str, float | None]:
+    """Mean per-frame CORR of each network on the validation clips (``predictions``: name ->
+    its predictions ``.npz``; codes standardised with the training clips'); None where not
+    finite (JSON-safe)."""
+    from talkinghead.evaluation import score_clips
+
+    codes = {clip_of(p): load_codes(p) for p in code_paths}
+    stats = fit_stats([y for c, y in codes.items() if split[c] == "train"])
+    val = sorted(c for c in codes if split[c] == "val")
+    scores = {}
+    for name, path in predictions.items():
+        with np.load(path) as data:
+            predicted = {c: data[c] for c in val}
+        value = score_clips(predicted, codes, val, stats.mean, stats.std)["corr_frame"].mean()
+        scores[name] = float(value) if np.isfinite(value) else None
+    return scores
+
+
+def best_network(scores: dict[str, float | None]) -> str:
+    """The network of highest score (a None score ranks below any CORR); the first on ties."""
+    return max(scores, key=lambda k: -2.0 if scores[k] is None else scores[k])
+
+
+def robust_sessions(
+    train: Sequence[str], val: Sequence[str], test: Sequence[str], seed: int, size: int
+) -> list[list[str]]:
+    """Clips heard one after the other as sessions by the robust features: the training clips
+    in a seeded order, ``size`` a session, then the validation clips and the test clips one
+    session each (empty sessions left out)."""
+    order = list(train)
+    np.random.default_rng(seed).shuffle(order)
+    sessions = [order[i : i + size] for i in range(0, len(order), size)]
+    return [s for s in [*sessions, list(val), list(test)] if s]
+
+
+@dataclass
+class TrainedNetwork:
+    """A network trained by :func:`train_network`: the model, its checkpoint's record, the
+    training result (history, best epoch) and its predictions of the validation and test
+    clips (clip -> ``(frames, 16)`` codes in original units)."""
+
+    model: object
+    meta: dict
+    result: object
+    predicted: dict[str, np.ndarray]
+
+
+def train_network(
+    feature_paths: Sequence[str],
+    code_paths: Sequence[str],
+    split: dict[str, str],
+    stats_path: str | os.PathLike,
+    settings: dict,
+    *,
+    inp: str,
+    arch: str,
+    seed: int,
+    width: int,
+    features: str,
+    hyper: str,
+    fps: float,
+    corpus: str,
+    input_delay: int = 0,
+    drop_emotion: bool = False,
+    lr_table: str | None = None,
+    acoustic: dict | None = None,
+    threads: int = 1,
+    log=log.info,
+) -> TrainedNetwork:
+    """Train one network (paper 4.2): layout ``arch`` of ``width`` units on input ``inp``
+    (feature set ``features``; ``drop_emotion``: without the emotion one-hot), seed
+    ``seed``, at the learning rate chosen for feature set ``hyper`` (``lr_table``, else the
+    paper's; ``settings``: the ``train`` config section); then predict the held-out clips.
+    ``acoustic``, ``fps`` and ``corpus`` go into the checkpoint's record."""
+    from talkinghead.models import build_model, count_parameters
+    from talkinghead.training import train
+
+    data = load_split_data(feature_paths, code_paths, split)
+    x_stats, y_stats = load_stats(stats_path), code_stats(data["train"])
+    if drop_emotion:
+        data, x_stats = without_emotion(data, x_stats)
+    train_x, train_y = standardised(data["train"], x_stats, y_stats)
+    val_x, val_y = standardised(data["val"], x_stats, y_stats)
+    lr = chosen_learning_rate(settings, hyper, lr_table or None)
+    config = train_config(settings, hyper, lr, int(seed), threads)
+    model = build_model(
+        arch,
+        train_x[0].shape[1],
+        width,
+        16,
+        settings["dropout"],
+        seed=int(seed),
+        input_delay=input_delay,
+    )
+    log(
+        f"{inp} {arch}: width {width:d}, {count_parameters(model):d} parameters, "
+        f"input delay {model.input_delay:d} frames, lr {lr:g}"
+    )
+    result = train(model, train_x, train_y, val_x, val_y, config, log=log)
+    meta = {
+        "input": inp,
+        "feature_set": features,
+        "drop_emotion": bool(drop_emotion),
+        "seed": int(seed),
+        "lr": lr,
+        "best_epoch": result.best_epoch,
+        "parameters": count_parameters(model),
+        "input_stats": x_stats,
+        "code_stats": y_stats,
+        "features": acoustic,
+        "fps": float(fps),
+        "corpus": corpus,
+    }
+    predicted = predict_clips(model, [data["val"], data["test"]], x_stats, y_stats)
+    return TrainedNetwork(model, meta, result, predicted)
+
+
+def aam_accuracy_table(
+    fits: dict[str, dict],
+    n_failed: int,
+    reconstruction: tuple[str, float],
+    landmark_errors: np.ndarray | None = None,
+    code_corr: float | None = None,
+):
+    """The AAM's accuracy table (``metric, value``): frames encoded, failed, re-initialised
+    (``fits``: clip -> its encode_clip record), the reconstruction RMSE of one clip
+    (``(clip, grey levels)``), and on the synthetic corpus the landmark error's median and
+    95th percentile (fractions of the inter-ocular distance) and the correlation over time of
+    fitted and true-landmark codes."""
+    import pandas as pd
+
+    example, rmse = reconstruction
+    rows = [
+        {"metric": "frames encoded", "value": sum(len(f["codes"]) for f in fits.values())},
+        {"metric": "frames failed", "value": n_failed},
+        {
+            "metric": "frames re-initialised",
+            "value": sum(int(np.sum(f["status"] == "reinitialised")) for f in fits.values()),
+        },
+        {"metric": f"reconstruction RMSE, clip {example} (grey levels)", "value": rmse},
+    ]
+    if landmark_errors is not None:
+        what = "(fraction of inter-ocular distance)"
+        rows += [
+            {"metric": f"landmark error median {what}", "value": float(np.median(landmark_errors))},
+            {
+                "metric": f"landmark error p95 {what}",
+                "value": float(np.percentile(landmark_errors, 95)),
+            },
+        ]
+    if code_corr is not None:
+        rows.append(
+            {
+                "metric": "correlation over time, fitted vs true-landmark codes (mean)",
+                "value": code_corr,
+            }
+        )
+    return pd.DataFrame(rows)

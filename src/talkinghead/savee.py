@@ -12,7 +12,6 @@ A clip id is the video name without extension (``a1``, ``sa15``, ``n30``).
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from dataclasses import dataclass
@@ -157,15 +156,6 @@ def discover_clips(root: str | os.PathLike, speaker: str) -> list[ClipFiles]:
         raise InputError(f"{video_dir}: several files for clip(s) {', '.join(dupes)}")
     order = {code: i for i, code in enumerate(EMOTION_CODES)}
     return sorted(clips, key=lambda c: (order[c.emotion], c.number))
-
-
-def file_digest(path: str | os.PathLike, n_bytes: int = 1 << 20) -> str:
-    """Short content digest of a file's first MiB and size (for the manifest's provenance)."""
-    path = Path(path)
-    h = hashlib.sha1(str(path.stat().st_size).encode())
-    with path.open("rb") as f:
-        h.update(f.read(n_bytes))
-    return h.hexdigest()[:12]
 
 
 MANIFEST_COLUMNS = [
@@ -343,3 +333,25 @@ def corpus_summary(manifest):
     }
     paper = {"emotion": "paper (SAVEE DC)", "clips": 120, "paired_frames": PAPER_TOTAL_PAIRS}
     return pd.DataFrame(rows + [total, paper])
+
+
+def place_staged(src: str | os.PathLike, dst: str | os.PathLike) -> None:
+    """Place a staged file or folder ``src`` at ``dst`` by hard link (a copy across file
+    systems), folders recursively; a clip's missing ``Landmarks/<spk>/<clip>`` folder (a clip
+    with no annotations: not a training clip) becomes an empty folder."""
+    import shutil
+
+    src, dst = Path(src), Path(dst)
+    if not src.exists() and len(src.parts) >= 3 and src.parts[-3] == "Landmarks":
+        dst.mkdir(parents=True, exist_ok=True)
+        return
+    if src.is_dir():
+        dst.mkdir(parents=True, exist_ok=True)
+        for child in sorted(src.iterdir()):
+            place_staged(child, dst / child.name)
+        return
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copyfile(src, dst)
