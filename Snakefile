@@ -38,7 +38,6 @@ include: "workflow/rules/oracle.smk"
 include: "workflow/rules/sweep.smk"
 include: "workflow/rules/stimuli.smk"
 include: "workflow/rules/synthesize.smk"
-include: "workflow/rules/report.smk"
 
 
 rule all:

@@ -1,4 +1,4 @@
-"""Benchmark of the synthetic default corpus (talkinghead.synthetic).
+"""Benchmark of the synthetic default corpus (talkinghead.simulated).
 
 Measures, on one core (OpenCV and BLAS limited to one thread):
 
@@ -28,11 +28,11 @@ from pathlib import Path  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from talkinghead.synthetic import clip_paths, generate_clip, plan_corpus  # noqa: E402
-from talkinghead.synthetic.face import anchor_depths, project_head, takeo  # noqa: E402
-from talkinghead.synthetic.prosody import retime  # noqa: E402
-from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout  # noqa: E402
-from talkinghead.synthetic.speech import festival_phones  # noqa: E402
+from talkinghead.simulated import clip_paths, generate_clip, plan_corpus  # noqa: E402
+from talkinghead.simulated.face import anchor_depths, project_head, takeo  # noqa: E402
+from talkinghead.simulated.prosody import retime  # noqa: E402
+from talkinghead.simulated.render import FaceRenderer, build_canvas, face_layout  # noqa: E402
+from talkinghead.simulated.speech import festival_phones  # noqa: E402
 
 
 def bench_render(gt_path: Path, n_frames: int, size: tuple[int, int]) -> float:

@@ -1,7 +1,7 @@
 """Benchmark of the decoder's two renderers: milliseconds per frame, one core.
 
 Model: an AAM (8 + 8 components) built on 30 frames of the test faces
-(:func:`talkinghead.synthetic.test_faces.test_faces`) at 320x256, as in ``bench_synthesize.py``;
+(:func:`talkinghead.simulated.test_faces.test_faces`) at 320x256, as in ``bench_synthesize.py``;
 240 codes (a 4 s utterance at 60 fps) drawn from the model's prior (unit normal). Each renderer
 (``"mask"``: the face on the mean background, the earlier decoder; ``"plate"``: the whole frame
 warped from the plate, the face feathered in) in both pixel formats (RGB, and the I420 frames
@@ -24,7 +24,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from talkinghead import aam  # noqa: E402
-from talkinghead.synthetic.test_faces import test_faces  # noqa: E402
+from talkinghead.simulated.test_faces import test_faces  # noqa: E402
 
 
 def main() -> None:

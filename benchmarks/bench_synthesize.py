@@ -3,7 +3,7 @@
 Model: real size, random weights -- a BBF network of width 262 on the 40 acoustic inputs
 (599,472 parameters, as in paper 4.2; input statistics from the utterance itself so the inputs
 are standardised as in use), and an AAM (8 + 8 components) built on 30 frames of
-:func:`talkinghead.synthetic.test_faces.test_faces` at 320x256. Audio: CMU ARCTIC
+:func:`talkinghead.simulated.test_faces.test_faces` at 320x256. Audio: CMU ARCTIC
 ``arctic_a0007`` (the pysptk sample, 4.0 s), resampled to 44.1 kHz like the training corpora,
 read from a WAV file.
 
@@ -53,8 +53,8 @@ from talkinghead import aam, acoustic  # noqa: E402
 from talkinghead.audio import load_audio, resample, write_wav  # noqa: E402
 from talkinghead.bundle import load_bundle, write_bundle  # noqa: E402
 from talkinghead.models import build_model, count_parameters  # noqa: E402
+from talkinghead.simulated.test_faces import test_faces  # noqa: E402
 from talkinghead.synthesize import synthesize  # noqa: E402
-from talkinghead.synthetic.test_faces import test_faces  # noqa: E402
 from talkinghead.training import NormStats  # noqa: E402
 
 SR = 44100

@@ -54,8 +54,8 @@ from talkinghead import evaluation as ev  # noqa: E402
 from talkinghead import experiment as ex  # noqa: E402
 from talkinghead import voice_transfer as vt  # noqa: E402
 from talkinghead.bundle import export_bundle, load_bundle  # noqa: E402
+from talkinghead.simulated import plan_from_config  # noqa: E402
 from talkinghead.synthesize import speech_codes  # noqa: E402
-from talkinghead.synthetic import plan_from_config  # noqa: E402
 from talkinghead.training import fit_stats  # noqa: E402
 
 COLUMNS = ["voice", "model", "network", "n_clips", "emotion_accuracy", "emotion_posterior",

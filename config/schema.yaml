@@ -68,7 +68,7 @@ properties:
         type: object
         additionalProperties: false
         description: >-
-          One affect state per utterance drives voice and face (talkinghead.synthetic.affect);
+          One affect state per utterance drives voice and face (talkinghead.simulated.affect);
           how the face follows the voice beyond the phones and the label.
         properties:
           coupling:

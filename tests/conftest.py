@@ -136,7 +136,7 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
     from talkinghead import aam, acoustic
     from talkinghead.bundle import write_bundle
     from talkinghead.models import build_model
-    from talkinghead.synthetic.test_faces import test_faces
+    from talkinghead.simulated.test_faces import test_faces
     from talkinghead.training import TrainConfig, fit_stats, train
 
     root = tmp_path_factory.mktemp("bundle")
@@ -207,3 +207,23 @@ def synth_bundle(tmp_path_factory) -> dict:
     ``bundle`` (FBF + causal UUF) and ``no_causal``, the AAM ``face`` and its ``closed`` and
     ``opened`` mouth codes; 16 kHz, 60 fps, window 1/30 s."""
     return _make_synth_bundle(tmp_path_factory)
+
+
+def default_config_with(*overlays: str) -> dict:
+    """The shipped default config with ``config/<overlay>`` files merged over it, in order."""
+    import yaml
+    from snakemake.utils import update_config
+
+    def load(name):
+        return yaml.safe_load((REPO / "config" / name).read_text())
+
+    config = load("config.yaml")
+    for name in overlays:
+        update_config(config, load(name))
+    return config
+
+
+@pytest.fixture
+def tiny_config() -> dict:
+    """The default config with the tiny one over it (a fresh copy per test)."""
+    return default_config_with("tiny.yaml")

@@ -12,7 +12,7 @@ from talkinghead import aam
 from talkinghead.detection import box_of_shape, box_overlap, detect_face
 from talkinghead.errors import InputError
 from talkinghead.landmarks import interocular_distance
-from talkinghead.synthetic.test_faces import test_faces
+from talkinghead.simulated.test_faces import test_faces
 
 SIZE = (256, 320)
 

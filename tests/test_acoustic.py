@@ -306,7 +306,7 @@ def test_the_corpus_measures_f0_through_the_one_f0_path():
     import pysptk
 
     from talkinghead.audio import resample
-    from talkinghead.synthetic.corpus import measure_f0
+    from talkinghead.simulated.corpus import measure_f0
 
     sr = 44100
     n = int(1.2 * sr)

@@ -7,7 +7,7 @@ import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import update_config, validate
 
-from .conftest import REPO
+from .conftest import REPO, default_config_with
 
 SCHEMA = str(REPO / "config" / "schema.yaml")
 
@@ -71,8 +71,7 @@ def test_wrong_values_are_rejected(section, key, value, message):
 
 def merged(**changes):
     """The default config with the tiny one over it, then ``section.key=value`` changes."""
-    config = load("config.yaml")
-    update_config(config, load("tiny.yaml"))
+    config = default_config_with("tiny.yaml")
     for dotted, value in changes.items():
         section, key = dotted.split("__")
         config[section][key] = value

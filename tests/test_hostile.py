@@ -421,12 +421,11 @@ CONFIG_CASES = [
 
 
 @pytest.mark.parametrize("changes, fragment", CONFIG_CASES)
-def test_config(changes, fragment):
+def test_config(changes, fragment, tiny_config):
     from talkinghead.configcheck import check_config
     from talkinghead.savee import split_clips
-    from tests.test_config import merged
 
-    config = merged()
+    config = tiny_config
     for section, values in changes.items():
         config[section].update(values)
     clips = ["a1", "d1", "f1", "h1", "sa1", "su1", "n1", "n2", "n3"]

@@ -7,7 +7,7 @@ import pytest
 
 from talkinghead import oracle
 from talkinghead.errors import InputError
-from talkinghead.synthetic import Couplings, clip_paths, generate_clip, plan_clip
+from talkinghead.simulated import Couplings, clip_paths, generate_clip, plan_clip
 
 TEXT = "Bob paints yellow boats."
 SHORT = dict(lead_silence_s=0.15, trail_silence_s=0.15)
@@ -66,7 +66,7 @@ def test_voice_adds_to_the_labels_when_coupled(corpora):
 
 
 def test_nothing_switched_off_rebuilds_the_truth(corpora):
-    from talkinghead.synthetic import rebuild_landmarks
+    from talkinghead.simulated import rebuild_landmarks
 
     for truth in corpora["on"].values():
         np.testing.assert_allclose(rebuild_landmarks(truth), truth["landmarks"], atol=1e-3)

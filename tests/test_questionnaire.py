@@ -149,15 +149,6 @@ def test_design_and_key_are_versioned_files(study):
         st.check_design(design, {k: v for k, v in key.items() if k != "version"})
 
 
-def test_old_module_name_still_imports():
-    """The workflow scripts import ``talkinghead.questionnaire``: the same objects as study."""
-    from talkinghead import questionnaire
-
-    for name in st.__all__:
-        assert getattr(questionnaire, name) is getattr(st, name), name
-    assert questionnaire.FORMAT_VERSION == st.DESIGN_VERSION
-
-
 def test_study_modules_import_one_way():
     """design <- page; design <- answers <- statistics <- figures: no module imports a later one."""
     import ast

@@ -11,7 +11,7 @@ from talkinghead import aam, plate
 from talkinghead import render_quality as rq
 from talkinghead.aam import decoding
 from talkinghead.errors import InputError
-from talkinghead.synthetic.test_faces import test_faces
+from talkinghead.simulated.test_faces import test_faces
 from talkinghead.warp import warp_planes
 
 SIZE = (96, 120)

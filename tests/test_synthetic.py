@@ -11,7 +11,7 @@ import pytest
 from talkinghead.audio import load_audio
 from talkinghead.errors import InputError
 from talkinghead.landmarks import mouth_opening, read_pts, validate_shape
-from talkinghead.synthetic import (
+from talkinghead.simulated import (
     ClipPlan,
     check_tts,
     clip_paths,
@@ -203,7 +203,7 @@ def test_bad_generate_values_raise(tmp_path, options):
 
 
 def test_missing_festival_is_a_clear_input_error(monkeypatch):
-    from talkinghead.synthetic import speech
+    from talkinghead.simulated import speech
 
     monkeypatch.setattr(speech, "_festival_exe", lambda: None)
     with pytest.raises(InputError, match="Festival not found: install festival festvox-kallpc16k"):
@@ -282,8 +282,8 @@ def test_landmarks_stay_inside_the_frame(tiny):
 
 
 def test_warp_never_folds_over(tiny):
-    from talkinghead.synthetic.face import anchor_depths, project_head, takeo
-    from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout
+    from talkinghead.simulated.face import anchor_depths, project_head, takeo
+    from talkinghead.simulated.render import FaceRenderer, build_canvas, face_layout
 
     photo, points = takeo()
     canvas, neutral = build_canvas(photo, points, face_layout(points, SIZE))
@@ -436,10 +436,10 @@ def _fake_voice(n: int = 150, fps: float = FPS) -> dict:
 
 def _faces(rho: float, n_clips: int = 150) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(voice affect, face affect, head pose) of ``n_clips`` planned clips over fake voices."""
-    from talkinghead.synthetic import Couplings, clip_face
-    from talkinghead.synthetic.affect import affect_track, draw_drift
-    from talkinghead.synthetic.face import face_basis, takeo
-    from talkinghead.synthetic.render import build_canvas, face_layout
+    from talkinghead.simulated import Couplings, clip_face
+    from talkinghead.simulated.affect import affect_track, draw_drift
+    from talkinghead.simulated.face import face_basis, takeo
+    from talkinghead.simulated.render import build_canvas, face_layout
 
     photo, points = takeo()
     basis = face_basis(build_canvas(photo, points, face_layout(points, SIZE))[1])
@@ -473,7 +473,7 @@ def test_face_affect_follows_the_coupling():
 
 
 def test_head_projection_is_in_plane_without_pitch_and_yaw():
-    from talkinghead.synthetic.face import POINT_DEPTH, project_head, takeo
+    from talkinghead.simulated.face import POINT_DEPTH, project_head, takeo
 
     _, points = takeo()
     rng = np.random.default_rng(0)
@@ -498,7 +498,7 @@ def test_head_projection_is_in_plane_without_pitch_and_yaw():
 def test_head_pitch_follows_f0():
     _, _, heads = _faces(0.7, n_clips=60)
     voice = _fake_voice()
-    from talkinghead.synthetic.face import f0_excursion_st
+    from talkinghead.simulated.face import f0_excursion_st
 
     times = (np.arange(voice["f0_hz"].size) + 0.5) / FPS
     speech = (times >= voice["speech_span"][0]) & (times <= voice["speech_span"][1])
@@ -508,7 +508,7 @@ def test_head_pitch_follows_f0():
 
 
 def test_brow_raises_fall_on_f0_rises_at_the_literature_rates():
-    from talkinghead.synthetic.face import _brow_events
+    from talkinghead.simulated.face import _brow_events
 
     rng = np.random.default_rng(0)
     times = np.arange(600) / FPS
@@ -524,7 +524,7 @@ def test_brow_raises_fall_on_f0_rises_at_the_literature_rates():
 
 
 def test_blinks_prefer_pauses():
-    from talkinghead.synthetic.face import blink_closure
+    from talkinghead.simulated.face import blink_closure
 
     rng = np.random.default_rng(1)
     times = np.arange(1200) / FPS  # 20 s, pauses 0-2 s, 9-11 s, 18-20 s
@@ -550,7 +550,7 @@ def test_affect_moves_the_voice_in_the_category_direction():
 
 
 def test_stored_drivers_rebuild_the_landmarks(tiny):
-    from talkinghead.synthetic import face_at_couplings, rebuild_landmarks
+    from talkinghead.simulated import face_at_couplings, rebuild_landmarks
 
     for name, plan in tiny["plans"].items():
         gt = np.load(clip_paths(_root(tiny, name), plan)["ground_truth"])
@@ -560,7 +560,7 @@ def test_stored_drivers_rebuild_the_landmarks(tiny):
 
 
 def test_truth_at_the_own_couplings_is_the_stored_truth(tiny):
-    from talkinghead.synthetic import Couplings, truth_at_couplings
+    from talkinghead.simulated import Couplings, truth_at_couplings
 
     plan = tiny["plans"]["stressed"]
     gt = dict(np.load(clip_paths(tiny["root"], plan)["ground_truth"]))
@@ -577,8 +577,8 @@ def test_renderer_warp_is_the_canvas_at_the_neutral_points_and_follows_a_shift()
     """The corpus renderer draws with talkinghead.warp: at its own source points it returns the
     canvas unchanged; moved by a whole-pixel shift, the face moves with it."""
     from talkinghead.aam import face_hull_mask
-    from talkinghead.synthetic.face import takeo
-    from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout
+    from talkinghead.simulated.face import takeo
+    from talkinghead.simulated.render import FaceRenderer, build_canvas, face_layout
 
     photo, points = takeo()
     canvas, neutral = build_canvas(photo, points, face_layout(points, SIZE))
@@ -595,7 +595,7 @@ def test_renderer_warp_is_the_canvas_at_the_neutral_points_and_follows_a_shift()
 
 
 def test_test_faces_are_reproducible_with_their_landmarks_in_the_frame():
-    from talkinghead.synthetic.test_faces import test_faces
+    from talkinghead.simulated.test_faces import test_faces
 
     frames, shapes = test_faces(3, frame_size=(96, 120), seed=5)
     again, _ = test_faces(3, frame_size=(96, 120), seed=5)

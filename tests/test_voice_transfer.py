@@ -8,7 +8,7 @@ import pytest
 from talkinghead import augment, objective
 from talkinghead.audio import load_audio
 from talkinghead.errors import InputError
-from talkinghead.synthetic import clip_paths, generate_clip, plan_clip, speech
+from talkinghead.simulated import clip_paths, generate_clip, plan_clip, speech
 from talkinghead.voice_transfer import (
     TRAINING_VOICE,
     VOICES,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from talkinghead import aam
-from talkinghead.synthetic.test_faces import test_faces
+from talkinghead.simulated.test_faces import test_faces
 from talkinghead.video import probe_video, read_video, rgb_to_yuv420, write_video, yuv420_to_rgb
 from talkinghead.warp import warp_planes, warp_triangles
 

@@ -5,7 +5,7 @@ and intonation from speech" (BLSTM regression from low-level acoustic features
 to AAM facial codes, trained on SAVEE speaker DC). Modules follow the paper:
 
 - :mod:`talkinghead.savee`      -- SAVEE layout, clip ids, manifest, split (2.1, 4.1.1)
-- :mod:`talkinghead.synthetic`  -- the generated default corpus in SAVEE's layout
+- :mod:`talkinghead.simulated`  -- the generated default corpus in SAVEE's layout
 - :mod:`talkinghead.frames`     -- paired audio/image frames at the video rate (2.1)
 - :mod:`talkinghead.audio`, :mod:`talkinghead.video` -- reading and writing media
 - :mod:`talkinghead.landmarks`  -- iBUG ``.pts`` annotations (3.2)

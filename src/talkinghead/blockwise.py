@@ -34,6 +34,7 @@ import numpy as np
 
 from talkinghead import acoustic
 from talkinghead.acoustic_settings import AcousticSettings
+from talkinghead.frames import frame_times
 
 #: Feature rows computed per block by :func:`blockwise_features` (20 s at 60 fps).
 BLOCK_FRAMES = 1200
@@ -41,13 +42,6 @@ BLOCK_FRAMES = 1200
 RESAMPLER_MARGIN_S = 0.002
 
 Settings = AcousticSettings | Mapping | None
-
-
-def frame_centres(first: int, last: int, fps: float) -> np.ndarray:
-    """Centre times (s) of frames ``first..last``: ``frame_times(last + 1, fps)[first:]``
-    (:func:`talkinghead.frames.frame_times`, the one convention), without the frames before
-    ``first`` (a stream's work stays bounded): ``(last - first + 1,)`` float64."""
-    return (np.arange(first, last + 1, dtype=np.float64) + 0.5) / float(fps)
 
 
 def _f0_window(sr: int, settings: Settings) -> int:
@@ -99,11 +93,11 @@ class FeatureContext:
 
     def window_start(self, frame: int) -> int:
         """First sample of frame ``frame``'s analysis window (may be negative)."""
-        t = frame_centres(frame, frame, self.fps)[0]
+        t = frame_times(1, self.fps, start=frame)[0]
         return int(math.floor(t * self.sr - self.n_win / 2 + 0.5 + 1e-6))
 
     def centre(self, frame: int) -> float:
-        return frame_centres(frame, frame, self.fps)[0] * self.sr
+        return frame_times(1, self.fps, start=frame)[0] * self.sr
 
     def segment_start(self, first: int) -> int:
         """Aligned first sample of a stretch that gives exact rows from frame ``first`` on."""
@@ -135,7 +129,7 @@ def segment_features(
     else None. ``(last - first + 1, 40)`` float32 (F0 column 0 with ``include_f0=False``)."""
     lo = max(0, first - ctx.rows)
     hi = last + ctx.rows if n_frames is None else min(n_frames - 1, last + ctx.rows)
-    times = frame_centres(lo, hi, ctx.fps) - seg_start / ctx.sr
+    times = frame_times(hi - lo + 1, ctx.fps, start=lo) - seg_start / ctx.sr
     seg = segment
     if seg.size < ctx.n_win:  # shorter than one window (only at the very end): zero-pad
         seg = np.concatenate([seg, np.zeros(ctx.n_win - seg.size, seg.dtype)])

@@ -47,9 +47,10 @@ from talkinghead.video import iter_frames, probe_video
 PAPER_WINDOW_S = 1.0 / 30.0  # 33.3 ms
 
 
-def frame_times(n_frames: int, fps: float) -> np.ndarray:
-    """Centre times ``(i + 0.5) / fps`` of ``n_frames`` video frames, in seconds, ``(n,)``."""
-    return (np.arange(n_frames) + 0.5) / float(fps)
+def frame_times(n_frames: int, fps: float, start: int = 0) -> np.ndarray:
+    """Centre times ``(i + 0.5) / fps`` of the ``n_frames`` video frames ``start, start + 1,
+    ...``, in seconds, ``(n,)`` float64 (a stream asks for its newest frames only)."""
+    return (np.arange(start, start + n_frames, dtype=np.float64) + 0.5) / float(fps)
 
 
 def n_audio_frames(n_samples: int, sr: int, fps: float) -> int:

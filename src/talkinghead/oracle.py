@@ -3,7 +3,7 @@ any predictor could reach from given information (issue 13).
 
 Everything comes from the generator's ground truth (``GroundTruth/<spk>/<clip>.npz``),
 whose stored drivers rebuild the stored landmarks
-(:func:`talkinghead.synthetic.rebuild_landmarks`). Codes are formed from landmarks by an
+(:func:`talkinghead.simulated.rebuild_landmarks`). Codes are formed from landmarks by an
 ``encode`` function ``(F, 68, 2) -> (F, D)``; the workflow uses the AAM's shape model
 (:func:`talkinghead.aam.shape_code_from_landmarks`: pose removed by a similarity
 transform, projected on the shape modes, whitened), so the budget describes the shape
@@ -50,9 +50,9 @@ from talkinghead.evaluation import label_only_codes
 from talkinghead.frames import frame_times
 from talkinghead.metrics import corr_frame, corr_time
 from talkinghead.savee import EMOTIONS, parse_clip_id
-from talkinghead.synthetic import face as face_mod
-from talkinghead.synthetic.corpus import rebuild_landmarks, truth_tracks
-from talkinghead.synthetic.prosody import EMOTION_RULES
+from talkinghead.simulated import face as face_mod
+from talkinghead.simulated.corpus import rebuild_landmarks, truth_tracks
+from talkinghead.simulated.prosody import EMOTION_RULES
 
 DRIVERS = ("phones", "label", "voice_affect", "head_brow", "unheard_affect", "blinks")
 ORACLES = ("label_only", "phones_only", "phones_label", "voice_all")

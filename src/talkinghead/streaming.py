@@ -58,11 +58,11 @@ from talkinghead.audio import to_mono
 from talkinghead.blockwise import (
     FeatureContext,
     feature_normaliser,
-    frame_centres,
     segment_features,
 )
 from talkinghead.bundle import Bundle, feature_settings, recorded_sample_rate
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_times
 from talkinghead.models import CausalState, SequenceRegressor
 
 
@@ -236,7 +236,7 @@ class Streamer:
     def _low_latency_f0(self, first: int, last: int) -> np.ndarray:
         """F0 of rows ``first..last`` from the latest analysis of the buffer, analysing it
         anew when the latest saw less than ``f0_lookahead_s`` past the last row's centre."""
-        centres = frame_centres(first, last, self.fps)
+        centres = frame_times(last - first + 1, self.fps, start=first)
         if self._f0 is None or centres[-1] > self._f0[3] - self.f0_lookahead_s:
             kwargs = self.settings.f0_kwargs()
             track, period = acoustic.f0_track(self._buf, self.sample_rate, **kwargs)
@@ -274,7 +274,7 @@ class Streamer:
         available = self._received / self.sample_rate
         delay = self.model.input_delay
         out = []
-        times = frame_centres(self._frames, self._frames + len(codes) - 1, self.fps)
+        times = frame_times(len(codes), self.fps, start=self._frames)
         for k in range(len(codes)):
             index = self._frames + k
             row = rows[max(index - delay, 0) - first]  # the input row its code read

@@ -3,7 +3,7 @@ moves as the face follows the voice more closely.
 
 For each coupling rho of :data:`GRID` the corpus's faces are rebuilt at that rho from the
 stored ground truth (the same voices, phones and draws:
-:func:`talkinghead.synthetic.truth_at_couplings`; nothing is synthesised or rendered) and
+:func:`talkinghead.simulated.truth_at_couplings`; nothing is synthesised or rendered) and
 coded from the true landmarks (the AAM's whitened shape codes, no fitting). BBF is trained
 on both inputs for each seed (:func:`train_and_predict`); the acoustic and phonetic features
 are the corpus's own, the same at every rho since the voice does not change. The table

@@ -4,8 +4,8 @@ voices the networks never heard, and the measures that compare them with the tra
 Voices (:data:`VOICES`): ``kal`` (the corpus's own, ``festvox-kallpc16k``), ``ked`` (US male
 diphone, ``festvox-kdlpc16k``) and ``slt`` (US female HMM voice, ``festvox-us-slt-hts``).
 
-:func:`speak` renders a :class:`talkinghead.synthetic.ClipPlan` the way
-:func:`talkinghead.synthetic.generate_clip` renders its sound, with another voice:
+:func:`speak` renders a :class:`talkinghead.simulated.ClipPlan` the way
+:func:`talkinghead.simulated.generate_clip` renders its sound, with another voice:
 
 - diphone voices: the generator's own chain (Festival front end, prosodic retiming, the
   emotion's F0 design with the shared affect, diphone resynthesis, loudness envelope and
@@ -41,10 +41,10 @@ import soundfile as sf
 from talkinghead import augment, objective
 from talkinghead.audio import resample
 from talkinghead.errors import InputError
-from talkinghead.synthetic import ClipPlan, speech
-from talkinghead.synthetic.affect import AFFECT_STEP_S, affect_track, draw_drift
-from talkinghead.synthetic.corpus import NOISE_FLOOR_DB
-from talkinghead.synthetic.prosody import (
+from talkinghead.simulated import ClipPlan, speech
+from talkinghead.simulated.affect import AFFECT_STEP_S, affect_track, draw_drift
+from talkinghead.simulated.corpus import NOISE_FLOOR_DB
+from talkinghead.simulated.prosody import (
     AFFECT_VOICE,
     NEUTRAL_F0_HZ,
     Timing,

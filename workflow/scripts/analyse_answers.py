@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from talkinghead import questionnaire as q
+from talkinghead import study as q
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:

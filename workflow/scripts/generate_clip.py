@@ -1,13 +1,13 @@
-"""One clip of the embedded default speaker, as a SAVEE tree of its own (talkinghead.synthetic)."""
+"""One clip of the embedded default speaker, as a SAVEE tree of its own (talkinghead.simulated)."""
 
-from talkinghead import synthetic
+from talkinghead import simulated
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     syn, split = snakemake.params.synthetic, snakemake.params.split
-    plan = synthetic.plan_from_config(syn, split, snakemake.params.speaker)
+    plan = simulated.plan_from_config(syn, split, snakemake.params.speaker)
     entry = next(p for p in plan if p.clip_id == snakemake.wildcards.clip)
-    summary = synthetic.generate_clip(
+    summary = simulated.generate_clip(
         snakemake.output[0],
         entry,
         fps=syn["fps"],

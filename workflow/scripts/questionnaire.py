@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from talkinghead import questionnaire as q
 from talkinghead import savee
+from talkinghead import study as q
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:

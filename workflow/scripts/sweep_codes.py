@@ -5,16 +5,16 @@ from pathlib import Path
 
 import numpy as np
 
-from talkinghead import aam, oracle, synthetic
+from talkinghead import aam, oracle, simulated
 from talkinghead import experiment as ex
 from talkinghead.io import write_npz
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     syn, rho = snakemake.params.synthetic, float(snakemake.wildcards.rho)
-    planned = synthetic.plan_from_config(syn, snakemake.params.split, snakemake.params.speaker)
+    planned = simulated.plan_from_config(syn, snakemake.params.split, snakemake.params.speaker)
     plans = {p.clip_id: p for p in planned}
-    couplings = replace(synthetic.Couplings.from_config(syn.get("affect")), affect=rho)
+    couplings = replace(simulated.Couplings.from_config(syn.get("affect")), affect=rho)
     model = aam.load_model(snakemake.input.model)
 
     def encode(shapes):
@@ -23,7 +23,7 @@ with rule_log(snakemake) as log:
     truths = {}
     for path in snakemake.input.truth:
         clip = ex.clip_of(path)
-        truths[clip] = synthetic.truth_at_couplings(dict(np.load(path)), plans[clip], couplings)
+        truths[clip] = simulated.truth_at_couplings(dict(np.load(path)), plans[clip], couplings)
     codes = oracle.true_codes(truths, encode)
     out = Path(snakemake.output.codes)
     for clip, c in codes.items():

@@ -2,12 +2,12 @@
 
 from pathlib import Path
 
-from talkinghead import synthetic
+from talkinghead import simulated
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
-    plan = synthetic.plan_from_config(
+    plan = simulated.plan_from_config(
         snakemake.params.synthetic, snakemake.params.split, snakemake.params.speaker
     )
-    synthetic.write_transcripts(Path(snakemake.output[0]).parent, plan)
+    simulated.write_transcripts(Path(snakemake.output[0]).parent, plan)
     log.info("%d transcripts", len(plan))

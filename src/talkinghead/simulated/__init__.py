@@ -8,7 +8,7 @@ photograph, warped piecewise-affinely to landmarks driven by visemes (Cohen-Mass
 coarticulation, mouth leading the sound), the measured loudness and F0, FACS-based
 emotion prototypes, blinks and a 3-D head. One affect state per utterance drives the
 voice and, through the coupling rho (``synthetic.affect.coupling``), the face
-(:mod:`talkinghead.synthetic.affect`); every driver is stored in the clip's ground
+(:mod:`talkinghead.simulated.affect`); every driver is stored in the clip's ground
 truth, from which the landmarks rebuild (:func:`rebuild_landmarks`).
 
 Typical use::
@@ -19,8 +19,8 @@ Typical use::
     write_transcripts(root, plan)
 """
 
-from talkinghead.synthetic.affect import Couplings
-from talkinghead.synthetic.corpus import (
+from talkinghead.simulated.affect import Couplings
+from talkinghead.simulated.corpus import (
     DEFAULT_SPEAKER,
     ClipPlan,
     clip_face,
@@ -41,8 +41,8 @@ from talkinghead.synthetic.corpus import (
     truth_tracks,
     write_transcripts,
 )
-from talkinghead.synthetic.prosody import EMOTION_RULES, EmotionRule, Prosody
-from talkinghead.synthetic.speech import check_tts
+from talkinghead.simulated.prosody import EMOTION_RULES, EmotionRule, Prosody
+from talkinghead.simulated.speech import check_tts
 
 __all__ = [
     "DEFAULT_SPEAKER",

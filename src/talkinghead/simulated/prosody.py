@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
-from talkinghead.synthetic.speech import FESTIVAL_SR, SILENCE, Phones
+from talkinghead.simulated.speech import FESTIVAL_SR, SILENCE, Phones
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ class VoiceSpread:
     tilt: float
 
 
-#: One unit of within-category affect per emotion (see :mod:`talkinghead.synthetic.affect`):
+#: One unit of within-category affect per emotion (see :mod:`talkinghead.simulated.affect`):
 #: about half the F0 and energy difference of Banse and Scherer's (1996) within-family
 #: variants (hot/cold anger, elation/happiness, panic/anxiety, despair/sadness), in the
 #: directions of Juslin and Laukka's (2003) meta-analysis (arousal: higher, wider, louder,

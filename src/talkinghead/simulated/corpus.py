@@ -29,15 +29,15 @@ from talkinghead.frames import frame_times
 from talkinghead.io import write_text_atomic
 from talkinghead.landmarks import write_pts
 from talkinghead.savee import EMOTION_CODES, EMOTIONS, split_clips
-from talkinghead.synthetic import face as face_mod
-from talkinghead.synthetic.affect import (
+from talkinghead.simulated import face as face_mod
+from talkinghead.simulated.affect import (
     AFFECT_STEP_S,
     Couplings,
     affect_track,
     draw_drift,
     pseudo_accents,
 )
-from talkinghead.synthetic.prosody import (
+from talkinghead.simulated.prosody import (
     AFFECT_VOICE,
     Prosody,
     design_f0,
@@ -46,8 +46,8 @@ from talkinghead.synthetic.prosody import (
     retime,
     shape_voice,
 )
-from talkinghead.synthetic.render import FaceRenderer, build_canvas, face_layout
-from talkinghead.synthetic.speech import (
+from talkinghead.simulated.render import FaceRenderer, build_canvas, face_layout
+from talkinghead.simulated.speech import (
     FESTIVAL_SR,
     check_tts,
     festival_phones,
@@ -78,7 +78,7 @@ class ClipPlan:
     1-based; text: the sentence; group: ``common``, ``specific:<code>`` or
     ``generic``; stressed_words: indices into :attr:`words`; prosody: the clip's
     prosody; affect: the utterance's affect level shared by voice and face (standard
-    normal within the emotion, :mod:`talkinghead.synthetic.affect`); face_affect: the
+    normal within the emotion, :mod:`talkinghead.simulated.affect`); face_affect: the
     level of the face's independent affect (never heard); couplings: how the face
     follows the voice; seed: the clip's own seed; split: ``train``, ``val`` or ``test``.
     """
@@ -133,7 +133,7 @@ def clip_seed(seed: int, speaker: str, clip_id: str) -> int:
 
 def load_sentences() -> dict[str, list[str]]:
     """The packaged sentence list: ``{"common": [...], "specific:a": [...], "generic": [...]}``."""
-    text = resources.files("talkinghead.synthetic").joinpath("sentences.txt").read_text()
+    text = resources.files("talkinghead.simulated").joinpath("sentences.txt").read_text()
     groups: dict[str, list[str]] = {}
     for line in text.splitlines():
         if not line.strip() or line.startswith("#"):

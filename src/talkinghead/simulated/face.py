@@ -16,7 +16,7 @@ corners) unless a name says pixels. Every driver is kept (:class:`FaceTracks`) a
   about 0.7 plus free drift (Busso et al. 2007; Yehia et al. 2002), with a nod on each
   pitch accent (Graf et al. 2002); blinks fall preferentially in pauses (Nakano and
   Kitazawa 2010);
-- affect: the face's affect (:mod:`talkinghead.synthetic.affect`) sets the
+- affect: the face's affect (:mod:`talkinghead.simulated.affect`) sets the
   expression's intensity, the jaw and lip gain, the odds of a brow raise and the
   head-motion energy;
 - expression: a prototype per emotion built from FACS action units, its
@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from talkinghead.synthetic.affect import Couplings, mix_affect
-from talkinghead.synthetic.prosody import smooth_noise
+from talkinghead.simulated.affect import Couplings, mix_affect
+from talkinghead.simulated.prosody import smooth_noise
 
 # Image-left/right mirror pairs of the 68-point markup (self-mirrored points omitted).
 _MIRROR = np.arange(68)

@@ -17,7 +17,7 @@ the literature (Busso et al. 2007; Yehia, Kuratate and Vatikiotis-Bateson 2002),
 fixed in advance.
 
 Within-category spreads (one unit of affect; :data:`AFFECT_VOICE`, kept beside the
-emotion rules in :mod:`talkinghead.synthetic.prosody`), approximate, from the literature:
+emotion rules in :mod:`talkinghead.simulated.prosody`), approximate, from the literature:
 
 - Banse and Scherer (1996, "Acoustic profiles in vocal emotion expression", JPSP
   70(3)): within-family variants (hot vs cold anger, elation vs happiness, panic vs
@@ -29,7 +29,7 @@ emotion rules in :mod:`talkinghead.synthetic.prosody`), approximate, from the li
   intense anger, happiness, fear and surprise are higher, wider, louder, faster and
   tenser; more intense sadness (and disgust) lower, quieter and slower. A unit of
   affect therefore pushes the voice further in its category's direction from
-  neutral (the directions of :data:`talkinghead.synthetic.prosody.EMOTION_RULES`);
+  neutral (the directions of :data:`talkinghead.simulated.prosody.EMOTION_RULES`);
   neutral speech varies less, as engagement (higher, louder, faster when positive).
 """
 
@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from talkinghead.errors import InputError
-from talkinghead.synthetic.prosody import smooth_noise
+from talkinghead.simulated.prosody import smooth_noise
 
 AFFECT_STEP_S = 0.01  # the drift's sampling step (s)
 DRIFT_SD = 0.35  # slow within-utterance variation, in units of affect

@@ -1,1 +1,0 @@
-# Report assembly: `snakemake --report report.html` gathers every output marked report().
