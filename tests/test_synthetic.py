@@ -498,7 +498,7 @@ def test_head_projection_is_in_plane_without_pitch_and_yaw():
 def test_head_pitch_follows_f0():
     _, _, heads = _faces(0.7, n_clips=60)
     voice = _fake_voice()
-    from talkinghead.simulated.face import f0_excursion_st
+    from talkinghead.simulated.motion import f0_excursion_st
 
     times = (np.arange(voice["f0_hz"].size) + 0.5) / FPS
     speech = (times >= voice["speech_span"][0]) & (times <= voice["speech_span"][1])
@@ -508,14 +508,14 @@ def test_head_pitch_follows_f0():
 
 
 def test_brow_raises_fall_on_f0_rises_at_the_literature_rates():
-    from talkinghead.simulated.face import _brow_events
+    from talkinghead.simulated.motion import brow_events
 
     rng = np.random.default_rng(0)
     times = np.arange(600) / FPS
     rises = np.arange(40, 560, 50)  # 11 rises, 0.83 s apart
     on = off = 0
     for _ in range(300):
-        brow, _ = _brow_events(times, rises, (0.3, 9.7), np.zeros(600), np.zeros(600), rng, True)
+        brow, _ = brow_events(times, rises, (0.3, 9.7), np.zeros(600), np.zeros(600), rng, True)
         starts = np.flatnonzero(np.diff((brow > 1e-6).astype(int)) == 1) + 1
         near = np.abs(starts[:, None] - (rises[None, :] - 0.06 * FPS)).min(axis=1) <= 1
         on, off = on + near.sum(), off + (~near).sum()

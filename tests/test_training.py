@@ -229,7 +229,6 @@ def test_checkpoint_round_trip(tmp_path, data):
     loaded, got = load_checkpoint(path)
     assert (got["arch"], got["n_in"], got["width"], got["n_out"]) == ("FBF", 4, 8, 3)
     assert got["features"] == {"kind": "acoustic", "fps": 60.0}
-    assert got["format_version"] == 1
     np.testing.assert_array_equal(got["input_stats"].mean, x_stats.mean)
     np.testing.assert_array_equal(got["code_stats"].std, y_stats.std)
     for a, b in zip(predict(model, vx), predict(loaded, vx), strict=True):
@@ -261,7 +260,11 @@ def test_bad_checkpoints_give_input_error(tmp_path, data):
         load_checkpoint(truncated)
 
     payload = torch.load(good, weights_only=True)
-    payload["format_version"] = 99
+    assert payload["version"] == 1
+    old_key = {k: v for k, v in payload.items() if k != "version"} | {"format_version": 1}
+    torch.save(old_key, tmp_path / "old_key.pt")  # checkpoints written before the key's rename
+    assert load_checkpoint(tmp_path / "old_key.pt")[1]["arch"] == "FBF"
+    payload["version"] = 99
     torch.save(payload, tmp_path / "future.pt")
     with pytest.raises(InputError, match="version"):
         load_checkpoint(tmp_path / "future.pt")

@@ -51,8 +51,9 @@ from talkinghead.frames import frame_times
 from talkinghead.metrics import corr_frame, corr_time
 from talkinghead.savee import EMOTIONS, parse_clip_id
 from talkinghead.simulated import face as face_mod
-from talkinghead.simulated.corpus import rebuild_landmarks, truth_tracks
+from talkinghead.simulated import motion as motion_mod
 from talkinghead.simulated.prosody import EMOTION_RULES
+from talkinghead.simulated.truth import rebuild_landmarks, truth_tracks
 
 DRIVERS = ("phones", "label", "voice_affect", "head_brow", "unheard_affect", "blinks")
 ORACLES = ("label_only", "phones_only", "phones_label", "voice_all")
@@ -67,7 +68,7 @@ def _arr(truth: Mapping, key: str) -> np.ndarray:
     return np.asarray(truth[key], dtype=float)
 
 
-def without(truth: Mapping, driver: str) -> face_mod.FaceTracks:
+def without(truth: Mapping, driver: str) -> motion_mod.FaceTracks:
     """The clip's stored drivers with one of :data:`DRIVERS` switched off."""
     t = truth_tracks(truth)
     n = len(t.affect)
@@ -91,23 +92,23 @@ def _basis(truth: Mapping) -> face_mod.FaceBasis:
     return face_mod.face_basis(_arr(truth, "neutral_shape"))
 
 
-def label_tracks(truth: Mapping, emotion: str) -> face_mod.FaceTracks:
+def label_tracks(truth: Mapping, emotion: str) -> motion_mod.FaceTracks:
     """The face a predictor knowing the phones and the label ``emotion`` expects: every
     other driver at its mean (affect 0, loudness gain 1, posture only, no brow or blink)."""
     t = truth_tracks(truth)
     n = len(t.affect)
     times = frame_times(n, float(truth["fps"]))
     speech = tuple(float(v) for v in _arr(truth, "speech_span"))
-    envelope = face_mod.expression_envelope(times, speech, emotion)
-    head = face_mod.posture_head(emotion, envelope, _basis(truth).u)
+    envelope = motion_mod.expression_envelope(times, speech, emotion)
+    head = motion_mod.posture_head(emotion, envelope, _basis(truth).u)
     zero = np.zeros(n)
-    return face_mod.FaceTracks(
+    return motion_mod.FaceTracks(
         t.phone_visemes, float(EMOTION_RULES[emotion].articulation), np.ones(n), zero,
         envelope, zero, zero, head,
     )  # fmt: skip
 
 
-def voice_tracks(truth: Mapping) -> face_mod.FaceTracks:
+def voice_tracks(truth: Mapping) -> motion_mod.FaceTracks:
     """The face a predictor expects from the phones, the label and everything the voice
     carries (see the module's docstring)."""
     base = label_tracks(truth, str(truth["emotion"]))
@@ -120,7 +121,7 @@ def voice_tracks(truth: Mapping) -> face_mod.FaceTracks:
     )
 
 
-def _landmarks(truth: Mapping, tracks: face_mod.FaceTracks, emotion: str | None = None):
+def _landmarks(truth: Mapping, tracks: motion_mod.FaceTracks, emotion: str | None = None):
     field = None
     if emotion is not None:
         field = face_mod.expression_field(_basis(truth), emotion)

@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from talkinghead.errors import InputError
-from talkinghead.io import atomic_output
+from talkinghead.io import atomic_output, check_header, file_header
 from talkinghead.models import SequenceRegressor, build_model
 
 CHECKPOINT_FORMAT = "talkinghead-sequence-regressor"
@@ -506,13 +506,12 @@ def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dic
     for key in REQUIRED_META:
         NormStats.from_dict(stored_meta[key])  # validates
     stored_meta.update(model.hyperparameters())
-    stored_meta["format_version"] = CHECKPOINT_VERSION
-    payload = {
-        "format": CHECKPOINT_FORMAT,
-        "format_version": CHECKPOINT_VERSION,
-        "meta": stored_meta,
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-    }
+    payload = file_header(
+        CHECKPOINT_FORMAT,
+        CHECKPOINT_VERSION,
+        meta=stored_meta,
+        state_dict={k: v.detach().cpu() for k, v in model.state_dict().items()},
+    )
     with atomic_output(path, "checkpoint") as tmp, open(tmp, "wb") as f:
         torch.save(payload, f)
 
@@ -532,13 +531,10 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[SequenceRegressor, dict]:
         raise InputError(
             f"checkpoint {path}: unreadable or corrupt ({exc.__class__.__name__})"
         ) from exc
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise InputError(f"checkpoint {path}: not a talkinghead network checkpoint")
-    if payload.get("format_version") != CHECKPOINT_VERSION:
-        raise InputError(
-            f"checkpoint {path}: format version {payload.get('format_version')!r}, "
-            f"this code reads version {CHECKPOINT_VERSION}"
-        )
+    if isinstance(payload, dict) and "version" not in payload and "format_version" in payload:
+        payload["version"] = payload["format_version"]  # the key's old name (same contents)
+    where = f"checkpoint {path}"
+    check_header(payload, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, where, "train it again")
     meta = dict(payload.get("meta") or {})
     try:
         model = build_model(

@@ -6,7 +6,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 
 from talkinghead import networks, savee  # noqa: E402
-from talkinghead.simulated.corpus import plan_from_config  # noqa: E402
+from talkinghead.simulated.plan import plan_from_config  # noqa: E402
 
 CORPUS = config["corpus"]
 RESULTS = f"results/{CORPUS['name']}"

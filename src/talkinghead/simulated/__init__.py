@@ -21,28 +21,32 @@ Typical use::
 
 from talkinghead.simulated.affect import Couplings
 from talkinghead.simulated.corpus import (
-    DEFAULT_SPEAKER,
-    ClipPlan,
-    clip_face,
     clip_paths,
-    clip_seed,
-    face_at_couplings,
     generate_clip,
     generate_corpus,
-    load_sentences,
     measure_f0,
+    rms_db,
+    write_transcripts,
+)
+from talkinghead.simulated.plan import (
+    DEFAULT_SPEAKER,
+    ClipPlan,
+    clip_seed,
+    load_sentences,
     plan_clip,
     plan_corpus,
     plan_from_config,
-    rebuild_landmarks,
-    rms_db,
     split_words,
-    truth_at_couplings,
-    truth_tracks,
-    write_transcripts,
 )
 from talkinghead.simulated.prosody import EMOTION_RULES, EmotionRule, Prosody
 from talkinghead.simulated.speech import check_tts
+from talkinghead.simulated.truth import (
+    clip_face,
+    face_at_couplings,
+    rebuild_landmarks,
+    truth_at_couplings,
+    truth_tracks,
+)
 
 __all__ = [
     "DEFAULT_SPEAKER",
