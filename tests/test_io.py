@@ -58,3 +58,19 @@ def test_npz_is_data_only_and_the_same_bytes_on_a_rerun(tmp_path):
     assert not (tmp_path / "b.npz").exists()
     write_text_atomic(tmp_path / "t.txt", "hello")
     assert (tmp_path / "t.txt").read_text() == "hello"
+
+
+def test_plain_value_makes_numpy_and_records_plain():
+    import numpy as np
+
+    from talkinghead.io import plain_value
+
+    class Stats:
+        def to_dict(self):
+            return {"mean": np.arange(2.0)}
+
+    got = plain_value({1: (np.float32(0.5), np.int64(3)), "s": Stats(), "n": None})
+    assert got == {"1": [0.5, 3], "s": {"mean": [0.0, 1.0]}, "n": None}
+    assert type(got["1"][0]) is float and type(got["1"][1]) is int
+    with pytest.raises(InputError, match="meta value .* is not storable"):
+        plain_value({"f": open}, "meta value")

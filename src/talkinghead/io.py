@@ -145,3 +145,24 @@ def check_header(header, format_name: str, version: int, where: str, remedy: str
             f"version {version}{tail}"
         )
     return header
+
+
+def plain_value(value, what: str = "value"):
+    """``value`` as plain Python for JSON or ``torch.load(weights_only=True)``: numpy arrays
+    and scalars to lists and numbers, tuples to lists, dict keys to str, objects with a
+    ``to_dict()`` to their dict; :class:`InputError` naming ``what`` for anything else."""
+    import numpy as np
+
+    if hasattr(value, "to_dict") and callable(value.to_dict):
+        return plain_value(value.to_dict(), what)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): plain_value(v, what) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain_value(v, what) for v in value]
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    raise InputError(f"{what} {value!r} ({type(value).__name__}) is not storable")

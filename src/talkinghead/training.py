@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from talkinghead.errors import InputError
-from talkinghead.io import atomic_output, check_header, file_header
+from talkinghead.io import atomic_output, check_header, file_header, plain_value
 from talkinghead.models import SequenceRegressor, build_model
 
 CHECKPOINT_FORMAT = "talkinghead-sequence-regressor"
@@ -474,23 +474,6 @@ def predict_codes(
 REQUIRED_META = ("input_stats", "code_stats")
 
 
-def _plain(value):
-    """Meta values as plain Python (lists, floats, str, dicts) so torch.load(weights_only) works."""
-    if isinstance(value, NormStats):
-        return value.to_dict()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    raise InputError(f"checkpoint meta value {value!r} ({type(value).__name__}) is not storable")
-
-
 def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dict) -> None:
     """Write weights + everything needed to use them, atomically.
 
@@ -502,7 +485,7 @@ def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dic
     missing = [k for k in REQUIRED_META if k not in meta]
     if missing:
         raise InputError(f"save_checkpoint {path}: meta lacks {missing}")
-    stored_meta = _plain(dict(meta))
+    stored_meta = plain_value(dict(meta), "checkpoint meta value")
     for key in REQUIRED_META:
         NormStats.from_dict(stored_meta[key])  # validates
     stored_meta.update(model.hyperparameters())

@@ -213,22 +213,12 @@ _SAVED_FIELDS = (
 _HEADER = "__header__"
 
 
-def _json_plain(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, dict):
-        return {str(k): _json_plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_plain(v) for v in value]
-    return value
-
-
 def save_model(model: FaceModel, path: str | os.PathLike) -> None:
     """Write the model as data only: an ``.npz`` of its arrays with a JSON header (format,
     version, the scalar fields), readable with ``allow_pickle=False``; all or nothing."""
     import json
 
-    from talkinghead.io import file_header, write_npz
+    from talkinghead.io import file_header, plain_value, write_npz
 
     arrays, scalars, lists = {}, {}, {}
     for name in _SAVED_FIELDS:
@@ -239,7 +229,7 @@ def save_model(model: FaceModel, path: str | os.PathLike) -> None:
             lists[name] = len(value)
             arrays.update({f"{name}.{i}": v for i, v in enumerate(value)})
         else:
-            scalars[name] = _json_plain(value)
+            scalars[name] = plain_value(value, f"AAM model field {name}")
     header = file_header(FORMAT_NAME, FORMAT_VERSION, lists=lists, **scalars)
     write_npz(path, {_HEADER: np.array(json.dumps(header)), **arrays}, compress=False)
 
