@@ -41,17 +41,10 @@ import soundfile as sf
 from talkinghead import augment, objective
 from talkinghead.audio import resample
 from talkinghead.errors import InputError
-from talkinghead.simulated import ClipPlan, speech
-from talkinghead.simulated.affect import AFFECT_STEP_S, affect_track, draw_drift
-from talkinghead.simulated.corpus import NOISE_FLOOR_DB
+from talkinghead.simulated import ClipPlan, sound, speech
 from talkinghead.simulated.prosody import (
-    AFFECT_VOICE,
     NEUTRAL_F0_HZ,
     Timing,
-    design_f0,
-    gain_envelope_db,
-    retime,
-    shape_voice,
 )
 
 
@@ -134,31 +127,6 @@ def level_to(wave: np.ndarray, reference: np.ndarray, sr: int) -> np.ndarray:
     return (np.asarray(wave, np.float64) * math.sqrt(want / have)).astype(np.float32)
 
 
-def _spoken_stress(plan: ClipPlan, phones: speech.Phones) -> tuple[int, ...]:
-    n_spoken = int(phones.word.max()) + 1 if (phones.word >= 0).any() else 0
-    stressed = tuple(i for i in plan.stressed_words if i < n_spoken)
-    if len(plan.words) != n_spoken:  # Festival expanded something: stress by its own order
-        stressed = tuple(min(i, n_spoken - 1) for i in stressed) if n_spoken else ()
-    return stressed
-
-
-def _affect(plan: ClipPlan, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
-    drift = draw_drift(np.random.default_rng([plan.seed, 4]), float(timing.ends[-1]))
-    grid = np.arange(drift.size) * AFFECT_STEP_S
-    return grid, affect_track(grid, plan.affect, drift, timing.stressed_vowel) - plan.affect
-
-
-def _diphone_speech(plan: ClipPlan, fps: float, rng: np.random.Generator):
-    """The generator's chain up to the raw diphone wave: ``(wave16, timing, grid, moving)``."""
-    pro = plan.prosody
-    phones, targets = speech.festival_phones(plan.text, pro.duration_stretch)
-    timing, _ = retime(phones, _spoken_stress(plan, phones), pro, rng, fps)
-    grid, moving = _affect(plan, timing)
-    spread = AFFECT_VOICE[plan.emotion]
-    f0 = design_f0(timing, targets, phones.ends, pro, rng, affect_st=(grid, spread.f0_st * moving))
-    return speech.festival_resynth(timing.names, timing.ends, *f0), timing
-
-
 def _hts_wave(text: str, command: str, rate: float) -> tuple[np.ndarray, int, list[tuple]]:
     """HMM synthesis of ``text`` at speech ``rate`` (> 1 faster): wave, its rate and the
     ``(phone, end s)`` the engine wrote back."""
@@ -223,39 +191,24 @@ def _hts_speech(plan: ClipPlan, name: str, fps: float):
     shift = 12.0 * math.log2(pro.f0_mean_hz / NEUTRAL_F0_HZ)
     out = augment.pitch_shift(out, sr16, shift) if out.any() else out.astype(np.float32)
     phones = speech.Phones(tuple(names), new_ends, natural.word, natural.vowel, natural.stress)
-    return out, _hts_timing(phones, _spoken_stress(plan, phones))
+    return out, _hts_timing(phones, sound.spoken_stress(plan, phones))
 
 
 def speak(plan: ClipPlan, voice: str = TRAINING_VOICE, *, fps: float = 60.0, sr: int = 44100):
     """The clip's sound ``(samples,)`` float32 at ``sr`` spoken by ``voice`` (module docstring):
     whole video frames long, with the corpus's noise floor; seeded by the plan alone."""
     v = _voice(voice)
-    pro = plan.prosody
     rng = np.random.default_rng([plan.seed, 1])
     if v.kind == "diphone":
         with festival_voice(voice):
-            wave16, timing = _diphone_speech(plan, fps, rng)
-        if voice != TRAINING_VOICE:
-            with festival_voice(TRAINING_VOICE):
-                ref, _ = _diphone_speech(plan, fps, np.random.default_rng([plan.seed, 1]))
-            wave16 = level_to(wave16, ref, speech.FESTIVAL_SR)
+            wave16, timing, _ = sound.diphone_speech(plan, fps, rng)
     else:
         wave16, timing = _hts_speech(plan, voice, fps)
+    if voice != TRAINING_VOICE:
         with festival_voice(TRAINING_VOICE):
-            ref, _ = _diphone_speech(plan, fps, np.random.default_rng([plan.seed, 1]))
+            ref, _, _ = sound.diphone_speech(plan, fps, np.random.default_rng([plan.seed, 1]))
         wave16 = level_to(wave16, ref, speech.FESTIVAL_SR)
-    grid, moving = _affect(plan, timing)
-    spread = AFFECT_VOICE[plan.emotion]
-    envelope = gain_envelope_db(timing, pro, rng, wave16.size, speech.FESTIVAL_SR,
-                                affect_db=(grid, spread.gain_db * moving))  # fmt: skip
-    voice16 = shape_voice(wave16, envelope, pro.tilt)
-    n_frames = int(round(float(timing.ends[-1]) * fps))
-    n_samples = int(math.ceil(n_frames * sr / fps - 1e-9))
-    audio = np.zeros(n_samples, np.float32)
-    body = resample(voice16, speech.FESTIVAL_SR, sr)[:n_samples]
-    audio[: body.size] = body
-    audio += (10 ** (NOISE_FLOOR_DB / 20) * rng.standard_normal(n_samples)).astype(np.float32)
-    return np.clip(audio, -1.0, 1.0)
+    return sound.clip_audio(wave16, timing, plan, rng, fps, sr)
 
 
 def transfer_scores(

@@ -10,7 +10,6 @@ come from ``(seed, speaker, clip id)``.
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import tempfile
@@ -19,33 +18,22 @@ from pathlib import Path
 
 import numpy as np
 
-from talkinghead.audio import resample, write_wav
+from talkinghead.audio import write_wav
 from talkinghead.errors import InputError
 from talkinghead.frames import frame_times
 from talkinghead.io import write_npz, write_text_atomic
 from talkinghead.landmarks import write_pts
 from talkinghead.simulated import face as face_mod
 from talkinghead.simulated.affect import (
-    AFFECT_STEP_S,
     affect_track,
-    draw_drift,
 )
 from talkinghead.simulated.plan import (
     ClipPlan,
 )
-from talkinghead.simulated.prosody import (
-    AFFECT_VOICE,
-    design_f0,
-    gain_envelope_db,
-    retime,
-    shape_voice,
-)
 from talkinghead.simulated.render import FaceRenderer, build_canvas, face_layout
+from talkinghead.simulated.sound import clip_audio, diphone_speech, spoken_stress
 from talkinghead.simulated.speech import (
-    FESTIVAL_SR,
     check_tts,
-    festival_phones,
-    festival_resynth,
 )
 from talkinghead.simulated.truth import (
     clip_face,
@@ -54,7 +42,6 @@ from talkinghead.simulated.truth import (
 from talkinghead.video import write_video
 
 AUDIO_WINDOW_S = 1 / 30  # the 33.3 ms audio frame of the project's time convention
-NOISE_FLOOR_DB = -66.0
 
 
 def write_transcripts(root: str | os.PathLike, plan: list[ClipPlan]) -> Path:
@@ -193,42 +180,18 @@ def generate_clip(
     check_tts()
     width, height = int(size[0]), int(size[1])
     fps, sr = float(fps), int(sr)
-    pro = plan.prosody
     rng = np.random.default_rng([plan.seed, 1])
 
     # Speech: Festival front end, prosodic timing, the shared affect, F0, resynthesis, loudness.
-    phones, targets = festival_phones(plan.text, pro.duration_stretch)
-    n_written = len(plan.words)
-    n_spoken = int(phones.word.max()) + 1 if (phones.word >= 0).any() else 0
-    stressed = tuple(i for i in plan.stressed_words if i < n_spoken)
-    if n_written != n_spoken:  # Festival expanded something: stress by its own word order
-        stressed = tuple(min(i, n_spoken - 1) for i in stressed) if n_spoken else ()
-    timing, _ = retime(phones, stressed, pro, rng, fps)
+    wave16, timing, shared_drift = diphone_speech(plan, fps, rng)
+    n_spoken = int(timing.word.max()) + 1 if (timing.word >= 0).any() else 0
     word_times = np.array(
         [[timing.starts[timing.word == w][0], timing.ends[timing.word == w][-1]]
          for w in range(n_spoken)]
     ).reshape(-1, 2)  # fmt: skip
-    shared_drift = draw_drift(np.random.default_rng([plan.seed, 4]), float(timing.ends[-1]))
-    grid = np.arange(shared_drift.size) * AFFECT_STEP_S
-    moving = affect_track(grid, plan.affect, shared_drift, timing.stressed_vowel) - plan.affect
-    spread = AFFECT_VOICE[plan.emotion]
-    f0_times, f0_hz = design_f0(
-        timing, targets, phones.ends, pro, rng, affect_st=(grid, spread.f0_st * moving)
-    )
-    wave16 = festival_resynth(timing.names, timing.ends, f0_times, f0_hz)
-    envelope = gain_envelope_db(
-        timing, pro, rng, wave16.size, FESTIVAL_SR, affect_db=(grid, spread.gain_db * moving)
-    )
-    voice16 = shape_voice(wave16, envelope, pro.tilt)
+    audio = clip_audio(wave16, timing, plan, rng, fps, sr)
     n_frames = int(round(timing.ends[-1] * fps))
-    # whole frames of audio: rounding down at a rate with a fractional number of samples per
-    # frame (16 kHz at 60 fps: 266.7) would leave the last frame a fraction of a sample short
-    n_samples = int(math.ceil(n_frames * sr / fps - 1e-9))
-    audio = np.zeros(n_samples, np.float32)
-    speech = resample(voice16, FESTIVAL_SR, sr)[:n_samples]
-    audio[: speech.size] = speech
-    audio += (10 ** (NOISE_FLOOR_DB / 20) * rng.standard_normal(n_samples)).astype(np.float32)
-    audio = np.clip(audio, -1.0, 1.0)
+    n_written, stressed = len(plan.words), spoken_stress(plan, timing)
 
     # What the face hears, at the frame times (centres of frames, the project's convention),
     # rounded as stored so that the face rebuilds exactly from the ground truth.
