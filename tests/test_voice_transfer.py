@@ -13,7 +13,6 @@ from talkinghead.voice_transfer import (
     TRAINING_VOICE,
     VOICES,
     Voice,
-    festival_voice,
     level_to,
     speak,
     transfer_scores,
@@ -54,12 +53,9 @@ def test_a_missing_voice_names_its_package(monkeypatch):
     assert voice_missing(TRAINING_VOICE) is None
 
 
-def test_festival_voice_restores_the_generator_voice():
-    before = speech.VOICE
-    with pytest.raises(RuntimeError), festival_voice("ked"):
-        assert speech.VOICE == VOICES["ked"].command
-        raise RuntimeError("inside")
-    assert speech.VOICE == before
+def test_an_unknown_festival_voice_is_named():
+    with pytest.raises(InputError, match="voice_ghost_x is missing"):
+        speech.festival_phones("hello", voice="voice_ghost_x")
 
 
 def _face(opening: np.ndarray) -> np.ndarray:

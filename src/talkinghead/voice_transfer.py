@@ -26,12 +26,11 @@ predicted codes and the mouth-sync lag and mouth-loudness correlation
 
 from __future__ import annotations
 
-import contextlib
 import math
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,21 +72,6 @@ def _voice(name: str) -> Voice:
     return VOICES[name]
 
 
-def _festival(script: str, tmp: Path, timeout: float = 120.0) -> str:
-    exe = shutil.which("festival")
-    if exe is None:
-        raise InputError("Festival not found: install festival (envs/apt.txt)")
-    path = tmp / "script.scm"
-    path.write_text(script)
-    proc = subprocess.run(
-        [exe, "--batch", str(path)], capture_output=True, text=True, cwd=tmp, timeout=timeout
-    )
-    if proc.returncode != 0 or "SIOD ERROR" in proc.stdout + proc.stderr:
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-3:]
-        raise RuntimeError(f"festival failed: {' | '.join(tail)}")
-    return proc.stdout
-
-
 def voice_missing(name: str) -> str | None:
     """``None`` if Festival speaks with voice ``name``, else why not (with the package)."""
     voice = _voice(name)
@@ -95,27 +79,14 @@ def voice_missing(name: str) -> str | None:
         return "Festival is not installed (apt-get install festival)"
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            out = _festival(f'({voice.command})\n(format t "VOICE_OK\\n")\n', Path(tmp), 60)
-        except (RuntimeError, OSError, subprocess.TimeoutExpired):
+            out = speech.run_festival(
+                f'({voice.command})\n(format t "VOICE_OK\\n")\n', Path(tmp), voice.command, 60
+            )
+        except (InputError, RuntimeError, OSError, subprocess.TimeoutExpired):
             out = ""
     if "VOICE_OK" not in out:
         return f"voice {name} ({voice.command}) missing: apt-get install {voice.package}"
     return None
-
-
-@contextlib.contextmanager
-def festival_voice(name: str) -> Iterator[None]:
-    """Within the block the generator's Festival calls speak with voice ``name``.
-
-    (The generator names its voice in the module constant ``synthetic.speech.VOICE``; a
-    ``voice=`` argument of ``festival_phones``/``festival_resynth`` would be cleaner.)
-    """
-    command, before = _voice(name).command, speech.VOICE
-    speech.VOICE = command
-    try:
-        yield
-    finally:
-        speech.VOICE = before
 
 
 def level_to(wave: np.ndarray, reference: np.ndarray, sr: int) -> np.ndarray:
@@ -132,22 +103,18 @@ def _hts_wave(text: str, command: str, rate: float) -> tuple[np.ndarray, int, li
     ``(phone, end s)`` the engine wrote back."""
     script = f"""({command})
 (set! hts_engine_params (append hts_engine_params (list (list "-r" {rate:.6f}))))
-(set! u (Utterance Text {_quote(text)}))
+(set! u (Utterance Text {speech.scheme_string(text)}))
 (utt.synth u)
 (utt.save.wave u "out.wav" 'riff)
 (mapcar (lambda (s) (format t "SEG %s %f\n" (item.name s) (item.feat s "end")))
   (utt.relation.items u 'Segment))
 """
     with tempfile.TemporaryDirectory() as tmp:
-        out = _festival(script, Path(tmp))
+        out = speech.run_festival(script, Path(tmp), command)
         wave, sr = sf.read(str(Path(tmp) / "out.wav"), dtype="float32")
     segs = [(p[1], float(p[2])) for p in (line.split() for line in out.splitlines())
             if len(p) == 3 and p[0] == "SEG"]  # fmt: skip
     return wave, int(sr), segs
-
-
-def _quote(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _hts_timing(phones: speech.Phones, stressed: tuple[int, ...]) -> Timing:
@@ -169,8 +136,7 @@ def _hts_speech(plan: ClipPlan, name: str, fps: float):
     silences; ``(wave16, timing)``."""
     pro = plan.prosody
     sr16 = speech.FESTIVAL_SR
-    with festival_voice(name):
-        natural, _ = speech.festival_phones(plan.text)  # HTS writes its own durations back
+    natural, _ = speech.festival_phones(plan.text, voice=VOICES[name].command)  # HTS: own times
     wave, sr, segs = _hts_wave(plan.text, VOICES[name].command, 1.0 / pro.duration_stretch)
     names = [n for n, _ in segs]
     if tuple(names) != natural.names:
@@ -200,13 +166,11 @@ def speak(plan: ClipPlan, voice: str = TRAINING_VOICE, *, fps: float = 60.0, sr:
     v = _voice(voice)
     rng = np.random.default_rng([plan.seed, 1])
     if v.kind == "diphone":
-        with festival_voice(voice):
-            wave16, timing, _ = sound.diphone_speech(plan, fps, rng)
+        wave16, timing, _ = sound.diphone_speech(plan, fps, rng, v.command)
     else:
         wave16, timing = _hts_speech(plan, voice, fps)
     if voice != TRAINING_VOICE:
-        with festival_voice(TRAINING_VOICE):
-            ref, _, _ = sound.diphone_speech(plan, fps, np.random.default_rng([plan.seed, 1]))
+        ref, _, _ = sound.diphone_speech(plan, fps, np.random.default_rng([plan.seed, 1]))
         wave16 = level_to(wave16, ref, speech.FESTIVAL_SR)
     return sound.clip_audio(wave16, timing, plan, rng, fps, sr)
 

@@ -26,7 +26,13 @@ from talkinghead.simulated.prosody import (
     retime,
     shape_voice,
 )
-from talkinghead.simulated.speech import FESTIVAL_SR, Phones, festival_phones, festival_resynth
+from talkinghead.simulated.speech import (
+    FESTIVAL_SR,
+    VOICE,
+    Phones,
+    festival_phones,
+    festival_resynth,
+)
 
 NOISE_FLOOR_DB = -66.0  # the corpus's recording noise (dBFS, white)
 
@@ -51,19 +57,20 @@ def shared_affect(plan: ClipPlan, timing: Timing) -> tuple[np.ndarray, np.ndarra
 
 
 def diphone_speech(
-    plan: ClipPlan, fps: float, rng: np.random.Generator
+    plan: ClipPlan, fps: float, rng: np.random.Generator, voice: str = VOICE
 ) -> tuple[np.ndarray, Timing, np.ndarray]:
-    """The clip spoken by the current Festival diphone voice: the raw wave ``(N,)`` at
-    ``FESTIVAL_SR``, its phone :class:`Timing` and the shared affect's drift."""
+    """The clip spoken by the Festival diphone ``voice`` (default the corpus's): the raw wave
+    ``(N,)`` at ``FESTIVAL_SR``, its phone :class:`Timing` and the shared affect's drift."""
     pro = plan.prosody
-    phones, targets = festival_phones(plan.text, pro.duration_stretch)
+    phones, targets = festival_phones(plan.text, pro.duration_stretch, voice)
     timing, _ = retime(phones, spoken_stress(plan, phones), pro, rng, fps)
     drift, grid, moving = shared_affect(plan, timing)
     spread = AFFECT_VOICE[plan.emotion]
     f0_times, f0_hz = design_f0(
         timing, targets, phones.ends, pro, rng, affect_st=(grid, spread.f0_st * moving)
     )
-    return festival_resynth(timing.names, timing.ends, f0_times, f0_hz), timing, drift
+    wave16 = festival_resynth(timing.names, timing.ends, f0_times, f0_hz, voice)
+    return wave16, timing, drift
 
 
 def clip_audio(

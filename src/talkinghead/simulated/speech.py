@@ -73,36 +73,41 @@ def check_tts() -> None:
         raise InputError(_MISSING)
 
 
-def _scheme_string(text: str) -> str:
+def scheme_string(text: str) -> str:
+    """``text`` as a Scheme string literal for a Festival script."""
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def _run_festival(script: str, tmp: Path) -> str:
+def run_festival(script: str, tmp: Path, voice: str = VOICE, timeout: float = 120.0) -> str:
+    """Run a Festival ``script`` (Scheme) in folder ``tmp``; its standard output. A missing
+    Festival or ``voice`` is an :class:`InputError`, any other failure a ``RuntimeError``."""
     exe = _festival_exe()
     if exe is None:
         raise InputError(_MISSING)
     path = tmp / "script.scm"
     path.write_text(script)
     proc = subprocess.run(
-        [exe, "--batch", str(path)], capture_output=True, text=True, cwd=tmp, timeout=120
+        [exe, "--batch", str(path)], capture_output=True, text=True, cwd=tmp, timeout=timeout
     )
     if proc.returncode != 0 or "SIOD ERROR" in proc.stdout + proc.stderr:
-        if "unbound variable" in proc.stdout + proc.stderr and VOICE in proc.stdout + proc.stderr:
-            raise InputError(_MISSING)
+        if "unbound variable" in proc.stdout + proc.stderr and voice in proc.stdout + proc.stderr:
+            raise InputError(_MISSING if voice == VOICE else f"Festival voice {voice} is missing")
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-3:]
         raise RuntimeError(f"festival failed: {' | '.join(tail)}")
     return proc.stdout
 
 
-def festival_phones(text: str, duration_stretch: float = 1.0) -> tuple[Phones, np.ndarray]:
+def festival_phones(
+    text: str, duration_stretch: float = 1.0, voice: str = VOICE
+) -> tuple[Phones, np.ndarray]:
     """Pass 1: phones of ``text`` and Festival's F0 targets ``(n, 2)`` (time s, Hz).
 
     ``duration_stretch`` is Festival's ``Duration_Stretch`` (> 1 speaks slower).
     Words are numbered in order of Festival's Word relation.
     """
-    script = f"""({VOICE})
+    script = f"""({voice})
 (Parameter.set 'Duration_Stretch {float(duration_stretch):.6f})
-(set! u (Utterance Text {_scheme_string(text)}))
+(set! u (Utterance Text {scheme_string(text)}))
 (utt.synth u)
 (mapcar (lambda (w) (format t "WORD %s\\n" (item.feat w "id"))) (utt.relation.items u 'Word))
 (mapcar (lambda (s) (format t "SEG %s %f %s %s %s\\n" (item.name s) (item.feat s "end")
@@ -112,7 +117,7 @@ def festival_phones(text: str, duration_stretch: float = 1.0) -> tuple[Phones, n
   (utt.relation.leafs u 'Target))
 """
     with tempfile.TemporaryDirectory() as tmp:
-        out = _run_festival(script, Path(tmp))
+        out = run_festival(script, Path(tmp), voice)
     word_ids: list[str] = []
     names, ends, word, vowel, stress, targets = [], [], [], [], [], []
     for line in out.splitlines():
@@ -142,7 +147,11 @@ def festival_phones(text: str, duration_stretch: float = 1.0) -> tuple[Phones, n
 
 
 def festival_resynth(
-    names: tuple[str, ...], ends: np.ndarray, f0_times: np.ndarray, f0_hz: np.ndarray
+    names: tuple[str, ...],
+    ends: np.ndarray,
+    f0_times: np.ndarray,
+    f0_hz: np.ndarray,
+    voice: str = VOICE,
 ) -> np.ndarray:
     """Pass 2: diphone synthesis of phones ``names`` ending at ``ends`` (s) with F0 track.
 
@@ -166,7 +175,7 @@ def festival_resynth(
         tmp_path = Path(tmp)
         (tmp_path / "segs.lab").write_text("\n".join(lab) + "\n")
         (tmp_path / "f0.track").write_text("\n".join(track) + "\n")
-        script = f"""({VOICE})
+        script = f"""({voice})
 (set! u (Utterance SegF0 nil))
 (utt.relation.load u 'Segment "segs.lab")
 (utt.relation.create u 'f0)
@@ -176,7 +185,7 @@ def festival_resynth(
 (Wave_Synth u)
 (utt.save.wave u "out.wav" 'riff)
 """
-        _run_festival(script, tmp_path)
+        run_festival(script, tmp_path, voice)
         wave, sr = sf.read(str(tmp_path / "out.wav"), dtype="float32")
     if sr != FESTIVAL_SR:
         raise RuntimeError(f"festival wrote {sr} Hz, expected {FESTIVAL_SR}")
