@@ -74,3 +74,22 @@ def test_plain_value_makes_numpy_and_records_plain():
     assert type(got["1"][0]) is float and type(got["1"][1]) is int
     with pytest.raises(InputError, match="meta value .* is not storable"):
         plain_value({"f": open}, "meta value")
+
+
+def test_replace_folder_is_all_or_nothing(tmp_path):
+    from talkinghead.io import replace_folder
+
+    target = tmp_path / "marks"
+    replace_folder(target, lambda d: (d / "a.pts").write_text("1"))
+    assert sorted(p.name for p in target.iterdir()) == ["a.pts"]
+
+    def failing(d):
+        (d / "b.pts").write_text("2")
+        raise RuntimeError("half way")
+
+    with pytest.raises(RuntimeError):
+        replace_folder(target, failing)
+    assert sorted(p.name for p in target.iterdir()) == ["a.pts"]  # the old folder stays
+    replace_folder(target, lambda d: (d / "c.pts").write_text("3"))
+    assert sorted(p.name for p in target.iterdir()) == ["c.pts"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["marks"]  # nothing left beside it

@@ -166,3 +166,27 @@ def plain_value(value, what: str = "value"):
     if value is None or isinstance(value, bool | int | float | str):
         return value
     raise InputError(f"{what} {value!r} ({type(value).__name__}) is not storable")
+
+
+def replace_folder(path: str | os.PathLike, build) -> Path:
+    """A folder all or nothing: ``build(tmp)`` fills a fresh temporary folder beside ``path``,
+    which then takes ``path``'s place (an old folder there is removed only after the swap);
+    on any failure the temporary folder is removed and ``path`` left as it was."""
+    import shutil
+
+    final = Path(path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+    try:
+        build(tmp)
+        if final.exists():
+            trash = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
+            os.replace(final, trash / "old")
+            os.replace(tmp, final)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            os.replace(tmp, final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return final

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import numpy as np
 from talkinghead.audio import write_wav
 from talkinghead.errors import InputError
 from talkinghead.frames import frame_times
-from talkinghead.io import write_npz, write_text_atomic
+from talkinghead.io import replace_folder, write_npz, write_text_atomic
 from talkinghead.landmarks import write_pts
 from talkinghead.simulated import face as face_mod
 from talkinghead.simulated.affect import (
@@ -60,24 +59,6 @@ def write_htk_lab(path: Path, names: tuple[str, ...], starts: np.ndarray, ends: 
     b = np.round(np.concatenate([starts[:1], ends]) * 1e7).astype(np.int64)
     lines = [f"{b[k]} {b[k + 1]} {n}" for k, n in enumerate(names)]
     write_text_atomic(path, "\n".join(lines) + "\n")
-
-
-def _replace_dir(final: Path, build) -> None:
-    """Fill a fresh temporary folder with ``build(folder)``, then swap it in for ``final``."""
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
-    try:
-        build(tmp)
-        if final.exists():
-            trash = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
-            os.replace(final, trash / "old")
-            os.replace(tmp, final)
-            shutil.rmtree(trash, ignore_errors=True)
-        else:
-            os.replace(tmp, final)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
 
 
 # --------------------------------------------------------------------------- measurement
@@ -254,7 +235,7 @@ def generate_clip(
             write_pts(folder / f"{int(frame):05d}.pts", pts)
 
     if n_annot:
-        _replace_dir(paths["landmarks"], write_annotations)
+        replace_folder(paths["landmarks"], write_annotations)
     elif paths["landmarks"].exists():
         shutil.rmtree(paths["landmarks"])
     write_npz(
