@@ -98,9 +98,10 @@ def _remove_folders(folders: list[Path]) -> None:
 
 
 def write_text_atomic(path: str | os.PathLike, text: str, what: str = "output") -> Path:
-    """Write ``text`` to ``path`` all or nothing (:func:`atomic_output`). Returns the path."""
+    """Write ``text`` to ``path`` as UTF-8 (the same bytes whatever the machine's locale), all
+    or nothing (:func:`atomic_output`). Returns the path."""
     with atomic_output(path, what) as tmp:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
     return Path(path)
 
 

@@ -21,7 +21,7 @@ from importlib import resources
 from pathlib import Path
 
 from talkinghead.errors import InputError
-from talkinghead.io import atomic_output
+from talkinghead.io import atomic_output, write_text_atomic
 from talkinghead.study.design import check_design, required_videos
 
 # Chromium's command line for the screenshot (and the browser tests): headless, offline.
@@ -39,11 +39,6 @@ BROWSER_ARGS = [
 
 def _asset(name: str) -> str:
     return resources.files("talkinghead.study").joinpath("assets", name).read_text("utf-8")
-
-
-def _write_utf8(path: Path, text: str) -> None:
-    with atomic_output(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
 
 
 def render_questionnaire(design: Mapping, title: str = "Talking-head questionnaire") -> str:
@@ -125,10 +120,10 @@ def write_study(
         with atomic_output(video_dir / name) as tmp:
             shutil.copyfile(src, tmp)
     index = out_dir / "index.html"
-    _write_utf8(index, render_questionnaire(design, title=title))
+    write_text_atomic(index, render_questionnaire(design, title=title))
     design_path = out_dir / "design.json"
-    _write_utf8(design_path, json.dumps(design, indent=1, sort_keys=True) + "\n")
-    _write_utf8(key_path, json.dumps(key, indent=1, sort_keys=True) + "\n")
+    write_text_atomic(design_path, json.dumps(design, indent=1, sort_keys=True) + "\n")
+    write_text_atomic(key_path, json.dumps(key, indent=1, sort_keys=True) + "\n")
     return {"index": index, "design": design_path, "key": key_path, "videos": video_dir}
 
 
