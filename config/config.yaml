@@ -32,6 +32,11 @@ synthetic:
     loudness_jaw: true
     blinks_in_pauses: true
 
+# clips per job of the per-clip stages (corpus, frames, features, encoding): a job's start-up
+# (interpreter, imports, the AAM's fitting tables) costs as much as a few clips' work
+jobs:
+  clips_per_job: 12
+
 split:
   seed: 0
   n_val: 6

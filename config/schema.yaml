@@ -116,6 +116,18 @@ properties:
         enum: [FBF, BFF, BBF]
         default: BBF
     required: [rho, seeds]
+  jobs:
+    type: object
+    additionalProperties: false
+    description: How the per-clip stages are cut into jobs.
+    properties:
+      clips_per_job:
+        type: integer
+        minimum: 1
+        default: 12
+        description: >-
+          Clips per job of the per-clip stages (corpus generation, paired frames, features,
+          encoding); each job's start-up (interpreter, imports) is paid once per group.
   split:
     type: object
     additionalProperties: false

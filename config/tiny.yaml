@@ -17,6 +17,8 @@ synthetic:
   annotated_frames_per_clip: 12
   annotator_noise_px: 0.7
   sentences: short
+jobs:
+  clips_per_job: 4
 split:
   seed: 0
   n_val: 1

@@ -23,10 +23,10 @@ def test_kill_then_unlock_and_rerun_completes(tmp_path):
         [*cmd, TARGET, *conf], cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )  # fmt: skip
-    stage = tmp_path / "results" / "tiny" / "generated"
+    log = tmp_path / "results" / "tiny" / "logs" / "generate_clips" / "g01.log"
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
-        if stage.is_dir() and len(list(stage.iterdir())) >= 2:  # the second clip under way
+        if log.is_file() and log.read_text().count("'clip': ") >= 1:  # the second clip under way
             break
         time.sleep(0.1)
     assert proc.poll() is None, "the run ended before it could be killed"

@@ -138,23 +138,3 @@ def test_missing_wav_falls_back_to_the_clip_audio(tmp_path):
     table = _manifest(root).set_index("clip")
     assert table.loc["a2", "audio"] == "" and table.loc["a2", "n_frames"] == 24
     assert savee.corpus_rates(table) == (44100, 60.0)
-
-
-def test_place_staged_links_files_folders_and_missing_annotations(tmp_path):
-    from talkinghead.savee import place_staged
-
-    stage = tmp_path / "stage"
-    (stage / "AudioVisualClip" / "SYN").mkdir(parents=True)
-    (stage / "AudioVisualClip" / "SYN" / "a1.avi").write_bytes(b"video")
-    (stage / "tree" / "sub").mkdir(parents=True)
-    (stage / "tree" / "sub" / "x.pts").write_text("pts")
-    root = tmp_path / "root"
-    place_staged(stage / "AudioVisualClip/SYN/a1.avi", root / "AudioVisualClip/SYN/a1.avi")
-    linked = root / "AudioVisualClip/SYN/a1.avi"
-    assert linked.read_bytes() == b"video" and linked.stat().st_nlink == 2
-    place_staged(stage / "tree", root / "tree")
-    assert (root / "tree/sub/x.pts").read_text() == "pts"
-    place_staged(stage / "Landmarks/SYN/a2", root / "Landmarks/SYN/a2")  # none staged
-    assert (root / "Landmarks/SYN/a2").is_dir() and not any((root / "Landmarks/SYN/a2").iterdir())
-    with pytest.raises(FileNotFoundError):
-        place_staged(stage / "AudioVisualClip/SYN/a9.avi", root / "a9.avi")

@@ -27,8 +27,9 @@ def test_savee_tree_to_paired_frames(tiny_savee, tmp_path):
     clip = load_paired(work / "results/dc/frames/n4.npz")
     assert clip.n_frames == 12 and clip.n_video == 14  # trimmed to the shorter audio
     assert clip.images.shape[1:] == (48, 64, 3) and np.isfinite(clip.audio_frames).all()
-    assert (work / "results/dc/logs/split_frames/n4.log").read_text().count("12 paired frames")
-    assert (work / "results/dc/benchmarks/split_frames/n4.tsv").is_file()
+    logs = "".join(p.read_text() for p in (work / "results/dc/logs/split_frames").glob("g*.log"))
+    assert "n4: 12 paired frames" in logs  # one job per group of clips, one line per clip
+    assert list((work / "results/dc/benchmarks/split_frames").glob("g*.tsv"))
 
 
 def test_bad_config_value_is_named(tiny_savee, tmp_path):

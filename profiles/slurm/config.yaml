@@ -46,24 +46,11 @@ set-resources:
     gpu: "int(__import__('os').environ.get('TALKINGHEAD_SLURM_GPUS', '0'))"
     slurm_partition: "__import__('os').environ.get('TALKINGHEAD_SLURM_GPU_PARTITION') or __import__('os').environ.get('TALKINGHEAD_SLURM_PARTITION', '')"
 
-# Tiny per-clip jobs (seconds each, against 5-10 s of SLURM and Snakemake start-up per job) go
-# to SLURM in batches: up to 20 clips' jobs of one rule per submission, run side by side within
-# the batch, at most `cores` at a time. One group per rule, so that a group never waits for
-# itself through an ungrouped job (e.g. align_phones -> phone_set -> phonetic_features).
-# Rules missing from the workflow (place_* without the synthetic corpus) are ignored.
+# The per-clip stages already run a group of clips per job (config jobs.clips_per_job; set it
+# lower on a cluster to run more jobs side by side). The forced aligner (SAVEE without phone
+# labels) still runs per clip: up to 20 of its jobs go to SLURM in one submission, run side by
+# side within it, at most `cores` at a time.
 groups:
-  generate_clip: generate_clip
-  place_clip: place_clip
-  place_audio: place_audio
-  split_frames: split_frames
-  acoustic_features: acoustic_features
   align_phones: align_phones
-  phonetic_features: phonetic_features
 group-components:
-  generate_clip: 20
-  place_clip: 20
-  place_audio: 20
-  split_frames: 20
-  acoustic_features: 20
   align_phones: 20
-  phonetic_features: 20

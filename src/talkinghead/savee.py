@@ -333,25 +333,3 @@ def corpus_summary(manifest):
     }
     paper = {"emotion": "paper (SAVEE DC)", "clips": 120, "paired_frames": PAPER_TOTAL_PAIRS}
     return pd.DataFrame(rows + [total, paper])
-
-
-def place_staged(src: str | os.PathLike, dst: str | os.PathLike) -> None:
-    """Place a staged file or folder ``src`` at ``dst`` by hard link (a copy across file
-    systems), folders recursively; a clip's missing ``Landmarks/<spk>/<clip>`` folder (a clip
-    with no annotations: not a training clip) becomes an empty folder."""
-    import shutil
-
-    src, dst = Path(src), Path(dst)
-    if not src.exists() and len(src.parts) >= 3 and src.parts[-3] == "Landmarks":
-        dst.mkdir(parents=True, exist_ok=True)
-        return
-    if src.is_dir():
-        dst.mkdir(parents=True, exist_ok=True)
-        for child in sorted(src.iterdir()):
-            place_staged(child, dst / child.name)
-        return
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        os.link(src, dst)
-    except OSError:
-        shutil.copyfile(src, dst)

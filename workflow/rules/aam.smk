@@ -38,27 +38,33 @@ rule build_aam:
         "../scripts/build_aam.py"
 
 
-rule encode_clip:
-    input:
-        unpack(clip_frames),
-        model=f"{RESULTS}/aam/model.npz",
-    output:
-        f"{RESULTS}/codes/{{clip}}.npz",
-    log:
-        f"{LOGS}/encode_clip/{{clip}}.log",
-    benchmark:
-        f"{BENCH}/encode_clip/{{clip}}.tsv"
-    conda:
-        ENV
-    threads: 1
-    # measured on the default corpus: at most 358 MB, 4.3 CPU-s a clip on average
-    resources:
-        mem_mb=1000,
-        runtime=20,
-    params:
-        aam=AAM,
-    script:
-        "../scripts/encode_clip.py"
+for group, clips in CLIP_GROUPS.items():
+
+    rule:
+        name:
+            f"encode_clips_{group}"
+        input:
+            frames=frames_of(clips),
+            video=videos_of(clips),
+            model=f"{RESULTS}/aam/model.npz",
+        output:
+            expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
+        log:
+            f"{LOGS}/encode_clips/{group}.log",
+        benchmark:
+            f"{BENCH}/encode_clips/{group}.tsv"
+        conda:
+            ENV
+        threads: 1
+        # measured on the default corpus: at most 358 MB, 4.3 CPU-s a clip on average
+        resources:
+            mem_mb=1000,
+            runtime=5 + len(clips),
+        params:
+            clips=clips,
+            aam=AAM,
+        script:
+            "../scripts/encode_clips.py"
 
 
 rule aam_summary:

@@ -17,8 +17,6 @@ LOGS = f"{RESULTS}/logs"
 ENV = "../../envs/talkinghead.yaml"
 BENCH = f"{RESULTS}/benchmarks"
 MEDIA = config["media"]
-#: Where the generator writes each synthetic clip before it is placed in the corpus root.
-STAGE = f"{RESULTS}/generated"
 REFERENCE = f"reference/{CORPUS['name']}.json"
 SWEEP = config.get("coupling_sweep", {})
 SYNTH_IN = config["synthesize"]["inputs"]
@@ -49,11 +47,22 @@ def checked_split(clips):
     return found
 
 
+def clip_groups(clips, size):
+    """``clips`` in consecutive groups of at most ``size``, named ``g01``, ``g02``, ...: the
+    unit of work of the per-clip stages (one job per group and stage; ``jobs.clips_per_job``).
+    """
+    n = -(-len(clips) // size)
+    digits = max(2, len(str(n)))
+    return {f"g{i + 1:0{digits}d}": clips[i * size : (i + 1) * size] for i in range(n)}
+
+
 CLIPS = corpus_clip_ids()
 SPLIT = checked_split(CLIPS)
 TRAIN_CLIPS = [c for c in CLIPS if SPLIT[c] == "train"]
 VAL_CLIPS = [c for c in CLIPS if SPLIT[c] == "val"]
 TEST_CLIPS = [c for c in CLIPS if SPLIT[c] == "test"]
+#: The per-clip stages' jobs: group name -> its clips (see ``clip_groups``).
+CLIP_GROUPS = clip_groups(CLIPS, config["jobs"]["clips_per_job"])
 TRAIN = config["train"]
 AAM = config["aam"]
 INPUTS = config["train"]["inputs"]
@@ -63,11 +72,6 @@ SEEDS = config["train"]["seeds"]
 
 def audio_stem(clip):
     return savee.parse_clip_id(clip).audio_stem
-
-
-def clip_of_stem(stem):
-    """The clip id (``a1``) of an audio stem (``a01``)."""
-    return savee.parse_clip_id(stem).clip_id
 
 
 _SAVEE_FOUND = {}
@@ -113,17 +117,14 @@ def frames_of(clips):
     return expand(f"{RESULTS}/frames/{{clip}}.npz", clip=clips)
 
 
+def audios_of(clips):
+    """The clips' separate wavs, where the corpus has them (see ``audio_path``)."""
+    return [a for a in map(audio_path, clips) if a]
+
+
 def videos_of(clips):
     """The clips' videos, which the rules that read frames decode (``frames.iter_images``)."""
     return [video_path(c) for c in clips]
-
-
-def clip_frames(wildcards):
-    """Inputs of a per-clip rule that reads the clip's frames (its record and its video)."""
-    return {
-        "frames": f"{RESULTS}/frames/{wildcards.clip}.npz",
-        "video": video_path(wildcards.clip),
-    }
 
 
 def synthetic_settings():

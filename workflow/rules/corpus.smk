@@ -4,81 +4,41 @@
 
 if SYNTHETIC:
 
-    # The generator writes each clip as a SAVEE tree of its own under STAGE/<clip>; the two
-    # rules below hard-link its files into the corpus root under SAVEE's names. (A rule's
-    # outputs share one wildcard, and SAVEE names the video a1.avi but the audio a01.wav.)
-    rule generate_clip:
-        output:
-            directory(f"{STAGE}/{{clip}}"),
-        log:
-            f"{LOGS}/generate_clip/{{clip}}.log",
-        benchmark:
-            f"{BENCH}/generate_clip/{{clip}}.tsv"
-        priority: PRIORITY["corpus"]
-        conda:
-            ENV
-        threads: 1
-        resources:
-            mem_mb=1500,
-            runtime=10,
-        params:
-            synthetic=synthetic_settings(),
-            split=config["split"],
-            speaker=SPK,
-        script:
-            "../scripts/generate_clip.py"
+    # The generator writes each clip straight into the corpus root under SAVEE's names, a
+    # group of clips per job (jobs.clips_per_job; a job's imports and start-up cost more than a
+    # short clip's work). The job runs in a shadow folder, so a killed job leaves nothing
+    # half-written in the corpus.
+    for group, clips in CLIP_GROUPS.items():
 
-    rule place_clip:
-        input:
-            f"{STAGE}/{{clip}}",
-        output:
-            video=f"{ROOT}/AudioVisualClip/{SPK}/{{clip}}.avi",
-            truth=f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz",
-            annotations=directory(f"{ROOT}/Landmarks/{SPK}/{{clip}}"),
-        log:
-            f"{LOGS}/place_clip/{{clip}}.log",
-        benchmark:
-            f"{BENCH}/place_clip/{{clip}}.tsv"
-        priority: PRIORITY["corpus"]
-        conda:
-            ENV
-        threads: 1
-        resources:
-            mem_mb=100,
-            runtime=1,
-        params:
-            sources=lambda wc: [
-                f"AudioVisualClip/{SPK}/{wc.clip}.avi",
-                f"GroundTruth/{SPK}/{wc.clip}.npz",
-                f"Landmarks/{SPK}/{wc.clip}",
-            ],
-        script:
-            "../scripts/link_files.py"
-
-    rule place_audio:
-        input:
-            lambda wc: f"{STAGE}/{clip_of_stem(wc.stem)}",
-        output:
-            audio=f"{ROOT}/AudioData/{SPK}/{{stem}}.wav",
-            labels=f"{ROOT}/{CORPUS['phone_labels']}/{SPK}/{{stem}}.lab",
-        log:
-            f"{LOGS}/place_audio/{{stem}}.log",
-        benchmark:
-            f"{BENCH}/place_audio/{{stem}}.tsv"
-        priority: PRIORITY["corpus"]
-        conda:
-            ENV
-        threads: 1
-        resources:
-            mem_mb=100,
-            runtime=1,
-        params:
-            sources=lambda wc: [
-                f"AudioData/{SPK}/{wc.stem}.wav",
-                f"PhoneLabels/{SPK}/{wc.stem}.lab",
-            ],
-        script:
-            "../scripts/link_files.py"
+        rule:
+            name:
+                f"generate_clips_{group}"
+            output:
+                video=videos_of(clips),
+                audio=[audio_path(c) for c in clips],
+                labels=[label_path(c) for c in clips],
+                truth=expand(f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz", clip=clips),
+                annotations=[directory(f"{ROOT}/Landmarks/{SPK}/{c}") for c in clips],
+            log:
+                f"{LOGS}/generate_clips/{group}.log",
+            benchmark:
+                f"{BENCH}/generate_clips/{group}.tsv"
+            priority: PRIORITY["corpus"]
+            shadow:
+                "minimal"
+            conda:
+                ENV
+            threads: 1
+            resources:
+                mem_mb=1500,
+                runtime=5 + 2 * len(clips),
+            params:
+                clips=clips,
+                synthetic=synthetic_settings(),
+                split=config["split"],
+                speaker=SPK,
+            script:
+                "../scripts/generate_clips.py"
 
     rule write_transcripts:
         output:
@@ -126,27 +86,34 @@ rule ingest:
         "../scripts/ingest.py"
 
 
-rule split_frames:
-    input:
-        unpack(clip_media),
-    output:
-        f"{RESULTS}/frames/{{clip}}.npz",
-    log:
-        f"{LOGS}/split_frames/{{clip}}.log",
-    benchmark:
-        f"{BENCH}/split_frames/{{clip}}.tsv"
-    priority: PRIORITY["aam_inputs"]
-    conda:
-        ENV
-    threads: 1
-    # measured on the default corpus: at most 132 MB, 0.7 CPU-s a clip (no frame is decoded)
-    resources:
-        mem_mb=500,
-        runtime=5,
-    params:
-        window_s=config["frames"]["window_s"],
-    script:
-        "../scripts/split_frames.py"
+for group, clips in CLIP_GROUPS.items():
+
+    rule:
+        name:
+            f"split_frames_{group}"
+        input:
+            video=videos_of(clips),
+            audio=audios_of(clips),
+        output:
+            frames_of(clips),
+        log:
+            f"{LOGS}/split_frames/{group}.log",
+        benchmark:
+            f"{BENCH}/split_frames/{group}.tsv"
+        priority: PRIORITY["aam_inputs"]
+        conda:
+            ENV
+        threads: 1
+        # measured on the default corpus: at most 132 MB, 0.7 CPU-s a clip (no frame is decoded)
+        resources:
+            mem_mb=500,
+            runtime=5,
+        params:
+            clips=clips,
+            audio=[audio_path(c) for c in clips],  # None: the clip's video carries its audio
+            window_s=config["frames"]["window_s"],
+        script:
+            "../scripts/split_frames.py"
 
 
 rule corpus_summary:

@@ -2,26 +2,31 @@
 # (c; e; dc; de; d2c; d2e; z), 40 dims. Phonetic: triphone + position + emotion, 3I+3+J dims.
 
 
-rule acoustic_features:
-    input:
-        f"{RESULTS}/frames/{{clip}}.npz",
-    output:
-        f"{RESULTS}/features/acoustic/{{clip}}.npy",
-    log:
-        f"{LOGS}/acoustic_features/{{clip}}.log",
-    benchmark:
-        f"{BENCH}/acoustic_features/{{clip}}.tsv"
-    conda:
-        ENV
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
-    params:
-        acoustic=config["acoustic"],
-        window_s=config["frames"]["window_s"],
-    script:
-        "../scripts/acoustic_features.py"
+for group, clips in CLIP_GROUPS.items():
+
+    rule:
+        name:
+            f"acoustic_features_{group}"
+        input:
+            frames_of(clips),
+        output:
+            expand(f"{RESULTS}/features/acoustic/{{clip}}.npy", clip=clips),
+        log:
+            f"{LOGS}/acoustic_features/{group}.log",
+        benchmark:
+            f"{BENCH}/acoustic_features/{group}.tsv"
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=1000,
+            runtime=5,
+        params:
+            clips=clips,
+            acoustic=config["acoustic"],
+            window_s=config["frames"]["window_s"],
+        script:
+            "../scripts/acoustic_features.py"
 
 
 rule align_phones:
@@ -87,27 +92,32 @@ rule phone_set:
         "../scripts/phone_set.py"
 
 
-rule phonetic_features:
-    input:
-        frames=f"{RESULTS}/frames/{{clip}}.npz",
-        labels=lambda wc: label_path(wc.clip),
-        phones=f"{RESULTS}/features/phones.txt",
-    output:
-        f"{RESULTS}/features/phonetic/{{clip}}.npy",
-    log:
-        f"{LOGS}/phonetic_features/{{clip}}.log",
-    benchmark:
-        f"{BENCH}/phonetic_features/{{clip}}.tsv"
-    conda:
-        ENV
-    threads: 1
-    resources:
-        mem_mb=500,
-        runtime=5,
-    params:
-        edge_phone=config["phonetic"]["silence_phone"],
-    script:
-        "../scripts/phonetic_features.py"
+for group, clips in CLIP_GROUPS.items():
+
+    rule:
+        name:
+            f"phonetic_features_{group}"
+        input:
+            frames=frames_of(clips),
+            labels=[label_path(c) for c in clips],
+            phones=f"{RESULTS}/features/phones.txt",
+        output:
+            expand(f"{RESULTS}/features/phonetic/{{clip}}.npy", clip=clips),
+        log:
+            f"{LOGS}/phonetic_features/{group}.log",
+        benchmark:
+            f"{BENCH}/phonetic_features/{group}.tsv"
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=500,
+            runtime=5,
+        params:
+            clips=clips,
+            edge_phone=config["phonetic"]["silence_phone"],
+        script:
+            "../scripts/phonetic_features.py"
 
 
 rule feature_stats:

@@ -1,4 +1,4 @@
-"""The 40-dim acoustic features of one clip, one row per paired frame (paper 3.1)."""
+"""The 40-dim acoustic features of one job's clips, one row per paired frame (paper 3.1)."""
 
 import numpy as np
 
@@ -7,11 +7,12 @@ from talkinghead.frames import load_paired
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
-    clip = load_paired(snakemake.input[0])  # the speech is read from the clip's own files
-    audio, sr, times = clip.audio, clip.sr, clip.frame_times
-    features = acoustic_features(
-        audio, sr, times, window_s=snakemake.params.window_s, **snakemake.params.acoustic
-    )
-    np.save(snakemake.output[0], features)
-    voiced = float(np.mean(features[:, -1] > 0))
-    log.info("%d frames x %d dims; %.0f %% voiced", *features.shape, 100 * voiced)
+    p = snakemake.params
+    for clip_id, path, out in zip(p.clips, snakemake.input, snakemake.output, strict=True):
+        clip = load_paired(path)  # the speech is read from the clip's own files
+        features = acoustic_features(
+            clip.audio, clip.sr, clip.frame_times, window_s=p.window_s, **p.acoustic
+        )
+        np.save(out, features)
+        voiced = float(np.mean(features[:, -1] > 0))
+        log.info("%s: %d frames x %d dims; %.0f %% voiced", clip_id, *features.shape, 100 * voiced)
