@@ -189,8 +189,19 @@ def verdict(low: float, high: float) -> str:
 def differences(per_clip: pd.DataFrame, n_boot: int = 1000, seed: int = 0) -> pd.DataFrame:
     """Every :func:`comparisons` pair under both readings: the mean paired difference, its
     95 % interval (clips and seeds resampled together, the same for both rows) and verdict."""
+    return paired_differences(per_clip, comparisons(per_clip), n_boot, seed)
+
+
+def paired_differences(
+    per_clip: pd.DataFrame,
+    pairs: Sequence[tuple[str, tuple[str, str], tuple[str, str]]],
+    n_boot: int = 1000,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """``a - b`` of each ``(finding, a, b)`` of ``pairs`` (``a``, ``b``: (input, layout)) under
+    both readings, as :func:`differences` reports them: one row per pair and reading."""
     rows = []
-    for finding, a, b in comparisons(per_clip):
+    for finding, a, b in pairs:
         for score in READINGS:
             diff = paired_table(per_clip, a, b, score)
             low, high = metrics.crossed_bootstrap_ci(diff.to_numpy(), n_boot, seed)
@@ -323,6 +334,103 @@ def table1_markdown(
                     f"- {score}: {item['claim']}: **{item['verdict']}** "
                     f"({'; '.join(item['differences'])})"
                 )
+    return "\n".join(lines) + "\n"
+
+
+#: The feature sets of the robust Table 1 (network input -> name): the paper's acoustic
+#: features and the recording-path-robust ones (``acoustic.variant: robust``).
+FEATURE_SETS = {"acoustic": "paper", "robust": "robust"}
+#: A robust-minus-paper difference's :func:`verdict` in words.
+ROBUST_VERDICTS = {
+    "holds": "robust better",
+    "reversed": "robust worse",
+    "not resolved": "not resolved",
+}
+
+
+def _order(value: str, known: Sequence[str]) -> int:
+    """Where ``value`` stands in ``known`` (after all of them when it is not there)."""
+    return list(known).index(value) if value in known else len(known)
+
+
+def _layout_rank(column: pd.Series) -> pd.Series:
+    known = PAPER_LAYOUTS if column.name == "arch" else list(FEATURE_SETS.values())
+    return column.map(lambda v: _order(v, known))
+
+
+def feature_set_table(
+    per_clip: pd.DataFrame, corpus: str, n_boot: int = 1000, seed: int = 0
+) -> pd.DataFrame:
+    """Table 1's rows (:func:`table1`) of the :data:`FEATURE_SETS` inputs, one per (layout,
+    feature set): ``corpus, arch, features, input``, each score's mean over seeds, SD over
+    seeds and 95 % interval (``x, x_seed_sd, x_ci_low, x_ci_high``), ``n_seeds, n_clips``."""
+    table = table1(per_clip[per_clip["input"].isin(FEATURE_SETS)], n_boot, seed)
+    suffixes = ("", "_seed_sd", "_ci_low", "_ci_high")
+    columns = [f"{score}{end}" for score in SCORES for end in suffixes]
+    table = table[["arch", "input", *columns, "n_seeds", "n_clips"]].copy()
+    table.insert(1, "features", table["input"].map(FEATURE_SETS))
+    table.insert(0, "corpus", corpus)
+    return table.sort_values(["arch", "features"], key=_layout_rank, ignore_index=True)
+
+
+def robust_differences(
+    per_clip: pd.DataFrame, corpus: str, n_boot: int = 1000, seed: int = 0
+) -> pd.DataFrame:
+    """Robust minus paper features per layout both have, under both readings, paired over
+    clips and seeds as Table 1's differences (:func:`paired_differences`); ``verdict`` in
+    words (:data:`ROBUST_VERDICTS`), ``corpus`` first."""
+    have = set(zip(per_clip["input"], per_clip["arch"], strict=True))
+    archs = sorted({a for _, a in have}, key=lambda a: _order(a, PAPER_LAYOUTS))
+    pairs = [
+        ("robust_minus_paper", ("robust", a), ("acoustic", a))
+        for a in archs
+        if ("robust", a) in have and ("acoustic", a) in have
+    ]
+    diffs = paired_differences(per_clip, pairs, n_boot, seed)
+    diffs["verdict"] = diffs["verdict"].map(ROBUST_VERDICTS)
+    diffs.insert(0, "corpus", corpus)
+    return diffs
+
+
+def robust_table_markdown(
+    table: pd.DataFrame,
+    diffs: pd.DataFrame,
+    corpus: str,
+    headline: str = "corr_time",
+    exported: str = "robust",
+) -> str:
+    """The robust Table 1 (:func:`feature_set_table`, :func:`robust_differences`) as markdown:
+    every (layout, feature set) under both readings and RMSE, then robust minus paper."""
+    readings = sorted(READINGS, key=lambda r: r != headline)
+    n_seeds = int(table["n_seeds"].max()) if len(table) else 0
+    lines = [
+        f"CORR on the test clips of corpus '{corpus}' with the paper's acoustic features and "
+        f"with the recording-path-robust features (mean ± SD over {n_seeds} training seed(s) "
+        f"[95 % interval over clips and seeds]; headline reading {headline}). Table 1 uses "
+        f"the paper's features; the exported model uses the {exported} features "
+        "(config `synthesize.features`).",
+        "",
+        f"| layout | features | {' | '.join(readings)} | RMSE | seeds | clips |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in table.to_dict("records"):
+        cells = " | ".join(_cell(r, score) for score in readings)
+        lines.append(
+            f"| {r['arch']} | {r['features']} | {cells} | {_cell(r, 'rmse')} "
+            f"| {r['n_seeds']} | {r['n_clips']} |"
+        )
+    lines += [
+        "",
+        "Robust minus paper features (paired over clips and seeds; 95 % interval):",
+        "",
+        "| layout | reading | robust - paper [95 %] | verdict |",
+        "|---|---|---|---|",
+    ]
+    for d in diffs.sort_values("reading", key=lambda c: c != headline, kind="stable").itertuples():
+        lines.append(
+            f"| {d.a.split()[-1]} | {d.reading} | {d.difference:+.3f} "
+            f"[{d.ci_low:+.3f}, {d.ci_high:+.3f}] | **{d.verdict}** |"
+        )
     return "\n".join(lines) + "\n"
 
 

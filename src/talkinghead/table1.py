@@ -4,7 +4,9 @@ baselines and the AAM ceiling, and the tables and figures written from those sco
 :func:`score_run` reads the stored predictions, checkpoints and codes and returns one row per
 (network, test clip) (:func:`talkinghead.evaluation.score_clips`) plus each row's network size
 and streaming look-ahead; :func:`write_table1` writes Table 1, the paired differences, the
-findings, the breakdowns and the figures (:mod:`talkinghead.evaluation`).
+findings, the breakdowns and the figures (:mod:`talkinghead.evaluation`);
+:func:`write_robust_table1` the same networks' scores with the paper's features beside the
+recording-path-robust ones (the ``robust_table1`` target).
 """
 
 from __future__ import annotations
@@ -151,4 +153,28 @@ def write_table1(
     ev.plot_trajectories(series, fps, title=f"test clip {clip}").savefig(
         out["trajectories"], dpi=110
     )
+    return markdown
+
+
+def write_robust_table1(
+    run: RunScores,
+    out: Mapping[str, str | os.PathLike],
+    *,
+    bootstrap: int,
+    headline: str,
+    corpus: str,
+    exported: str,
+) -> str:
+    """Write the robust Table 1 to ``out`` (keys of the robust_table1 rule's outputs:
+    ``per_clip, table, differences, markdown``): the paper's and the robust features' rows
+    per layout and robust minus paper, scored and bootstrapped as :func:`write_table1` does
+    (``exported``: the exported model's feature set, for the caption); returns the markdown."""
+    per_clip = run.per_clip[run.per_clip["input"].isin(ev.FEATURE_SETS)]
+    per_clip.to_csv(out["per_clip"], sep="\t", index=False)
+    table = ev.feature_set_table(per_clip, corpus, n_boot=bootstrap)
+    table.to_csv(out["table"], index=False)
+    diffs = ev.robust_differences(per_clip, corpus, n_boot=bootstrap)
+    diffs.to_csv(out["differences"], index=False)
+    markdown = ev.robust_table_markdown(table, diffs, corpus, headline, exported)
+    write_text_atomic(out["markdown"], markdown)
     return markdown
