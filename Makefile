@@ -5,7 +5,7 @@ VENV ?= .venv
 CORES ?= 2
 SNAKEMAKE = $(VENV)/bin/snakemake
 
-.PHONY: setup reproduce sweep report test lint format
+.PHONY: setup reproduce sweep robust-table report test lint format
 
 setup:
 	tools/setup.sh
@@ -20,6 +20,13 @@ reproduce: setup
 sweep: setup
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) coupling_sweep
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) --report report.html all coupling_sweep
+	@echo "report: $(CURDIR)/report.html"
+
+# Table 1 under the paper's and the robust features (after `make reproduce`: it reuses its
+# features, AAM, learning rates and acoustic networks), then the report again with it in it
+robust-table: setup
+	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) robust_table1
+	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) --report report.html all robust_table1
 	@echo "report: $(CURDIR)/report.html"
 
 report:
