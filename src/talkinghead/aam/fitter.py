@@ -18,8 +18,6 @@ from talkinghead.aam.model import (
     DEFAULTS,
     FaceModel,
     as_menpo_image,
-    model_shape,
-    project_shape,
     reference_texture,
 )
 from talkinghead.errors import InputError
@@ -48,6 +46,9 @@ class Level:
     ref_inverse: np.ndarray  # (T, 2, 2) inverse edge matrices of the reference triangles
     warp_matrix: Any = None  # (N, 68) sparse barycentric weights: positions = W @ shape
     grid_rows: int = 0
+    #: (68 * 2, 68) the vertex-averaged triangle maps as a linear map of the shape: row
+    #: ``2 v + j``, column ``u``: ``at_vertex[v, i, j] = sum_u vertex_maps[2 v + j, u] shape[u, i]``
+    vertex_maps: np.ndarray | None = None
 
 
 def fitter_levels(model: FaceModel) -> list[Level]:
@@ -76,13 +77,14 @@ def build_level(model: FaceModel, j: int) -> Level:
     r0 = ref_points[tris[:, 0]]
     edges = np.stack([ref_points[tris[:, 1]] - r0, ref_points[tris[:, 2]] - r0], axis=-1)
     ref_inverse = np.linalg.inv(edges)  # (T, 2, 2)
-    rel = pixels[:, None, :] - r0[None]  # (N, T, 2)
-    beta_gamma = np.einsum("tij,ntj->nti", ref_inverse, rel)
-    alpha = 1.0 - beta_gamma.sum(axis=-1)
-    inside = np.minimum(alpha, beta_gamma.min(axis=-1))
-    best = np.argmax(inside, axis=1)
+    rel_x = pixels[:, 0, None] - r0[None, :, 0]  # (N, T)
+    rel_y = pixels[:, 1, None] - r0[None, :, 1]
+    beta = ref_inverse[:, 0, 0] * rel_x + ref_inverse[:, 0, 1] * rel_y
+    gamma = ref_inverse[:, 1, 0] * rel_x + ref_inverse[:, 1, 1] * rel_y
+    alpha = 1.0 - (beta + gamma)
+    best = np.argmax(np.minimum(alpha, np.minimum(beta, gamma)), axis=1)
     rows = np.arange(len(pixels))
-    bary = np.stack([alpha[rows, best], beta_gamma[rows, best, 0], beta_gamma[rows, best, 1]], 1)
+    bary = np.stack([alpha[rows, best], beta[rows, best], gamma[rows, best]], 1)
     vertices = tris[best]
 
     # octave of the frame pyramid whose resolution matches this reference frame
@@ -113,7 +115,12 @@ def build_level(model: FaceModel, j: int) -> Level:
     image = image[nearest[0], nearest[1]]
     grad_y, grad_x = np.gradient(image, axis=(0, 1))
     gx, gy = grad_x[mask], grad_y[mask]  # (N, C)
-    d_warp = np.einsum("nv,pnvd->npd", bary, basis[:, vertices])  # (N, P, 2)
+    warp_matrix = sparse.csr_matrix(
+        (bary.ravel(), (np.repeat(np.arange(n_pix), 3), vertices.ravel())), shape=(n_pix, N_POINTS)
+    )
+    n_basis = len(basis)
+    d_warp = warp_matrix @ basis.transpose(1, 0, 2).reshape(N_POINTS, -1)  # (N, P * 2)
+    d_warp = d_warp.reshape(n_pix, n_basis, 2)
     steepest = gx[:, :, None] * d_warp[:, None, :, 0] + gy[:, :, None] * d_warp[:, None, :, 1]
     steepest = steepest.reshape(n_pix * n_channels, -1)
     offsets = np.zeros((n_pix, n_channels, n_channels))
@@ -135,13 +142,16 @@ def build_level(model: FaceModel, j: int) -> Level:
     rigid = steepest[:, :n_sim]
     update_rigid[:n_sim] = np.linalg.solve(rigid.T @ rigid, rigid.T)
 
-    warp_matrix = sparse.csr_matrix(
-        (bary.ravel(), (np.repeat(np.arange(n_pix), 3), vertices.ravel())), shape=(n_pix, N_POINTS)
-    )
     incidence = np.zeros((N_POINTS, len(tris)))
-    for t, tri in enumerate(tris):
-        incidence[tri, t] = 1.0
+    incidence[tris, np.arange(len(tris))[:, None]] = 1.0
     incidence /= np.maximum(incidence.sum(axis=1, keepdims=True), 1.0)
+    # maps[t, i, j] = sum_k (shape[tri[t, k + 1], i] - shape[tri[t, 0], i]) ref_inverse[t, k, j]
+    per_triangle = np.zeros((len(tris), 2, N_POINTS))  # (T, j, u)
+    t_index = np.arange(len(tris))
+    for k in range(2):
+        np.add.at(per_triangle, (t_index, slice(None), tris[:, k + 1]), ref_inverse[:, k, :])
+        np.add.at(per_triangle, (t_index, slice(None), tris[:, 0]), -ref_inverse[:, k, :])
+    vertex_maps = (incidence @ per_triangle.reshape(len(tris), -1)).reshape(2 * N_POINTS, N_POINTS)
     return Level(
         octave=octave,
         ref_points=ref_points,
@@ -161,6 +171,7 @@ def build_level(model: FaceModel, j: int) -> Level:
         ref_inverse=ref_inverse,
         warp_matrix=warp_matrix,
         grid_rows=-(-n_pix // _GRID_WIDTH),
+        vertex_maps=vertex_maps,
     )
 
 
@@ -224,6 +235,56 @@ class FitResult:
         return np.concatenate([self.shape_weights, self.appearance_weights]).astype(np.float32)
 
 
+def _shape_ops(model: FaceModel) -> tuple:
+    """The shape model's constants of :func:`_project_shape` (cached on the model): ``(mean
+    (68, 2), its centroid (2,), mean - centroid (68, 2), its squared norm, components
+    (S, 68 * 2))``."""
+    if "shape_ops" not in model.cache:
+        s0, comps, _ = model.shape_arrays()
+        centroid = s0.mean(axis=0)
+        centred = s0 - centroid
+        model.cache["shape_ops"] = (
+            s0,
+            centroid,
+            centred,
+            float(np.sum(centred * centred)),
+            np.ascontiguousarray(comps.reshape(len(comps), -1)),
+        )
+    return model.cache["shape_ops"]
+
+
+def _project_shape(ops: tuple, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~talkinghead.aam.model.project_shape` on the constants of :func:`_shape_ops`
+    (the same arithmetic, fewer numpy calls): ``(pose (4,), raw weights (S,))``."""
+    s0, ms, s, norm, comps = ops
+    mt = np.add.reduce(shape, axis=0) / len(shape)
+    t = shape - mt
+    a = float(np.sum(s * t)) / norm
+    b = float(np.sum(s[:, 0] * t[:, 1] - s[:, 1] * t[:, 0])) / norm
+    tx = mt[0] - (a * ms[0] - b * ms[1])
+    ty = mt[1] - (b * ms[0] + a * ms[1])
+    d = a * a + b * b
+    ia, ib = a / d, -b / d
+    itx, ity = -(ia * tx - ib * ty), -(ib * tx + ia * ty)
+    x, y = shape[:, 0], shape[:, 1]
+    local = np.empty_like(shape)
+    local[:, 0] = ia * x - ib * y + itx
+    local[:, 1] = ib * x + ia * y + ity
+    return np.array([a, b, tx, ty]), comps @ (local - s0).reshape(-1)
+
+
+def _model_shape(ops: tuple, pose: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """:func:`~talkinghead.aam.model.model_shape` on the constants of :func:`_shape_ops`:
+    ``(68, 2)`` in the frame."""
+    a, b, tx, ty = pose
+    local = ops[0] + (weights @ ops[4]).reshape(N_POINTS, 2)
+    x, y = local[:, 0], local[:, 1]
+    out = np.empty_like(local)
+    out[:, 0] = a * x - b * y + tx
+    out[:, 1] = b * x + a * y + ty
+    return out
+
+
 def fit_frame(
     model: FaceModel,
     frame: np.ndarray,
@@ -254,9 +315,9 @@ def fit_frame(
     if len(iters) != len(levels):
         raise InputError(f"max_iters needs one value per scale ({len(levels)}), got {max_iters}")
     images = pyramid(frame, levels)
-    pose, weights = project_shape(model, np.asarray(initial_shape, dtype=float))
-    shape = model_shape(model, pose, weights)
-    tris = model.triangles
+    ops = _shape_ops(model)
+    pose, weights = _project_shape(ops, np.asarray(initial_shape, dtype=float))
+    shape = _model_shape(ops, pose, weights)
     _, _, shape_eig = model.shape_arrays()
     limit = coarse_limit_std * np.sqrt(shape_eig)
     total = 0
@@ -264,13 +325,14 @@ def fit_frame(
         last_scale = j == len(levels) - 1
         image = images[level.octave]
         factor = 0.5**level.octave
+        n_par = len(level.basis)
+        basis = level.basis.reshape(n_par, -1)  # (P, 68 * 2)
         best = None  # the visited shape that the model explains best at this scale
         for it in range(n_iter + 1):
             local = shape * factor
             values = sample(image, level, local)
             error = (values - level.mean).reshape(-1)
             products = level.stacked @ error
-            n_par = len(level.basis)
             coef = products[n_par:].astype(np.float64)
             residual = float(np.dot(error, error)) - float(np.dot(coef, coef))
             if best is None or residual < best[0]:
@@ -280,16 +342,14 @@ def fit_frame(
             total += 1
             rigid = j == 0 and it < rigid_iters and not last_scale
             step = level.update_rigid @ error if rigid else products[:n_par]
-            delta = -np.tensordot(step, level.basis, axes=1)  # (68, 2) in the reference frame
-            x0 = local[tris[:, 0]]
-            edges = np.stack([local[tris[:, 1]] - x0, local[tris[:, 2]] - x0], axis=-1)
-            maps = edges @ level.ref_inverse  # (T, 2, 2) reference -> frame, per triangle
-            at_vertex = np.einsum("vt,tij->vij", level.vertex_triangles, maps)
-            move = np.einsum("vij,vj->vi", at_vertex, delta)
-            pose, weights = project_shape(model, (local + move) / factor)
+            delta = -(step @ basis).reshape(N_POINTS, 2)  # in the reference frame
+            # the triangles' reference -> frame maps averaged at each vertex, (68, j, i)
+            at_vertex = (level.vertex_maps @ local).reshape(N_POINTS, 2, 2)
+            move = np.sum(at_vertex * delta[:, :, None], axis=1)
+            pose, weights = _project_shape(ops, (local + move) / factor)
             if not last_scale:
                 weights = np.clip(weights, -limit, limit)
-            shape = model_shape(model, pose, weights)
+            shape = _model_shape(ops, pose, weights)
             if np.max(np.abs(move)) < tolerance and not rigid:
                 n_iter = it + 1  # sample the converged shape once more, then stop
         _, pose, weights, shape, values = best
