@@ -5,6 +5,7 @@ the plate, the detector-box relation and the lost-track threshold.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 
@@ -150,11 +151,11 @@ class _BackgroundMean:
 
     def add(self, frame: np.ndarray, shape: np.ndarray) -> None:
         size = frame.shape[:2]
-        if self.total is None:
-            self.total = np.zeros(size + (3,), np.float64)
-            self.count = np.zeros(size, np.float64)
+        if self.total is None:  # integer sums: exact, as float sums of integers are
+            self.total = np.zeros(size + (3,), np.int64)
+            self.count = np.zeros(size, np.int64)
         outside = ~face_hull_mask(shape, size)
-        self.total[outside] += frame[outside]
+        self.total += frame * outside[..., None]  # uint8: 0 inside the face, else the pixel
         self.count += outside
 
     def mean(self) -> np.ndarray:
@@ -166,6 +167,49 @@ class _BackgroundMean:
         if holes.any() and not holes.all():
             mean = cv2.inpaint(mean, holes, 5, cv2.INPAINT_TELEA)
         return mean
+
+
+def _prefetched(items: Iterator, depth: int) -> Iterator:
+    """``items`` produced in a background thread up to ``depth`` ahead, yielded in their
+    order; an exception of the producer is raised here, in the consumer."""
+    import queue
+    import threading
+
+    buffer: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end = object()
+
+    def put(entry) -> bool:
+        while not stop.is_set():
+            try:
+                buffer.put(entry, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def produce() -> None:
+        try:
+            for item in items:
+                if not put((None, item)):
+                    return
+            put((None, end))
+        except BaseException as exc:  # handed to the consumer
+            put((exc, None))
+
+    thread = threading.Thread(target=produce, name="aam-frames", daemon=True)
+    thread.start()
+    try:
+        while True:
+            exc, item = buffer.get()
+            if exc is not None:
+                raise exc
+            if item is end:
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join()
 
 
 def _spread_picks(n: int, k: int) -> np.ndarray:
@@ -185,6 +229,7 @@ def build_aam(
     detector: Callable[[np.ndarray], np.ndarray | None] = detection.detect_face,
     batch_size: int | None = DEFAULTS["batch_size"],
     working_components: int | None = DEFAULTS["working_components"],
+    threads: int = 1,
     verbose: bool = False,
 ) -> FaceModel:
     """Build the AAM on annotated RGB ``uint8`` frames and their ``(F, 68, 2)`` shapes.
@@ -205,6 +250,11 @@ def build_aam(
     equals a batch PCA); the shape PCA is always built on all shapes, and the variance kept
     is measured against the total variance of all warped faces. ``batch_size=None``: one
     batch, every face in memory (menpofit's plain batch build).
+
+    ``threads``: 1 builds in this thread alone (the BLAS library as the environment sets it);
+    2 or more decode, check and crop the frames in a second thread, a batch ahead of the
+    model, and let the BLAS library use ``threads`` threads. The model is the same (the
+    frames are taken in the same order).
     """
     from menpo.feature import no_op
     from menpo.shape import PointCloud
@@ -225,6 +275,8 @@ def build_aam(
         raise InputError(f"scales must be ascending and end with 1.0, got {scales}")
     if batch_size is not None and batch_size < 2:
         raise InputError(f"batch_size must be at least 2 (or None), got {batch_size}")
+    if int(threads) < 1:
+        raise InputError(f"threads must be at least 1, got {threads}")
     if working_components is not None and working_components < max(n_shape, n_appearance):
         raise InputError(
             f"working_components ({working_components}) must be at least n_appearance "
@@ -260,10 +312,16 @@ def build_aam(
             crop = frame[low[1] : high[1] + 1, low[0] : high[0] + 1]
             yield as_menpo_image(crop, shape - low)
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), contextlib.ExitStack() as stack:
         warnings.simplefilter("ignore")
+        stream = faces()
+        if threads > 1:
+            from threadpoolctl import threadpool_limits
+
+            stack.enter_context(threadpool_limits(limits=int(threads), user_api="blas"))
+            stream = stack.enter_context(contextlib.closing(_prefetched(stream, batch_size or 100)))
         streaming = _streaming_aam_class()(
-            faces(),
+            stream,
             group="PTS",
             holistic_features=no_op,
             reference_shape=reference,
