@@ -305,3 +305,26 @@ def test_encoding_from_the_video_equals_encoding_decoded_frames(model, clip, tmp
         np.testing.assert_array_equal(from_video[key], from_frames[key])
     assert from_video["status"] == from_frames["status"]
     assert from_video["codes"].shape == (len(decoded), 16)
+
+
+def test_two_threads_build_the_same_model_as_one(data):
+    frames, shapes, _, _ = data
+    one = aam.build_aam((f for f in frames), shapes, batch_size=10, working_components=12)
+    two = aam.build_aam(
+        (f for f in frames), shapes, batch_size=10, working_components=12, threads=2
+    )
+    for name in ("shape_mean", "shape_components", "shape_eigenvalues", "background", "plate"):
+        np.testing.assert_array_equal(getattr(two, name), getattr(one, name), err_msg=name)
+    for name in ("texture_means", "texture_components", "texture_eigenvalues"):
+        for a, b in zip(getattr(one, name), getattr(two, name), strict=True):
+            np.testing.assert_array_equal(b, a, err_msg=name)
+    assert (two.variance, two.fail_threshold, two.info) == (
+        one.variance,
+        one.fail_threshold,
+        one.info,
+    )
+    # an error found in the frames' thread is raised in the caller's
+    with pytest.raises(InputError, match="6 frames but 30 shapes"):
+        aam.build_aam((f for f in frames[:6]), shapes, threads=2)
+    with pytest.raises(InputError, match="threads"):
+        aam.build_aam(frames, shapes, threads=0)

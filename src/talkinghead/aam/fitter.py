@@ -190,7 +190,8 @@ def sample(image: np.ndarray, level: Level, shape: np.ndarray) -> np.ndarray:
     """Pixel values ``(N, C)`` of ``image`` at the reference pixels warped onto ``shape``."""
     n = len(level.pixels)
     grid = np.zeros((level.grid_rows * _GRID_WIDTH, 2), np.float32)
-    grid[:n] = level.warp_matrix @ shape
+    grid[:n, 0] = level.warp_matrix @ shape[:, 0]  # one vector at a time: scipy's sparse
+    grid[:n, 1] = level.warp_matrix @ shape[:, 1]  # product of a matrix is several times slower
     grid = grid.reshape(level.grid_rows, _GRID_WIDTH, 2)
     values = cv2.remap(image, grid, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     return values.reshape(level.grid_rows * _GRID_WIDTH, -1)[:n]
