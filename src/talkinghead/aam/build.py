@@ -98,18 +98,44 @@ class _TextureMoments:
         return self.m2 / max(self.n - 1, 1)
 
 
+class _PendingPCA:
+    """A menpo PCA model whose increments and trims run, in the order asked, on an
+    executor's thread (one batch of samples waits at most): the build's next batch is
+    warped meanwhile. :meth:`wait` gives the model once all that was asked has run."""
+
+    def __init__(self, model, executor) -> None:
+        self.model = model
+        self.executor = executor
+        self.pending: list = []
+
+    def increment(self, samples, **kwargs) -> None:
+        self.wait()
+        self.pending.append(self.executor.submit(self.model.increment, samples, **kwargs))
+
+    def trim_components(self, n: int) -> None:
+        self.pending.append(self.executor.submit(self.model.trim_components, n))
+
+    def wait(self):
+        for future in self.pending:
+            future.result()
+        self.pending = []
+        return self.model
+
+
 def _streaming_aam_class():
     """menpofit's :class:`HolisticAAM` with its incremental build made exact where it is not:
     every scale's shapes are recorded and the shape models rebuilt on all of them at the end
     (menpofit's increment aligns each batch on its own), and the total variance of the warped
     textures is accumulated (the incremental PCA's ``original_variance`` sums eigenvalues
-    trimmed at different sample counts)."""
+    trimmed at different sample counts). With an ``executor`` (a single-thread one), the
+    appearance models are incremented on its thread (:class:`_PendingPCA`)."""
     from menpofit.aam import HolisticAAM
 
     class StreamingHolisticAAM(HolisticAAM):
-        def __init__(self, *args, **kwargs):
+        def __init__(self, *args, executor=None, **kwargs):
             self._shapes_seen: dict[int, list] = {}
             self._moments: dict[int, _TextureMoments] = {}
+            self._executor = executor
             super().__init__(*args, **kwargs)
 
         def _build_shape_model(self, shapes, scale_index):
@@ -125,17 +151,28 @@ def _streaming_aam_class():
             )
             moments = self._moments.setdefault(scale_index, _TextureMoments())
             moments.add(np.array([w.as_vector() for w in warped]))
+            models = self.appearance_models
+            if self._executor is not None and scale_index < len(models):  # an increment next
+                if not isinstance(models[scale_index], _PendingPCA):
+                    models[scale_index] = _PendingPCA(models[scale_index], self._executor)
             return warped
 
         def finish(self):
             """Rebuild the shape models on all shapes; return a plain :class:`HolisticAAM`
             and the total texture variance of every scale."""
+            self.appearance_models = [
+                m.wait() if isinstance(m, _PendingPCA) else m for m in self.appearance_models
+            ]
             for j, shapes in sorted(self._shapes_seen.items()):
                 self.shape_models[j] = super()._build_shape_model(shapes, j)
             totals = [self._moments[j].total_variance() for j in range(self.n_scales)]
             plain = HolisticAAM.__new__(HolisticAAM)
             plain.__dict__.update(
-                {k: v for k, v in vars(self).items() if k not in ("_shapes_seen", "_moments")}
+                {
+                    k: v
+                    for k, v in vars(self).items()
+                    if k not in ("_shapes_seen", "_moments", "_executor")
+                }
             )
             return plain, totals
 
@@ -253,8 +290,9 @@ def build_aam(
 
     ``threads``: 1 builds in this thread alone (the BLAS library as the environment sets it);
     2 or more decode, check and crop the frames in a second thread, a batch ahead of the
-    model, and let the BLAS library use ``threads`` threads. The model is the same (the
-    frames are taken in the same order).
+    model, increment the appearance models in a third while the next batch is warped, and
+    let the BLAS library use ``threads`` threads. The model is the same (the same steps on
+    the same frames, in the same order).
     """
     from menpo.feature import no_op
     from menpo.shape import PointCloud
@@ -314,14 +352,18 @@ def build_aam(
 
     with warnings.catch_warnings(), contextlib.ExitStack() as stack:
         warnings.simplefilter("ignore")
-        stream = faces()
+        stream, executor = faces(), None
         if threads > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
             from threadpoolctl import threadpool_limits
 
             stack.enter_context(threadpool_limits(limits=int(threads), user_api="blas"))
             stream = stack.enter_context(contextlib.closing(_prefetched(stream, batch_size or 100)))
+            executor = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="aam-pca"))
         streaming = _streaming_aam_class()(
             stream,
+            executor=executor,
             group="PTS",
             holistic_features=no_op,
             reference_shape=reference,
