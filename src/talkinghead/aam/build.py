@@ -288,11 +288,11 @@ def build_aam(
     is measured against the total variance of all warped faces. ``batch_size=None``: one
     batch, every face in memory (menpofit's plain batch build).
 
-    ``threads``: 1 builds in this thread alone (the BLAS library as the environment sets it);
-    2 or more decode, check and crop the frames in a second thread, a batch ahead of the
-    model, increment the appearance models in a third while the next batch is warped, and
-    let the BLAS library use ``threads`` threads. The model is the same (the same steps on
-    the same frames, in the same order).
+    ``threads``: 1 builds in this thread alone; 2 or more decode, check and crop the frames
+    in a second thread, a batch ahead of the model, and increment the appearance models in a
+    third while the next batch is warped. The model is the same, byte for byte (the same
+    steps on the same frames, in the same order). The BLAS library's own threads are left as
+    the environment sets them (``OPENBLAS_NUM_THREADS``; their number changes the round-off).
     """
     from menpo.feature import no_op
     from menpo.shape import PointCloud
@@ -356,9 +356,6 @@ def build_aam(
         if threads > 1:
             from concurrent.futures import ThreadPoolExecutor
 
-            from threadpoolctl import threadpool_limits
-
-            stack.enter_context(threadpool_limits(limits=int(threads), user_api="blas"))
             stream = stack.enter_context(contextlib.closing(_prefetched(stream, batch_size or 100)))
             executor = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="aam-pca"))
         streaming = _streaming_aam_class()(
