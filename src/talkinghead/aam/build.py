@@ -290,9 +290,9 @@ def build_aam(
 
     ``threads``: 1 builds in this thread alone; 2 or more decode, check and crop the frames
     in a second thread, a batch ahead of the model, and increment the appearance models in a
-    third while the next batch is warped. The model is the same, byte for byte (the same
-    steps on the same frames, in the same order). The BLAS library's own threads are left as
-    the environment sets them (``OPENBLAS_NUM_THREADS``; their number changes the round-off).
+    third while the next batch is warped, each BLAS call on one thread. The model is the
+    same, byte for byte, as with ``threads=1`` and ``OPENBLAS_NUM_THREADS=1`` (the same steps
+    on the same frames, in the same order; the number of BLAS threads changes the round-off).
     """
     from menpo.feature import no_op
     from menpo.shape import PointCloud
@@ -356,6 +356,12 @@ def build_aam(
         if threads > 1:
             from concurrent.futures import ThreadPoolExecutor
 
+            from threadpoolctl import threadpool_limits
+
+            # one BLAS thread: OpenBLAS's own threads deadlock when two threads call it and
+            # one forks (the frames' ffmpeg); the model is then the one OPENBLAS_NUM_THREADS=1
+            # gives with threads=1
+            stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
             stream = stack.enter_context(contextlib.closing(_prefetched(stream, batch_size or 100)))
             executor = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="aam-pca"))
         streaming = _streaming_aam_class()(
