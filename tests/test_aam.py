@@ -308,8 +308,11 @@ def test_encoding_from_the_video_equals_encoding_decoded_frames(model, clip, tmp
 
 
 def test_two_threads_build_the_same_model_as_one(data):
+    from threadpoolctl import threadpool_limits
+
     frames, shapes, _, _ = data
-    one = aam.build_aam((f for f in frames), shapes, batch_size=10, working_components=12)
+    with threadpool_limits(limits=1, user_api="blas"):  # as threads=2 runs BLAS
+        one = aam.build_aam((f for f in frames), shapes, batch_size=10, working_components=12)
     two = aam.build_aam(
         (f for f in frames), shapes, batch_size=10, working_components=12, threads=2
     )

@@ -249,6 +249,17 @@ def _prefetched(items: Iterator, depth: int) -> Iterator:
         thread.join()
 
 
+def _one_blas_thread(threads: int):
+    """For a build on ``threads`` > 1: a context of one BLAS thread (OpenBLAS's own threads
+    deadlock when two threads call it and a third forks, as the frames' ffmpeg is started);
+    for ``threads=1``, one that changes nothing."""
+    if threads <= 1:
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def _spread_picks(n: int, k: int) -> np.ndarray:
     """Up to ``k`` distinct indices spread evenly over ``range(n)``."""
     return np.unique(np.linspace(0, n - 1, min(n, max(int(k), 1))).round().astype(int))
@@ -321,105 +332,102 @@ def build_aam(
             f"({n_appearance})"
         )
 
-    # what the later steps need of the frames, taken as they stream past
-    detector_picks = _spread_picks(n, detector_frames)
-    error_picks = _spread_picks(n, 200)
-    keep = set(detector_picks.tolist()) | set(error_picks.tolist())
-    kept: dict[int, np.ndarray] = {}
-    background = _BackgroundMean()
-    size: list[tuple[int, int]] = []
-    boxes = [_face_crop_box(shape) for shape in shapes]
-    # the reference shape over all frames (menpofit takes the first batch's mean otherwise)
-    reference = compute_reference_shape(
-        [
-            PointCloud((shape - low)[:, ::-1].copy())
-            for shape, (low, _) in zip(shapes, boxes, strict=True)
-        ],
-        diagonal,
-    )
-
-    def faces():
-        """The training faces, cropped so the model's images stay small, one at a time."""
-        for i, frame, shape in _check_frames_shapes(frames, shapes):
-            if not size:
-                size.append(frame.shape[:2])
-            background.add(frame, shape)
-            if i in keep:
-                kept[i] = frame.copy()
-            low, high = boxes[i]
-            crop = frame[low[1] : high[1] + 1, low[0] : high[0] + 1]
-            yield as_menpo_image(crop, shape - low)
-
-    with warnings.catch_warnings(), contextlib.ExitStack() as stack:
-        warnings.simplefilter("ignore")
-        stream, executor = faces(), None
-        if threads > 1:
-            from concurrent.futures import ThreadPoolExecutor
-
-            from threadpoolctl import threadpool_limits
-
-            # one BLAS thread: OpenBLAS's own threads deadlock when two threads call it and
-            # one forks (the frames' ffmpeg); the model is then the one OPENBLAS_NUM_THREADS=1
-            # gives with threads=1
-            stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
-            stream = stack.enter_context(contextlib.closing(_prefetched(stream, batch_size or 100)))
-            executor = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="aam-pca"))
-        streaming = _streaming_aam_class()(
-            stream,
-            executor=executor,
-            group="PTS",
-            holistic_features=no_op,
-            reference_shape=reference,
-            diagonal=diagonal,
-            scales=scales,
-            max_shape_components=None,
-            max_appearance_components=working_components,
-            batch_size=batch_size,
-            verbose=verbose,
+    with _one_blas_thread(threads):
+        # what the later steps need of the frames, taken as they stream past
+        detector_picks = _spread_picks(n, detector_frames)
+        error_picks = _spread_picks(n, 200)
+        keep = set(detector_picks.tolist()) | set(error_picks.tolist())
+        kept: dict[int, np.ndarray] = {}
+        background = _BackgroundMean()
+        size: list[tuple[int, int]] = []
+        boxes = [_face_crop_box(shape) for shape in shapes]
+        # the reference shape over all frames (menpofit takes the first batch's mean otherwise)
+        reference = compute_reference_shape(
+            [
+                PointCloud((shape - low)[:, ::-1].copy())
+                for shape, (low, _) in zip(shapes, boxes, strict=True)
+            ],
+            diagonal,
         )
-        aam, texture_variance = streaming.finish()
-    del streaming
-    shape_pca = aam.shape_models[-1].model
-    app_pca = aam.appearance_models[-1]
-    if shape_pca.n_components < n_shape or app_pca.n_components < n_appearance:
-        raise InputError(
-            f"the training frames give only {shape_pca.n_components} shape and "
-            f"{app_pca.n_components} appearance components; asked for {n_shape} and "
-            f"{n_appearance} (more varied frames are needed)"
+
+        def faces():
+            """The training faces, cropped so the model's images stay small, one at a time."""
+            for i, frame, shape in _check_frames_shapes(frames, shapes):
+                if not size:
+                    size.append(frame.shape[:2])
+                background.add(frame, shape)
+                if i in keep:
+                    kept[i] = frame.copy()
+                low, high = boxes[i]
+                crop = frame[low[1] : high[1] + 1, low[0] : high[0] + 1]
+                yield as_menpo_image(crop, shape - low)
+
+        with warnings.catch_warnings(), contextlib.ExitStack() as stack:
+            warnings.simplefilter("ignore")
+            stream, executor = faces(), None
+            if threads > 1:
+                from concurrent.futures import ThreadPoolExecutor
+
+                stream = stack.enter_context(
+                    contextlib.closing(_prefetched(stream, batch_size or 100))
+                )
+                executor = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="aam-pca"))
+            streaming = _streaming_aam_class()(
+                stream,
+                executor=executor,
+                group="PTS",
+                holistic_features=no_op,
+                reference_shape=reference,
+                diagonal=diagonal,
+                scales=scales,
+                max_shape_components=None,
+                max_appearance_components=working_components,
+                batch_size=batch_size,
+                verbose=verbose,
+            )
+            aam, texture_variance = streaming.finish()
+        del streaming
+        shape_pca = aam.shape_models[-1].model
+        app_pca = aam.appearance_models[-1]
+        if shape_pca.n_components < n_shape or app_pca.n_components < n_appearance:
+            raise InputError(
+                f"the training frames give only {shape_pca.n_components} shape and "
+                f"{app_pca.n_components} appearance components; asked for {n_shape} and "
+                f"{n_appearance} (more varied frames are needed)"
+            )
+        variance = {
+            "shape": float(shape_pca.eigenvalues[:n_shape].sum() / shape_pca.original_variance()),
+            "appearance": float(app_pca.eigenvalues[:n_appearance].sum() / texture_variance[-1]),
+        }
+        for j, sm in enumerate(aam.shape_models):
+            sm.model.trim_components(n_shape)
+            aam.shape_models[j] = OrthoPDM(sm.model)  # rebuilt so its cached bases agree
+        for am in aam.appearance_models:
+            am.trim_components(n_appearance)
+        aam.max_shape_components = [n_shape] * len(scales)
+        aam.max_appearance_components = [n_appearance] * len(scales)
+        height, width = size[0]
+        return _finish_model(
+            aam,
+            shapes,
+            (height, width),
+            variance,
+            background.mean(),
+            kept,
+            detector_picks,
+            error_picks,
+            detector,
+            info={
+                "n_frames": n,
+                "frame_size": [int(height), int(width)],
+                "scales": list(scales),
+                "diagonal": diagonal,
+                "n_shape": n_shape,
+                "n_appearance": n_appearance,
+                "batch_size": batch_size,
+                "working_components": working_components,
+            },
         )
-    variance = {
-        "shape": float(shape_pca.eigenvalues[:n_shape].sum() / shape_pca.original_variance()),
-        "appearance": float(app_pca.eigenvalues[:n_appearance].sum() / texture_variance[-1]),
-    }
-    for j, sm in enumerate(aam.shape_models):
-        sm.model.trim_components(n_shape)
-        aam.shape_models[j] = OrthoPDM(sm.model)  # rebuilt so its cached bases agree
-    for am in aam.appearance_models:
-        am.trim_components(n_appearance)
-    aam.max_shape_components = [n_shape] * len(scales)
-    aam.max_appearance_components = [n_appearance] * len(scales)
-    height, width = size[0]
-    return _finish_model(
-        aam,
-        shapes,
-        (height, width),
-        variance,
-        background.mean(),
-        kept,
-        detector_picks,
-        error_picks,
-        detector,
-        info={
-            "n_frames": n,
-            "frame_size": [int(height), int(width)],
-            "scales": list(scales),
-            "diagonal": diagonal,
-            "n_shape": n_shape,
-            "n_appearance": n_appearance,
-            "batch_size": batch_size,
-            "working_components": working_components,
-        },
-    )
 
 
 def _finish_model(
