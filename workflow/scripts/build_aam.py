@@ -24,6 +24,7 @@ with rule_log(snakemake) as log:
         scales=settings["scales"],
         batch_size=settings["batch_size"],
         working_components=settings["working_components"],
+        threads=snakemake.threads,  # the rule's threads: > 1 overlaps decoding, warping, PCA
     )
     aam.save_model(model, snakemake.output.model)
     rows = [
