@@ -5,6 +5,7 @@ the plate, the detector-box relation and the lost-track threshold.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 
@@ -97,18 +98,44 @@ class _TextureMoments:
         return self.m2 / max(self.n - 1, 1)
 
 
+class _PendingPCA:
+    """A menpo PCA model whose increments and trims run, in the order asked, on an
+    executor's thread (one batch of samples waits at most): the build's next batch is
+    warped meanwhile. :meth:`wait` gives the model once all that was asked has run."""
+
+    def __init__(self, model, executor) -> None:
+        self.model = model
+        self.executor = executor
+        self.pending: list = []
+
+    def increment(self, samples, **kwargs) -> None:
+        self.wait()
+        self.pending.append(self.executor.submit(self.model.increment, samples, **kwargs))
+
+    def trim_components(self, n: int) -> None:
+        self.pending.append(self.executor.submit(self.model.trim_components, n))
+
+    def wait(self):
+        for future in self.pending:
+            future.result()
+        self.pending = []
+        return self.model
+
+
 def _streaming_aam_class():
     """menpofit's :class:`HolisticAAM` with its incremental build made exact where it is not:
     every scale's shapes are recorded and the shape models rebuilt on all of them at the end
     (menpofit's increment aligns each batch on its own), and the total variance of the warped
     textures is accumulated (the incremental PCA's ``original_variance`` sums eigenvalues
-    trimmed at different sample counts)."""
+    trimmed at different sample counts). With an ``executor`` (a single-thread one), the
+    appearance models are incremented on its thread (:class:`_PendingPCA`)."""
     from menpofit.aam import HolisticAAM
 
     class StreamingHolisticAAM(HolisticAAM):
-        def __init__(self, *args, **kwargs):
+        def __init__(self, *args, executor=None, **kwargs):
             self._shapes_seen: dict[int, list] = {}
             self._moments: dict[int, _TextureMoments] = {}
+            self._executor = executor
             super().__init__(*args, **kwargs)
 
         def _build_shape_model(self, shapes, scale_index):
@@ -124,17 +151,28 @@ def _streaming_aam_class():
             )
             moments = self._moments.setdefault(scale_index, _TextureMoments())
             moments.add(np.array([w.as_vector() for w in warped]))
+            models = self.appearance_models
+            if self._executor is not None and scale_index < len(models):  # an increment next
+                if not isinstance(models[scale_index], _PendingPCA):
+                    models[scale_index] = _PendingPCA(models[scale_index], self._executor)
             return warped
 
         def finish(self):
             """Rebuild the shape models on all shapes; return a plain :class:`HolisticAAM`
             and the total texture variance of every scale."""
+            self.appearance_models = [
+                m.wait() if isinstance(m, _PendingPCA) else m for m in self.appearance_models
+            ]
             for j, shapes in sorted(self._shapes_seen.items()):
                 self.shape_models[j] = super()._build_shape_model(shapes, j)
             totals = [self._moments[j].total_variance() for j in range(self.n_scales)]
             plain = HolisticAAM.__new__(HolisticAAM)
             plain.__dict__.update(
-                {k: v for k, v in vars(self).items() if k not in ("_shapes_seen", "_moments")}
+                {
+                    k: v
+                    for k, v in vars(self).items()
+                    if k not in ("_shapes_seen", "_moments", "_executor")
+                }
             )
             return plain, totals
 
@@ -150,11 +188,11 @@ class _BackgroundMean:
 
     def add(self, frame: np.ndarray, shape: np.ndarray) -> None:
         size = frame.shape[:2]
-        if self.total is None:
-            self.total = np.zeros(size + (3,), np.float64)
-            self.count = np.zeros(size, np.float64)
+        if self.total is None:  # integer sums: exact, as float sums of integers are
+            self.total = np.zeros(size + (3,), np.int64)
+            self.count = np.zeros(size, np.int64)
         outside = ~face_hull_mask(shape, size)
-        self.total[outside] += frame[outside]
+        self.total += frame * outside[..., None]  # uint8: 0 inside the face, else the pixel
         self.count += outside
 
     def mean(self) -> np.ndarray:
@@ -166,6 +204,60 @@ class _BackgroundMean:
         if holes.any() and not holes.all():
             mean = cv2.inpaint(mean, holes, 5, cv2.INPAINT_TELEA)
         return mean
+
+
+def _prefetched(items: Iterator, depth: int) -> Iterator:
+    """``items`` produced in a background thread up to ``depth`` ahead, yielded in their
+    order; an exception of the producer is raised here, in the consumer."""
+    import queue
+    import threading
+
+    buffer: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end = object()
+
+    def put(entry) -> bool:
+        while not stop.is_set():
+            try:
+                buffer.put(entry, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def produce() -> None:
+        try:
+            for item in items:
+                if not put((None, item)):
+                    return
+            put((None, end))
+        except BaseException as exc:  # handed to the consumer
+            put((exc, None))
+
+    thread = threading.Thread(target=produce, name="aam-frames", daemon=True)
+    thread.start()
+    try:
+        while True:
+            exc, item = buffer.get()
+            if exc is not None:
+                raise exc
+            if item is end:
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join()
+
+
+def _one_blas_thread(threads: int):
+    """For a build on ``threads`` > 1: a context of one BLAS thread (OpenBLAS's own threads
+    deadlock when two threads call it and a third forks, as the frames' ffmpeg is started);
+    for ``threads=1``, one that changes nothing."""
+    if threads <= 1:
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _spread_picks(n: int, k: int) -> np.ndarray:
@@ -185,6 +277,7 @@ def build_aam(
     detector: Callable[[np.ndarray], np.ndarray | None] = detection.detect_face,
     batch_size: int | None = DEFAULTS["batch_size"],
     working_components: int | None = DEFAULTS["working_components"],
+    threads: int = 1,
     verbose: bool = False,
 ) -> FaceModel:
     """Build the AAM on annotated RGB ``uint8`` frames and their ``(F, 68, 2)`` shapes.
@@ -205,6 +298,12 @@ def build_aam(
     equals a batch PCA); the shape PCA is always built on all shapes, and the variance kept
     is measured against the total variance of all warped faces. ``batch_size=None``: one
     batch, every face in memory (menpofit's plain batch build).
+
+    ``threads``: 1 builds in this thread alone; 2 or more decode, check and crop the frames
+    in a second thread, a batch ahead of the model, and increment the appearance models in a
+    third while the next batch is warped, each BLAS call on one thread. The model is the
+    same, byte for byte, as with ``threads=1`` and ``OPENBLAS_NUM_THREADS=1`` (the same steps
+    on the same frames, in the same order; the number of BLAS threads changes the round-off).
     """
     from menpo.feature import no_op
     from menpo.shape import PointCloud
@@ -225,98 +324,110 @@ def build_aam(
         raise InputError(f"scales must be ascending and end with 1.0, got {scales}")
     if batch_size is not None and batch_size < 2:
         raise InputError(f"batch_size must be at least 2 (or None), got {batch_size}")
+    if int(threads) < 1:
+        raise InputError(f"threads must be at least 1, got {threads}")
     if working_components is not None and working_components < max(n_shape, n_appearance):
         raise InputError(
             f"working_components ({working_components}) must be at least n_appearance "
             f"({n_appearance})"
         )
 
-    # what the later steps need of the frames, taken as they stream past
-    detector_picks = _spread_picks(n, detector_frames)
-    error_picks = _spread_picks(n, 200)
-    keep = set(detector_picks.tolist()) | set(error_picks.tolist())
-    kept: dict[int, np.ndarray] = {}
-    background = _BackgroundMean()
-    size: list[tuple[int, int]] = []
-    boxes = [_face_crop_box(shape) for shape in shapes]
-    # the reference shape over all frames (menpofit takes the first batch's mean otherwise)
-    reference = compute_reference_shape(
-        [
-            PointCloud((shape - low)[:, ::-1].copy())
-            for shape, (low, _) in zip(shapes, boxes, strict=True)
-        ],
-        diagonal,
-    )
-
-    def faces():
-        """The training faces, cropped so the model's images stay small, one at a time."""
-        for i, frame, shape in _check_frames_shapes(frames, shapes):
-            if not size:
-                size.append(frame.shape[:2])
-            background.add(frame, shape)
-            if i in keep:
-                kept[i] = frame.copy()
-            low, high = boxes[i]
-            crop = frame[low[1] : high[1] + 1, low[0] : high[0] + 1]
-            yield as_menpo_image(crop, shape - low)
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        streaming = _streaming_aam_class()(
-            faces(),
-            group="PTS",
-            holistic_features=no_op,
-            reference_shape=reference,
-            diagonal=diagonal,
-            scales=scales,
-            max_shape_components=None,
-            max_appearance_components=working_components,
-            batch_size=batch_size,
-            verbose=verbose,
+    with _one_blas_thread(threads):
+        # what the later steps need of the frames, taken as they stream past
+        detector_picks = _spread_picks(n, detector_frames)
+        error_picks = _spread_picks(n, 200)
+        keep = set(detector_picks.tolist()) | set(error_picks.tolist())
+        kept: dict[int, np.ndarray] = {}
+        background = _BackgroundMean()
+        size: list[tuple[int, int]] = []
+        boxes = [_face_crop_box(shape) for shape in shapes]
+        # the reference shape over all frames (menpofit takes the first batch's mean otherwise)
+        reference = compute_reference_shape(
+            [
+                PointCloud((shape - low)[:, ::-1].copy())
+                for shape, (low, _) in zip(shapes, boxes, strict=True)
+            ],
+            diagonal,
         )
-        aam, texture_variance = streaming.finish()
-    del streaming
-    shape_pca = aam.shape_models[-1].model
-    app_pca = aam.appearance_models[-1]
-    if shape_pca.n_components < n_shape or app_pca.n_components < n_appearance:
-        raise InputError(
-            f"the training frames give only {shape_pca.n_components} shape and "
-            f"{app_pca.n_components} appearance components; asked for {n_shape} and "
-            f"{n_appearance} (more varied frames are needed)"
+
+        def faces():
+            """The training faces, cropped so the model's images stay small, one at a time."""
+            for i, frame, shape in _check_frames_shapes(frames, shapes):
+                if not size:
+                    size.append(frame.shape[:2])
+                background.add(frame, shape)
+                if i in keep:
+                    kept[i] = frame.copy()
+                low, high = boxes[i]
+                crop = frame[low[1] : high[1] + 1, low[0] : high[0] + 1]
+                yield as_menpo_image(crop, shape - low)
+
+        with warnings.catch_warnings(), contextlib.ExitStack() as stack:
+            warnings.simplefilter("ignore")
+            stream, executor = faces(), None
+            if threads > 1:
+                from concurrent.futures import ThreadPoolExecutor
+
+                stream = stack.enter_context(
+                    contextlib.closing(_prefetched(stream, batch_size or 100))
+                )
+                executor = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="aam-pca"))
+            streaming = _streaming_aam_class()(
+                stream,
+                executor=executor,
+                group="PTS",
+                holistic_features=no_op,
+                reference_shape=reference,
+                diagonal=diagonal,
+                scales=scales,
+                max_shape_components=None,
+                max_appearance_components=working_components,
+                batch_size=batch_size,
+                verbose=verbose,
+            )
+            aam, texture_variance = streaming.finish()
+        del streaming
+        shape_pca = aam.shape_models[-1].model
+        app_pca = aam.appearance_models[-1]
+        if shape_pca.n_components < n_shape or app_pca.n_components < n_appearance:
+            raise InputError(
+                f"the training frames give only {shape_pca.n_components} shape and "
+                f"{app_pca.n_components} appearance components; asked for {n_shape} and "
+                f"{n_appearance} (more varied frames are needed)"
+            )
+        variance = {
+            "shape": float(shape_pca.eigenvalues[:n_shape].sum() / shape_pca.original_variance()),
+            "appearance": float(app_pca.eigenvalues[:n_appearance].sum() / texture_variance[-1]),
+        }
+        for j, sm in enumerate(aam.shape_models):
+            sm.model.trim_components(n_shape)
+            aam.shape_models[j] = OrthoPDM(sm.model)  # rebuilt so its cached bases agree
+        for am in aam.appearance_models:
+            am.trim_components(n_appearance)
+        aam.max_shape_components = [n_shape] * len(scales)
+        aam.max_appearance_components = [n_appearance] * len(scales)
+        height, width = size[0]
+        return _finish_model(
+            aam,
+            shapes,
+            (height, width),
+            variance,
+            background.mean(),
+            kept,
+            detector_picks,
+            error_picks,
+            detector,
+            info={
+                "n_frames": n,
+                "frame_size": [int(height), int(width)],
+                "scales": list(scales),
+                "diagonal": diagonal,
+                "n_shape": n_shape,
+                "n_appearance": n_appearance,
+                "batch_size": batch_size,
+                "working_components": working_components,
+            },
         )
-    variance = {
-        "shape": float(shape_pca.eigenvalues[:n_shape].sum() / shape_pca.original_variance()),
-        "appearance": float(app_pca.eigenvalues[:n_appearance].sum() / texture_variance[-1]),
-    }
-    for j, sm in enumerate(aam.shape_models):
-        sm.model.trim_components(n_shape)
-        aam.shape_models[j] = OrthoPDM(sm.model)  # rebuilt so its cached bases agree
-    for am in aam.appearance_models:
-        am.trim_components(n_appearance)
-    aam.max_shape_components = [n_shape] * len(scales)
-    aam.max_appearance_components = [n_appearance] * len(scales)
-    height, width = size[0]
-    return _finish_model(
-        aam,
-        shapes,
-        (height, width),
-        variance,
-        background.mean(),
-        kept,
-        detector_picks,
-        error_picks,
-        detector,
-        info={
-            "n_frames": n,
-            "frame_size": [int(height), int(width)],
-            "scales": list(scales),
-            "diagonal": diagonal,
-            "n_shape": n_shape,
-            "n_appearance": n_appearance,
-            "batch_size": batch_size,
-            "working_components": working_components,
-        },
-    )
 
 
 def _finish_model(
