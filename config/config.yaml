@@ -90,7 +90,13 @@ train:
   lr_probe_epochs: 8
   batch_size: 12
   max_epochs: 60
-  patience: 10
+  # early-stopping patience per feature set, decided before the run it is reported from (issue
+  # 14, "fewer wasted epochs"): the phoneme-based networks stop improving within a few epochs
+  # (best epoch 2-27); replaying the validation curves of 24 of them (two full runs) with
+  # patience 6 keeps the same best epoch in 20 and a validation loss at most 4.9 % higher in
+  # the other 4. The acoustic-input ones keep 10 (with 6, 16 of 24 stop at an earlier plateau,
+  # up to 19 % worse)
+  patience: {acoustic: 10, phonetic: 6}
   seeds: [0, 1, 2]
   phones_only: [BBF]
   device: cpu

@@ -241,7 +241,20 @@ properties:
       lr_probe_epochs: {type: integer, minimum: 1, default: 8}
       batch_size: {type: integer, minimum: 1, default: 12}
       max_epochs: {type: integer, minimum: 1, default: 60}
-      patience: {type: integer, minimum: 1, default: 10}
+      patience:
+        description: >-
+          Early-stopping patience in epochs: one number for every network, or one per feature
+          set (acoustic, phonetic; the robust and causal networks take acoustic's, the
+          phones-only baseline phonetic's).
+        oneOf:
+          - {type: integer, minimum: 1}
+          - type: object
+            additionalProperties: false
+            required: [acoustic, phonetic]
+            properties:
+              acoustic: {type: integer, minimum: 1}
+              phonetic: {type: integer, minimum: 1}
+        default: {acoustic: 10, phonetic: 6}
       seeds:
         type: array
         items: {type: integer, minimum: 0}

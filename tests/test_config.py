@@ -131,3 +131,19 @@ def test_dry_run_fails_with_the_key_named(tmp_path):
     text = proc.stdout + proc.stderr
     assert "acoustic.f0_min (500 Hz) must be below acoustic.f0_max" in text, text[-2000:]
     assert "Traceback" not in text
+
+
+def test_patience_is_one_number_or_one_per_feature_set():
+    from talkinghead.errors import InputError
+    from talkinghead.experiment import train_config
+
+    settings = load("config.yaml")["train"]
+    assert train_config(settings, "phonetic", 0.001, 0, 1).patience == 6
+    assert train_config(settings, "acoustic", 0.001, 0, 1).patience == 10
+    assert train_config(settings | {"patience": 4}, "phonetic", 0.001, 0, 1).patience == 4
+    with pytest.raises(InputError, match="train.patience: no entry for input 'robust'"):
+        train_config(settings, "robust", 0.001, 0, 1)
+    config = copy.deepcopy(load("config.yaml"))
+    config["train"]["patience"] = {"acoustic": 10}  # phonetic missing
+    with pytest.raises(WorkflowError):
+        validate(config, SCHEMA)

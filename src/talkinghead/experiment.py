@@ -88,12 +88,24 @@ def without_emotion(
     return cut, NormStats(x_stats.mean[:keep], x_stats.std[:keep])
 
 
+def patience_of(settings: dict, inp: str) -> int:
+    """Early-stopping patience (epochs) of feature set ``inp``'s networks: ``train.patience``,
+    one number for every input or one per feature set (``{acoustic: 10, phonetic: 6}``)."""
+    patience = settings["patience"]
+    if isinstance(patience, dict):
+        if inp not in patience:
+            raise InputError(f"train.patience: no entry for input {inp!r} (has {sorted(patience)})")
+        patience = patience[inp]
+    return int(patience)
+
+
 def train_config(settings: dict, inp: str, lr: float, seed: int, threads: int) -> TrainConfig:
-    """A :class:`TrainConfig` from the workflow's ``train`` section."""
+    """A :class:`TrainConfig` from the workflow's ``train`` section for feature set ``inp``'s
+    networks (its patience, :func:`patience_of`)."""
     return TrainConfig(
         lr=float(lr),
         max_epochs=int(settings["max_epochs"]),
-        patience=int(settings["patience"]),
+        patience=patience_of(settings, inp),
         batch_size=int(settings["batch_size"]),
         seed=int(seed),
         threads=int(threads),

@@ -34,11 +34,11 @@ def rho_name(rho: float) -> str:
 
 def train_and_predict(
     data: Mapping, x_stats, settings: Mapping, arch: str, width: int, seed: int, lr: float,
-    threads: int = 1, log=None,
+    threads: int = 1, log=None, inp: str = "acoustic",
 ) -> tuple[dict[str, np.ndarray], int]:  # fmt: skip
     """Train one network on ``data`` (:func:`talkinghead.experiment.load_split_data`) and
     predict its test clips: ``({clip: (F, D) codes}, best epoch)``. ``settings`` is the
-    workflow's ``train`` section; outputs as many dims as the codes have."""
+    workflow's ``train`` section (``inp``: the feature set whose patience it takes); outputs as many dims as the codes have."""
     from talkinghead import experiment as ex
     from talkinghead.models import build_model
     from talkinghead.training import train
@@ -48,7 +48,7 @@ def train_and_predict(
     val_x, val_y = ex.standardised(data["val"], x_stats, y_stats)
     n_out = train_y[0].shape[1]
     model = build_model(arch, train_x[0].shape[1], width, n_out, settings["dropout"], seed=seed)
-    config = ex.train_config(settings, "sweep", lr, seed, threads)
+    config = ex.train_config(settings, inp, lr, seed, threads)
     result = train(model, train_x, train_y, val_x, val_y, config, log=log)
     return ex.predict_clips(model, [data["test"]], x_stats, y_stats), int(result.best_epoch)
 

@@ -27,8 +27,11 @@ rule build_aam:
     priority: PRIORITY["build_aam"]
     conda:
         ENV
+    # one thread: the features run beside it on the other core. (threads: 2 overlaps frame
+    # decoding and the PCA updates with the warping, byte-identical model: 141 s wall against
+    # 188 s on the 5,400 frames of the default corpus, but 282 core-seconds against 188, more
+    # than the other core's idle time here.) Measured peak: 1.01 GB (1.19 GB with 2 threads)
     threads: 1
-    # measured: 962 MB peak (max_rss) on the 5,400 frames of the default corpus, 199 CPU-s
     resources:
         mem_mb=1500,
         runtime=30,

@@ -17,7 +17,7 @@ with rule_log(snakemake) as log:
     lr = ex.chosen_learning_rate(settings, snakemake.params.features, snakemake.input.get("lr"))
     predicted, best = train_and_predict(
         data, x_stats, settings, wc.arch, snakemake.params.width, int(wc.seed), lr,
-        snakemake.threads, log.info,
+        snakemake.threads, log.info, inp=snakemake.params.features,
     )  # fmt: skip
     np.savez(snakemake.output[0], **predicted)
     log.info("rho %s %s %s seed %s: lr %g, best epoch %d", wc.rho, wc.inp, wc.arch, wc.seed, lr,
