@@ -38,7 +38,8 @@ def train_and_predict(
 ) -> tuple[dict[str, np.ndarray], int]:  # fmt: skip
     """Train one network on ``data`` (:func:`talkinghead.experiment.load_split_data`) and
     predict its test clips: ``({clip: (F, D) codes}, best epoch)``. ``settings`` is the
-    workflow's ``train`` section (``inp``: the feature set whose patience it takes); outputs as many dims as the codes have."""
+    workflow's ``train`` section (``inp``: the feature set whose patience it takes); outputs
+    as many dims as the codes have."""
     from talkinghead import experiment as ex
     from talkinghead.models import build_model
     from talkinghead.training import train
