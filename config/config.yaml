@@ -138,10 +138,12 @@ synthesize:
   robust_arch: FBF
 
 # augmentation of the training clips for the robust networks (src/talkinghead/augment.py);
-# 0 copies by default: one augmented copy cost test accuracy on the corpus's own voice and
-# gained no invariance (README, "Robust features and augmentation")
+# one augmented copy of each training clip: without it the exported network of the 067d3fc
+# reproduction moved the face in digital silence by 0.0090 of the inter-ocular distance
+# between recording paths (target <= 0.005), with it 0.0015 (README, "Robust features and
+# augmentation")
 augment:
-  copies: 0
+  copies: 1
   seed: 0
   session_clips: 10
   pitch_semitones: 4.0

@@ -339,7 +339,7 @@ properties:
         type: integer
         minimum: 0
         maximum: 8
-        default: 0
+        default: 1
         description: "Augmented renditions of each training clip, next to the original (validation and test clips are never augmented)."
       seed: {type: integer, minimum: 0, default: 0}
       session_clips:

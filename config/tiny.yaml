@@ -71,4 +71,4 @@ evaluate:
   n_strip_clips: 1
 
 augment:
-  copies: 1  # the tiny run exercises the augmentation path (the default is 0)
+  copies: 1
