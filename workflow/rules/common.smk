@@ -106,8 +106,7 @@ def clip_media(wildcards):
 
 def corpus_media(wildcards=None):
     """Every clip's media files, as inputs of the ingest rule."""
-    files = [video_path(c) for c in CLIPS]
-    return files + [a for a in map(audio_path, CLIPS) if a]
+    return videos_of(CLIPS) + audios_of(CLIPS)
 
 
 def frames_of(clips):
