@@ -429,14 +429,14 @@ def test_numba_cache_falls_back_to_a_temporary_folder(monkeypatch):
     "cannot cache function"; the command line points its cache at the temporary folder."""
     import tempfile
 
-    from talkinghead import cli
+    from talkinghead import numerics
 
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.delitem(sys.modules, "numba")  # (as before numba is first imported)
-    monkeypatch.setattr(cli, "_writable_dir", lambda folder: False)
-    cli.numba_cache_fallback()
+    monkeypatch.setattr(numerics, "writable_dir", lambda folder: False)
+    numerics.numba_cache_fallback()
     assert os.environ["NUMBA_CACHE_DIR"].startswith(tempfile.gettempdir())
     monkeypatch.delenv("NUMBA_CACHE_DIR")
-    monkeypatch.setattr(cli, "_writable_dir", lambda folder: True)
-    cli.numba_cache_fallback()
+    monkeypatch.setattr(numerics, "writable_dir", lambda folder: True)
+    numerics.numba_cache_fallback()
     assert "NUMBA_CACHE_DIR" not in os.environ

@@ -19,7 +19,7 @@ import time
 import warnings
 from pathlib import Path
 
-from talkinghead import __version__
+from talkinghead import __version__, numerics
 from talkinghead.errors import InputError
 
 EXIT_OK = 0
@@ -354,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
+    numerics.pin_environment()  # before numpy or torch loads (see talkinghead.numerics)
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
@@ -362,7 +363,7 @@ def _main(argv: list[str] | None) -> int:
     run = {"synthesize": _run_synthesize, "stream": _run_stream}[args.command]
     previous = _on_sigterm()
     try:
-        numba_cache_fallback()
+        numerics.numba_cache_fallback()
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             return run(args, parser.commands[args.command])
@@ -417,39 +418,6 @@ def _on_sigterm():
     if threading.current_thread() is not threading.main_thread():
         return None
     return signal.signal(signal.SIGTERM, _raise_terminated)
-
-
-def _writable_dir(folder: Path) -> bool:
-    """Whether a file can be created in ``folder`` (or in the folder that would hold it)."""
-    import tempfile
-
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    try:
-        fd, probe = tempfile.mkstemp(dir=folder)
-    except OSError:
-        return False
-    os.close(fd)
-    os.unlink(probe)
-    return True
-
-
-def numba_cache_fallback() -> None:
-    """numba caches the compiled drawing kernel next to the package, else in the user's cache
-    folder; when neither can be written (a read-only install and home folder) it would stop
-    with "cannot cache function". Then cache in a temporary folder instead
-    (``NUMBA_CACHE_DIR``). Must run before numba is imported."""
-    if os.environ.get("NUMBA_CACHE_DIR") or "numba" in sys.modules:
-        return
-    import tempfile
-
-    here = Path(__file__).resolve().parent / "__pycache__"
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    user = Path(xdg) if xdg else Path.home() / ".cache"
-    if _writable_dir(here) or _writable_dir(user / "numba"):
-        return
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    os.environ["NUMBA_CACHE_DIR"] = str(Path(tempfile.gettempdir()) / f"talkinghead-numba-{uid}")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,12 @@ Ctrl-C (``KeyboardInterrupt``), or ``SystemExit`` (the command line turns SIGTER
 the temporary file is removed, as are the folders it created, and the destination is left as
 it was.
 
+A process killed outright (SIGKILL, a power cut) cannot remove its temporary file. Its name
+carries the host and the process id (``.NAME.HOST-PID.XXXXXXXX.tmp.EXT`` beside the output),
+so the next write of the same output removes the temporaries of processes of this host that
+no longer run (:func:`remove_stale_temporaries`); a live writer's, or another host's, are left.
+:func:`replace_folder` does the same with its temporary folders.
+
 :func:`check_writable` tells before the computing starts whether an output can be written: one
 :class:`~talkinghead.errors.InputError` line naming the path (a parent that is a file, a folder
 that cannot be written, a path that is a folder).
@@ -16,6 +22,9 @@ that cannot be written, a path that is a folder).
 from __future__ import annotations
 
 import os
+import re
+import shutil
+import socket
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -57,11 +66,58 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     return path
 
 
+def _owner_tag() -> str:
+    """``HOST-PID`` of this process, as temporary names carry it (no dots or slashes)."""
+    host = re.sub(r"[^A-Za-z0-9_-]", "_", socket.gethostname()) or "host"
+    return f"{host}-{os.getpid()}"
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # PermissionError: alive, another user's
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Remove the temporary files and folders that writes of ``path`` left behind when their
+    process was killed outright: those named for ``path`` by :func:`atomic_output` or
+    :func:`replace_folder`, from this host, whose process no longer runs. Returns what it
+    removed; never raises for a file it cannot remove."""
+    path = Path(path)
+    pattern = re.compile(
+        rf"^\.{re.escape(path.name)}\.(?:old\.)?(?P<host>[A-Za-z0-9_-]+)-(?P<pid>\d+)\."
+    )
+    host = _owner_tag().rsplit("-", 1)[0]
+    removed = []
+    try:
+        candidates = list(path.parent.iterdir())
+    except OSError:
+        return removed
+    for candidate in candidates:
+        match = pattern.match(candidate.name)
+        if not match or match["host"] != host or _process_alive(int(match["pid"])):
+            continue
+        try:
+            if candidate.is_dir() and not candidate.is_symlink():
+                shutil.rmtree(candidate)
+            else:
+                candidate.unlink()
+        except OSError:
+            continue
+        removed.append(candidate)
+    return removed
+
+
 @contextmanager
 def atomic_output(path: str | os.PathLike, what: str = "output") -> Iterator[Path]:
     """Context manager yielding a unique temporary path (same folder, same extension) to write
     ``path``'s contents to; on success it replaces ``path``, on any failure it is removed
-    (with the folders this call created)."""
+    (with the folders this call created). Stale temporaries of ``path`` from killed runs are
+    removed first (:func:`remove_stale_temporaries`)."""
     path = Path(path)
     base, missing = _existing_ancestor(path)
     if not base.is_dir():
@@ -71,8 +127,10 @@ def atomic_output(path: str | os.PathLike, what: str = "output") -> Iterator[Pat
         for folder in missing:
             folder.mkdir()
             created.append(folder)
+        if not missing:
+            remove_stale_temporaries(path)
         fd, name = tempfile.mkstemp(
-            dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}"
+            dir=path.parent, prefix=f".{path.name}.{_owner_tag()}.", suffix=f".tmp{path.suffix}"
         )
     except OSError as exc:
         _remove_folders(created)
@@ -173,15 +231,16 @@ def replace_folder(path: str | os.PathLike, build) -> Path:
     """A folder all or nothing: ``build(tmp)`` fills a fresh temporary folder beside ``path``,
     which then takes ``path``'s place (an old folder there is removed only after the swap);
     on any failure the temporary folder is removed and ``path`` left as it was."""
-    import shutil
-
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+    remove_stale_temporaries(final)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.{_owner_tag()}.", dir=final.parent))
     try:
         build(tmp)
         if final.exists():
-            trash = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
+            trash = Path(
+                tempfile.mkdtemp(prefix=f".{final.name}.old.{_owner_tag()}.", dir=final.parent)
+            )
             os.replace(final, trash / "old")
             os.replace(tmp, final)
             shutil.rmtree(trash, ignore_errors=True)

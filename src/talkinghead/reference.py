@@ -6,7 +6,9 @@ folder taken as all its files) and a numeric summary of it, plus the Table 1 val
 network and seed. Digests of arrays are taken over their contents (name, dtype, shape, bytes),
 not over the container, so an ``.npz`` rewritten with the same arrays (zip time stamps differ)
 counts as the same. The summary (mean and root mean square over every number of the item)
-says by how much an item that differs has moved.
+says by how much an item that differs has moved. ``numerics`` records the numeric code paths
+the networks were trained under (:func:`talkinghead.numerics.record`, read from the training
+checkpoints), so that a comparison can tell whether a difference can come from the CPU.
 
 :func:`compare` names the first stage whose items differ, how many of them, and the largest
 relative change of their summaries; then how far each Table 1 value moved. A reference that is
@@ -115,14 +117,38 @@ def item_key(path: str | os.PathLike) -> str:
     return "/".join(Path(path).parts[-2:])
 
 
+def training_numerics(checkpoints: Sequence[str | os.PathLike]) -> dict | None:
+    """The numeric paths the training checkpoints record (their meta's ``numerics``), when they
+    all record the same; None when one records none; InputError naming two that disagree."""
+    import torch
+
+    found: dict[str, str] = {}
+    for path in checkpoints:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+        record = (payload.get("meta") or {}).get("numerics")
+        if not record:
+            return None
+        found.setdefault(json.dumps(record, sort_keys=True), str(path))
+    if len(found) > 1:
+        first, second = list(found.values())[:2]
+        raise InputError(
+            f"reference: {first} and {second} were trained under different numeric paths; "
+            "rerun the training with one setting of TALKINGHEAD_NUMERIC_PIN"
+        )
+    return json.loads(next(iter(found))) if found else None
+
+
 def snapshot(
     stages: Mapping[str, Sequence[str | os.PathLike]],
     corpus: str,
     table: Sequence[Mapping] | None = None,
+    numerics: Mapping | None = None,
 ) -> dict[str, object]:
-    """The fingerprint of a run: ``stages`` (name -> output paths, in the DAG's order) and the
-    Table 1 values ``table`` (rows with ``network`` and scores)."""
+    """The fingerprint of a run: ``stages`` (name -> output paths, in the DAG's order), the
+    Table 1 values ``table`` (rows with ``network`` and scores) and the training's numeric
+    paths ``numerics`` (:func:`training_numerics`)."""
     out: dict[str, object] = file_header(FORMAT, VERSION, corpus=corpus)
+    out["numerics"] = dict(numerics) if numerics else None
     out["order"] = list(stages)
     out["stages"] = {
         name: {item_key(p): item_fingerprint(p) for p in paths} for name, paths in stages.items()
@@ -216,8 +242,11 @@ def compare(
     Returns ``status`` (``"no reference"``, ``"same"``, ``"differs"``), ``first_stage`` (the
     first stage, in the DAG's order the reference records, whose items differ; None if none),
     ``stages`` (per stage: :func:`compare_stage`), ``table1`` (:func:`compare_table`) and
-    ``summary`` (a line).
+    ``numerics`` (:func:`talkinghead.numerics.compare_records`: can a difference come from the
+    CPU?) and ``summary`` (a line).
     """
+    from talkinghead.numerics import compare_records
+
     corpus = current.get("corpus")
     if reference is None or reference.get("corpus") != corpus:
         why = "absent" if reference is None else f"made for corpus {reference.get('corpus')!r}"
@@ -226,6 +255,7 @@ def compare(
             "first_stage": None,
             "stages": {},
             "table1": [],
+            "numerics": None,
             "summary": f"no reference for this corpus ({corpus!r}): the reference file is {why}",
         }
     stages = {}
@@ -233,6 +263,7 @@ def compare(
         stages[name] = compare_stage(reference["stages"][name], current["stages"].get(name, {}))
     first = next((name for name, result in stages.items() if not result["same"]), None)
     table = compare_table(reference.get("table1", []), current.get("table1", []), spread)
+    cpu = compare_records(reference.get("numerics"), current.get("numerics"))
     if first is None:
         summary = "every stage's outputs are identical to the reference run's"
     else:
@@ -252,11 +283,13 @@ def compare(
         if judged:
             outside = sum(abs(r["difference"]) > 2 * r["seed_sd"] for r in judged)
             summary += f"; {outside} of {len(judged)} values moved more than 2 seed SDs"
+    summary += f"; numeric paths: {cpu['why']}"
     return {
         "status": "same" if first is None else "differs",
         "first_stage": first,
         "stages": stages,
         "table1": table,
+        "numerics": cpu,
         "summary": summary,
     }
 

@@ -23,8 +23,10 @@ Conventions:
   (dropout) and a numpy Generator (batch order) from ``seed``, sets the thread
   count and ``torch.use_deterministic_algorithms(True)`` (an op without a
   deterministic version raises) for its duration, and restores them afterwards.
-  On one machine with the same thread count a run is bit-identical; another CPU
-  (other SIMD kernels in oneDNN/MKL) or thread count may round differently.
+  On one machine with the same thread count a run is bit-identical. Another CPU picks other
+  SIMD kernels in MKL/oneDNN and rounds differently unless the numeric paths are pinned
+  (:mod:`talkinghead.numerics`, on by default in the workflow and the command line); another
+  thread count may round differently too.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from talkinghead import numerics
 from talkinghead.errors import InputError
 from talkinghead.io import atomic_output, check_header, file_header, plain_value
 from talkinghead.models import SequenceRegressor, build_model
@@ -480,7 +483,9 @@ def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dic
     ``meta`` must hold ``input_stats`` and ``code_stats`` (NormStats or their
     dicts) and may hold anything plain (e.g. ``features``: the feature
     config, ``input_kind``, ``lr``, ``best_epoch``). The network's arch, n_in,
-    width, n_out and dropout are taken from the model.
+    width, n_out and dropout are taken from the model; ``numerics`` (unless meta has it) is
+    this process's numeric paths (:func:`talkinghead.numerics.record`), the pin the weights
+    were computed under.
     """
     missing = [k for k in REQUIRED_META if k not in meta]
     if missing:
@@ -489,6 +494,7 @@ def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dic
     for key in REQUIRED_META:
         NormStats.from_dict(stored_meta[key])  # validates
     stored_meta.update(model.hyperparameters())
+    stored_meta.setdefault("numerics", numerics.record())
     payload = file_header(
         CHECKPOINT_FORMAT,
         CHECKPOINT_VERSION,

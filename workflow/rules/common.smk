@@ -5,6 +5,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
 
+from talkinghead import numerics  # noqa: E402
+
+# The numeric code paths of every job (they inherit this process's environment), pinned to the
+# AVX2 baseline unless TALKINGHEAD_NUMERIC_PIN=off: see src/talkinghead/numerics.py.
+NUMERIC_PIN = numerics.pin_environment()
+
 from talkinghead import networks, savee  # noqa: E402
 from talkinghead.simulated.plan import plan_from_config  # noqa: E402
 

@@ -120,6 +120,7 @@ rule evaluate:
 rule compare_reference:
     input:
         unpack(reference_stages),
+        checkpoints=expand(f"{RESULTS}/train/{{net}}.pt", net=NETWORKS),
         per_clip=f"{RESULTS}/evaluate/per_clip.tsv",
         table=f"{RESULTS}/evaluate/table1.csv",
     output:

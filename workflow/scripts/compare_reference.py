@@ -13,7 +13,10 @@ with rule_log(snakemake) as log:
     scores = ["corr_frame", "corr_time", "rmse"]
     table = per_clip.groupby("network", sort=False)[scores].mean().reset_index()
     stages = {name: list(getattr(snakemake.input, name)) for name in snakemake.params.stages}
-    current = reference.snapshot(stages, snakemake.params.corpus, table.to_dict("records"))
+    numerics = reference.training_numerics(snakemake.input.checkpoints)
+    current = reference.snapshot(
+        stages, snakemake.params.corpus, table.to_dict("records"), numerics
+    )
     reference.write_snapshot(snakemake.output.snapshot, current)
     rows = pd.read_csv(snakemake.input.table).set_index(["input", "arch"])
     spread = {}
