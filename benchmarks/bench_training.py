@@ -9,6 +9,11 @@ also timed the textbook way (``nn.LSTM(bidirectional=True)`` on
 ``pack_padded_sequence`` batches, random batches, ``nn.Dropout``).
 
     .venv/bin/python benchmarks/bench_training.py [--epochs 3] [--threads 1]
+
+The numeric paths are pinned as in the workflow (``talkinghead.numerics``;
+``TALKINGHEAD_NUMERIC_PIN=off`` in the environment: not). ``--pin-cost N`` measures what the
+pin costs: N rounds of acoustic and phoneme BBF in fresh processes, pinned and unpinned in
+alternating order, and the ratio of their median CPU seconds per epoch.
 """
 
 from __future__ import annotations
@@ -16,15 +21,21 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
+import sys
 import time
 
-import numpy as np
-import torch
-from torch import nn
-from torch.nn.utils.rnn import pack_padded_sequence
+from talkinghead import numerics
 
-from talkinghead.models import PAPER_WIDTHS, build_model, count_parameters
-from talkinghead.training import TrainConfig, collate, random_batches, train
+numerics.pin_environment()  # before numpy and torch load (TALKINGHEAD_NUMERIC_PIN=off: not)
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from torch import nn  # noqa: E402
+from torch.nn.utils.rnn import pack_padded_sequence  # noqa: E402
+
+from talkinghead.models import PAPER_WIDTHS, build_model, count_parameters  # noqa: E402
+from talkinghead.training import TrainConfig, collate, random_batches, train  # noqa: E402
 
 INPUT_DIMS = {"acoustic": 40, "phoneme": 148}
 
@@ -80,6 +91,36 @@ def mark_cpu(marks: list[float]) -> None:
     marks.append(time.process_time())
 
 
+def pin_cost(rounds: int, epochs: int, threads: int) -> None:
+    """Per-epoch CPU seconds of acoustic and phoneme BBF, pinned against unpinned, each run in
+    a fresh process (the pin must be set before torch loads), in alternating order."""
+    cpu: dict[tuple[str, str], list[float]] = {}
+    for r in range(rounds):
+        for setting in ("on", "off") if r % 2 == 0 else ("off", "on"):
+            env = os.environ | {numerics.SWITCH: setting}
+            for name in numerics.PIN:
+                env.pop(name, None)
+            done = subprocess.run(
+                [sys.executable, __file__, "--networks", "acoustic:BBF,phoneme:BBF"]
+                + ["--no-reference", "--epochs", str(epochs), "--threads", str(threads)],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            for line in done.stdout.splitlines():
+                fields = line.split()
+                if fields and fields[0] in INPUT_DIMS and fields[1] == "BBF":
+                    cpu.setdefault((fields[0], setting), []).append(float(fields[-1]))
+    print(
+        f"pin cost: {rounds} rounds x {epochs} epochs, median CPU s per epoch; load "
+        f"{os.getloadavg()[0]:.2f}"
+    )
+    for kind in INPUT_DIMS:
+        on, off = np.median(cpu[(kind, "on")]), np.median(cpu[(kind, "off")])
+        print(f"  {kind:9s} BBF  pinned {on:.3f}  unpinned {off:.3f}  ratio {on / off:.3f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, default=3, help="epochs timed per network")
@@ -91,13 +132,20 @@ def main() -> None:
     parser.add_argument(
         "--networks", default="", help="comma-separated kind:arch to time, e.g. acoustic:BBF"
     )
+    parser.add_argument(
+        "--pin-cost", type=int, default=0, metavar="N", help="pinned vs unpinned, N rounds"
+    )
     args = parser.parse_args()
+    if args.pin_cost:
+        pin_cost(args.pin_cost, args.epochs, args.threads)
+        return
 
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"torch {torch.__version__}, threads {args.threads}, device {args.device}"
     )
     print(f"load average before: {os.getloadavg()[0]:.2f}")
+    print(f"numeric paths: {numerics.record()['pin']} ({numerics.SWITCH})")
     print(
         f"data: 108 training clips ~231 frames, 6 validation clips, batch {args.batch_size}, "
         f"batching {args.batching}; {args.epochs} epochs each; seconds per epoch"

@@ -169,6 +169,8 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
             "code_stats": y_stats,
             "features": dict(SYNTH_SETTINGS),
             "fps": SYNTH_FPS,
+            "sample_rate": SYNTH_SR,
+            "seed": 0,
         }
 
     bundle = write_bundle(

@@ -96,6 +96,8 @@ TRAIN6 = [f"a{i}" for i in range(1, 7)]
             TRAIN6,
             "acoustic.variant 'robust' takes F0 in Hz: acoustic.f0_mode",
         ),
+        ({"corpus__name": ".."}, TRAIN6, "corpus.name '..': names the folder results/<name>/"),
+        ({"corpus__name": "."}, TRAIN6, r"corpus.name '\.'"),
     ],
 )
 def test_cross_field_problems_name_the_key(changes, train, message):
@@ -120,16 +122,24 @@ def test_cuda_without_cuda_is_named(monkeypatch):
     check_config(merged(), TRAIN6)  # the shipped settings pass
 
 
-def test_dry_run_fails_with_the_key_named(tmp_path):
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"acoustic__f0_min": 500.0}, "acoustic.f0_min (500 Hz) must be below acoustic.f0_max"),
+        ({"corpus__name": ".."}, "corpus.name '..': names the folder results/<name>/"),
+    ],
+    ids=["f0_min", "corpus name '..'"],
+)
+def test_dry_run_fails_with_the_key_named(tmp_path, changes, message):
     from .conftest import run_snakemake
 
-    config = merged(acoustic__f0_min=500.0)
+    config = merged(**changes)
     cfg = tmp_path / "bad.yaml"
     cfg.write_text(yaml.safe_dump(config))
     proc = run_snakemake(tmp_path, "-n", configfile=cfg, timeout=300)
     assert proc.returncode != 0
     text = proc.stdout + proc.stderr
-    assert "acoustic.f0_min (500 Hz) must be below acoustic.f0_max" in text, text[-2000:]
+    assert message in text, text[-2000:]
     assert "Traceback" not in text
 
 

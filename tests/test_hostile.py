@@ -140,6 +140,33 @@ def _pickle_checkpoint(built, d):
     return b
 
 
+def _edit_checkpoint(built, d, name, edit):
+    """A bundle whose checkpoint ``name`` was edited by ``edit(payload)`` and resealed."""
+    import torch
+
+    b = bundle_copy(built, d / "m")
+    payload = torch.load(b / name, weights_only=True)
+    edit(payload)
+    torch.save(payload, b / name)
+    reseal(b)
+    return b
+
+
+def _nan_weights(built, d):
+    def edit(payload):
+        first = next(iter(payload["state_dict"]))
+        payload["state_dict"][first][0] = float("nan")
+
+    return _edit_checkpoint(built, d, "network.pt", edit)
+
+
+def _swapped_networks(built, d):
+    b = bundle_copy(built, d / "m")
+    shutil.copyfile(b / "causal.pt", b / "network.pt")
+    reseal(b)
+    return b
+
+
 MODEL_CASES = [
     ("damaged weights", _damaged_weights, "network.pt is damaged"),
     ("a billion Hz", lambda b, d: bundle_copy(b, d / "m", sample_rate=10**9), "'sample_rate'"),
@@ -151,6 +178,23 @@ MODEL_CASES = [
     ("pickled AAM", _pickle_aam, "not a readable AAM model file"),
     ("pickle in the npz", _pickle_in_npz, "not a readable AAM model file"),
     ("pickle in a checkpoint", _pickle_checkpoint, "network.pt: unreadable or corrupt"),
+    (
+        "rate unlike the network's",
+        lambda b, d: bundle_copy(b, d / "m", sample_rate=44100),
+        "'sample_rate' is 44100 Hz, but network.pt was trained on features at 16000 Hz",
+    ),
+    (
+        "frame rate unlike the network's",
+        lambda b, d: bundle_copy(b, d / "m", fps=30),
+        "'fps' is 30, but network.pt was trained at 60 frames/s",
+    ),
+    ("swapped networks", _swapped_networks, "does not match its role"),
+    ("NaN weights", _nan_weights, "network.pt: weight"),
+    (
+        "fps 0 in a checkpoint",
+        lambda b, d: _edit_checkpoint(b, d, "causal.pt", lambda p: p["meta"].update(fps=0)),
+        "causal.pt: its metadata 'fps' is 0",
+    ),
 ]
 
 
@@ -432,3 +476,84 @@ def test_config(changes, fragment, tiny_config):
     split = split_clips(clips, 0, config["split"]["n_val"], config["split"]["n_test"])
     with pytest.raises(InputError, match=fragment.replace(".", r"\.")):
         check_config(config, [c for c in clips if split[c] == "train"])
+
+
+# ------------------------------------------------------------------ issue 28: the last cases
+
+
+def _mp3(path: Path, signal: np.ndarray, sr: int) -> Path:
+    sf.write(path, signal, sr, format="MP3")
+    return path
+
+
+def test_a_cut_mp3_is_decoded_as_far_as_it_goes(capsys, tmp_path, built, speechlike):
+    """MP3 carries no reliable length: a cut file is read to where it stops, not refused."""
+    whole = _mp3(tmp_path / "whole.mp3", speechlike(np.random.default_rng(1), 1.0), SR)
+    raw = whole.read_bytes()
+    (tmp_path / "cut.mp3").write_bytes(raw[: len(raw) // 2])
+    out = tmp_path / "out"
+    code, err = run_cli(
+        capsys,
+        ["synthesize", tmp_path / "cut.mp3", "--no-video", "--codes", out / "c.csv"]
+        + ["--model", built["bundle"], "-q"],
+    )
+    assert code == EXIT_OK, err
+    rows = (out / "c.csv").read_text().splitlines()[1:]
+    assert 0.3 * 60 < len(rows) < 0.7 * 60  # about half of the second, at 60 fps
+    code, err = run_cli(
+        capsys,
+        ["synthesize", whole, "-o", out / "h.mp4", "--model", built["bundle"]]
+        + ["--max-duration", "0.5"],
+    )
+    assert_clean_error(code, err, EXIT_BAD_INPUT, "longer than the limit of 0.5 s")
+
+
+NOBODY = 65534
+SETPRIV = shutil.which("setpriv")
+
+
+def _own_read_only(folder: Path, owner: int) -> None:
+    for path in [folder, *folder.rglob("*")]:
+        os.chown(path, owner, owner)
+        path.chmod(0o555 if path.is_dir() else 0o444)
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() != 0 or SETPRIV is None,
+    reason="needs root and setpriv (util-linux) to drop the permission override",
+)
+def test_an_unreadable_home_is_not_an_error(tmp_path, built, speechlike):
+    """HOME in a folder this process cannot enter and a package folder it cannot write (as for
+    a user without rights to either): numba's cache goes to the temporary folder, a valid run
+    succeeds and a run with an unwritable output names the output. Root without its
+    permission override (setpriv) stands in for such a user."""
+    shared = tmp_path / "shared"
+    shutil.copytree(Path(__file__).parents[1] / "src", shared / "src")
+    _own_read_only(shared / "src", NOBODY)
+    shutil.copytree(built["bundle"], shared / "model")
+    write_wav(shared / "in.wav", speechlike(np.random.default_rng(2), 0.5), SR)
+    (shared / "out").mkdir()
+    (shared / "locked").mkdir()
+    _own_read_only(shared / "locked", NOBODY)
+    (shared / "home").mkdir(mode=0o700)
+    os.chown(shared / "home", NOBODY, NOBODY)
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env |= {"HOME": str(shared / "home"), "PYTHONPATH": str(shared / "src")}
+    drop = [SETPRIV, "--bounding-set", "-dac_override,-dac_read_search"]
+    results = {}
+    for name in ("out", "locked"):
+        results[name] = subprocess.run(
+            drop
+            + [sys.executable, "-m", "talkinghead.cli", "synthesize", shared / "in.wav"]
+            + ["--no-video", "--codes", shared / name / "c.csv", "--model", shared / "model"]
+            + ["-q"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    assert results["out"].returncode == EXIT_OK, results["out"].stderr
+    assert (shared / "out" / "c.csv").is_file()
+    locked = results["locked"]
+    assert locked.returncode == EXIT_BAD_INPUT, locked.stderr
+    assert "locked" in locked.stderr and ".cache" not in locked.stderr, locked.stderr

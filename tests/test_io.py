@@ -93,3 +93,42 @@ def test_replace_folder_is_all_or_nothing(tmp_path):
     replace_folder(target, lambda d: (d / "c.pts").write_text("3"))
     assert sorted(p.name for p in target.iterdir()) == ["c.pts"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["marks"]  # nothing left beside it
+
+
+def _killed_mid_write(target, folder: bool = False) -> None:
+    """A process killed by SIGKILL while writing ``target`` (cannot clean up after itself)."""
+    import subprocess
+    import sys
+
+    kill = "os.kill(os.getpid(), signal.SIGKILL)"
+    body = (
+        f"replace_folder(t, lambda tmp: {kill})"
+        if folder
+        else f"with atomic_output(t) as tmp:\n tmp.write_bytes(b'x' * 1000)\n {kill}"
+    )
+    imports = "import os, signal\nfrom talkinghead.io import atomic_output, replace_folder"
+    code = f"{imports}\nt = {str(target)!r}\n{body}\n"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True)
+    assert done.returncode == -9, done.stderr
+
+
+def test_temporaries_of_killed_writes_are_removed_at_the_next_write(tmp_path):
+    from talkinghead.io import _owner_tag, remove_stale_temporaries, replace_folder
+
+    out = tmp_path / "codes.npz"
+    _killed_mid_write(out)
+    _killed_mid_write(tmp_path / "bundle", folder=True)
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert len(left) == 2 and all(name.startswith(".") for name in left), left
+    # a live writer's temporary (this process) and another host's are not touched
+    live = tmp_path / f".codes.npz.{_owner_tag()}.abcd1234.tmp.npz"
+    other = tmp_path / ".codes.npz.otherhost-1.abcd1234.tmp.npz"
+    live.write_bytes(b"")
+    other.write_bytes(b"")
+    with atomic_output(out) as tmp:
+        tmp.write_bytes(b"done")
+    replace_folder(tmp_path / "bundle", lambda tmp: (tmp / "f").write_text("x"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["bundle", "codes.npz", live.name, other.name]
+    )
+    assert remove_stale_temporaries(out) == []

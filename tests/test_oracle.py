@@ -102,3 +102,71 @@ def test_budget_clips_and_given_codes_give_the_same_budget(corpora):
     codes = oracle.true_codes(truths, encode)
     again = oracle.oracle_budget(truths, encode, train, sets, codes=codes)
     assert shares.equals(again[0]) and ceilings.equals(again[1])
+
+
+# ------------------------------------------------------------ the driver-by-driver account
+
+
+def test_recovered_shares_find_known_gains():
+    """A prediction made of known fractions of each driver (plus noise) gets those back,
+    however the drivers correlate."""
+    rng = np.random.default_rng(0)
+    n, d = 3000, 5
+    a = rng.standard_normal((n, d))
+    b = 0.6 * a + 0.8 * rng.standard_normal((n, d)) * np.arange(1, d + 1)  # correlated with a
+    c = rng.standard_normal((n, d)) * 2
+    prediction = 0.25 * a + 1.0 * b + 0.0 * c + 0.1 * rng.standard_normal((n, d)) + 3.0
+    shares = oracle.recovered_shares(prediction, {"a": a, "b": b, "c": c})
+    assert shares["a"] == pytest.approx(0.25, abs=0.02)
+    assert shares["b"] == pytest.approx(1.0, abs=0.02)
+    assert shares["c"] == pytest.approx(0.0, abs=0.02)
+    with pytest.raises(InputError, match="contributions"):
+        oracle.recovered_shares(prediction[:10], {"a": a})
+
+
+def test_switching_drivers_off_composes(corpora):
+    """The account's two head drivers together are the budget's head_brow; every driver off
+    leaves the face at rest; none off is the truth."""
+    truth = next(iter(corpora["on"].values()))
+    split = oracle.switched_off(truth, ["voice_head", "head_brow_events"])
+    both = oracle.without(truth, "head_brow")
+    np.testing.assert_allclose(split.head, both.head, atol=1e-9)
+    np.testing.assert_array_equal(split.brow, both.brow)
+    rest = oracle.switched_off(truth, oracle.ACCOUNT_DRIVERS)
+    assert np.allclose(rest.head, rest.head[0]) and not rest.blink.any()
+    np.testing.assert_allclose(rest.affect, 0.0, atol=1e-12)  # (voice + unheard, rounded)
+    none = oracle.switched_off(truth, [])
+    np.testing.assert_array_equal(none.head, oracle.truth_tracks(truth).head)
+    with pytest.raises(InputError, match="driver 'lips'"):
+        oracle.switched_off(truth, ["lips"])
+
+
+def test_the_oracles_recover_what_they_are_given(corpora):
+    """phones_label carries the phones and the label and none of the unheard affect or blinks;
+    voice_all adds the voice's affect and head motion; the truth itself recovers everything."""
+    truths = corpora["on"]
+    clips = list(truths)
+    codes = oracle.true_codes(truths, encode)
+    predicted = oracle.oracle_codes(truths, encode, codes, clips)
+    contributions = oracle.driver_contributions(truths, encode)
+    rebuilt = {c: encode(oracle.rebuild_landmarks(truths[c])) for c in clips}
+    account = oracle.driver_account(
+        {
+            "truth": rebuilt,
+            "phones_label": predicted["phones_label"],
+            "voice": predicted["voice_all"],
+        },
+        contributions,
+        codes,
+        clips,
+    ).set_index(["predictor", "driver"])["recovered"]
+    for driver in oracle.ACCOUNT_DRIVERS:  # the parts add up to the codes: all recovered
+        assert account["truth", driver] == pytest.approx(1.0, abs=1e-6), driver
+    assert account["phones_label", "phones"] > 0.8 and account["phones_label", "label"] > 0.8
+    assert abs(account["phones_label", "unheard_affect"]) < 0.2
+    assert abs(account["phones_label", "voice_head"]) < 0.2
+    assert account["voice", "voice_head"] > 0.8 and account["voice", "voice_affect"] > 0.5
+    figure = oracle.plot_account(
+        account.rename("recovered").reset_index().assign(variance_share=0.1)
+    )
+    assert figure.axes

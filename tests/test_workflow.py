@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from talkinghead import reference
+from talkinghead import numerics, reference
 from talkinghead.savee import read_manifest
 
 from .conftest import REPO, run_snakemake
@@ -42,6 +42,20 @@ def test_oracle_budget_and_voice_profile(tiny_run):
     assert (tiny_run / R / "oracle/budget.png").stat().st_size > 0
     profile = pd.read_csv(tiny_run / R / "oracle/voice_profile.tsv", sep="\t")
     assert profile["emotion"].iloc[0] == "neutral" and len(profile) == 7
+
+
+def test_driver_account_covers_every_network_and_oracle(tiny_run):
+    from talkinghead.oracle import ACCOUNT_DRIVERS
+
+    account = pd.read_csv(tiny_run / R / "oracle/driver_account.tsv", sep="\t")
+    assert list(dict.fromkeys(account["driver"])) == list(ACCOUNT_DRIVERS)
+    predictors = set(account["predictor"])
+    assert {"acoustic BBF", "phonetic BBF", "oracle voice_all"} <= predictors
+    assert np.isfinite(account["recovered"]).all()
+    recovered = account.set_index(["predictor", "driver"])["recovered"]
+    assert recovered["oracle voice_all", "voice_head"] > 0.5  # it is handed the voice's head
+    assert abs(recovered["oracle phones_label", "voice_head"]) < 0.3  # and this one is not
+    assert (tiny_run / R / "oracle/driver_account.png").stat().st_size > 0
 
 
 def test_every_frame_has_features_and_a_code(tiny_run):
@@ -181,6 +195,11 @@ def test_reference_snapshot_is_written_from_the_run(tiny_run):
     assert set(written["stages"]) == {"corpus_audio", "corpus_landmarks", "features_acoustic",
                                       "features_phonetic", "codes", "predictions"}  # fmt: skip
     assert len(written["stages"]["codes"]) == 9 and written["table1"]
+    if numerics.pin_possible() and numerics.pin_wanted():  # the jobs ran with the pin
+        assert written["numerics"]["pin"] == numerics.BASELINE
+        assert written["numerics"]["environment"] == numerics.PIN
+    comparison = json.loads((tiny_run / R / "reference/comparison.json").read_text())
+    assert comparison["numerics"] is None or "numeric paths" in comparison["summary"]
     (tiny_run / "reference/tiny.json").unlink()
 
 
@@ -210,6 +229,8 @@ def test_exported_bundle_is_data_only_with_the_corpus_rates(tiny_run):
     bundle = load_bundle(folder)  # SHA-256 of each file checked
     manifest = read_manifest(tiny_run / R / "manifest.tsv")
     assert bundle.sample_rate == int(manifest["sample_rate"].iloc[0]) and bundle.fps == 60.0
+    for meta in (bundle.network_meta, bundle.causal_meta):  # what the manifest is checked by
+        assert meta["sample_rate"] == bundle.sample_rate and meta["fps"] == bundle.fps
     assert (tiny_run / R / "aam/model.npz").is_file()
 
 

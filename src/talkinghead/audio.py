@@ -97,6 +97,22 @@ def wav_header_frames(path: str | os.PathLike) -> tuple[int, int] | None:
                 f.seek(length + length % 2, 1)
 
 
+#: soundfile formats whose header gives the length reliably: a shorter file is truncated.
+#: Others (MP3, Ogg) carry an estimate at best and are decoded as far as they go.
+LENGTH_IN_HEADER = frozenset({"WAV", "WAVEX", "RF64", "W64", "FLAC", "AIFF", "CAF"})
+
+
+def _read_soundfile(path: Path, frames: int | None = None) -> tuple[np.ndarray, int]:
+    """Mono float32 samples and rate of a file soundfile reads (at most ``frames`` samples)."""
+    try:
+        data, rate = sf.read(
+            str(path), frames=-1 if frames is None else frames, dtype="float32", always_2d=False
+        )
+    except (sf.LibsndfileError, RuntimeError) as exc:
+        raise InputError(f"{path}: cannot read audio ({exc})") from exc
+    return to_mono(data), rate
+
+
 def load_audio(
     path: str | os.PathLike,
     sr: int | None = None,
@@ -113,7 +129,8 @@ def load_audio(
     max_duration_s : refuse a longer recording, from its header before decoding where it has
         one (WAV, FLAC), else after decoding at most one second more.
     allow_truncated : accept a WAV or FLAC file whose data stop before the length its header
-        declares (a warning); by default that is an error.
+        declares (a warning); by default that is an error. MP3 and Ogg files carry no reliable
+        length: they are decoded as far as they go (:data:`LENGTH_IN_HEADER`).
 
     Returns
     -------
@@ -127,17 +144,13 @@ def load_audio(
         info = sf.info(str(path))
     except (sf.LibsndfileError, RuntimeError, TypeError):
         info = None
-    if info is not None:
+    if info is not None and info.format in LENGTH_IN_HEADER:
         declared = info.frames
         counts = wav_header_frames(path) if info.format == "WAV" else None
         if counts is not None:
             declared = max(declared, counts[0])
         _check_header(path, info.samplerate, declared, max_duration_s)
-        try:
-            data, rate = sf.read(str(path), dtype="float32", always_2d=False)
-        except (sf.LibsndfileError, RuntimeError) as exc:
-            raise InputError(f"{path}: cannot read audio ({exc})") from exc
-        signal = to_mono(data)
+        signal, rate = _read_soundfile(path)
         held = counts[1] if counts is not None else signal.size
         if min(held, signal.size) < declared:
             message = (
@@ -149,6 +162,12 @@ def load_audio(
             import warnings
 
             warnings.warn(message, TruncatedAudioWarning, stacklevel=2)
+    elif info is not None:  # MP3, Ogg: no reliable length; decoded as far as they go
+        _check_header(path, info.samplerate, 0, None)
+        limit = None if max_duration_s is None else int((max_duration_s + 1) * info.samplerate)
+        signal, rate = _read_soundfile(path, limit)
+        if max_duration_s is not None and signal.size / rate > max_duration_s:
+            raise InputError(f"{path}: longer than the limit of {max_duration_s:g} s")
     else:
         signal, rate = _decode_with_ffmpeg(path, sr, max_duration_s)
         if max_duration_s is not None and signal.size / rate > max_duration_s:

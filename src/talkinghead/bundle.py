@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from talkinghead import aam as aam_module
 from talkinghead.acoustic import F0_MAX_SR, FEATURE_DIM
@@ -41,6 +42,7 @@ from talkinghead.audio import MAX_SAMPLE_RATE, MIN_SAMPLE_RATE
 from talkinghead.errors import InputError
 from talkinghead.io import atomic_output, check_header, file_header, write_text_atomic
 from talkinghead.models import SequenceRegressor
+from talkinghead.networks import parse_network
 from talkinghead.training import load_checkpoint, save_checkpoint
 
 BUNDLE_FORMAT = "talkinghead-model-bundle"
@@ -154,6 +156,47 @@ def _check_network(model: SequenceRegressor, meta: dict, where: str, causal: boo
         raise InputError(f"{where}: network input is {kind!r}, expected 'acoustic' or 'robust'")
     if causal and not model.causal:
         raise InputError(f"{where}: the causal network has layout {model.arch!r} (B layer)")
+    for name, tensor in model.state_dict().items():
+        if not torch.isfinite(tensor).all():
+            raise InputError(
+                f"{where}: weight {name!r} holds NaN or infinite values (a diverged or damaged "
+                "network); export the model again"
+            )
+    fps = meta.get("fps")
+    if fps is not None and (not _is_number(fps) or not 0 < fps <= 240):
+        raise InputError(
+            f"{where}: its metadata 'fps' is {fps!r}, expected a frame rate in (0, 240]"
+        )
+
+
+def _check_roles(folder: Path, manifest: dict, metas: dict[str, tuple]) -> None:
+    """Each checkpoint against its role and the manifest: the network ``network_name`` names
+    (its layout, input and seed), and the rates the features and frames were computed at."""
+    name = manifest.get("network_name")
+    if name:
+        model, meta = metas["network"]
+        inp, layout, seed = parse_network(name)
+        recorded = (model.arch, meta.get("input", inp), meta.get("seed", seed))
+        if recorded != (layout, inp, seed):
+            raise InputError(
+                f"model {folder}: {manifest['network']} holds a {recorded[0]} network (input "
+                f"{recorded[1]}, seed {recorded[2]}), but model.json's 'network_name' is {name!r}: "
+                "the file does not match its role; export the model again"
+            )
+    for key, (_model, meta) in metas.items():
+        where = f"model {folder}: model.json"
+        rate = (meta.get("features") or {}).get("sample_rate") or meta.get("sample_rate")
+        if rate and int(rate) != int(manifest["sample_rate"]):
+            raise InputError(
+                f"{where} 'sample_rate' is {manifest['sample_rate']} Hz, but {manifest[key]} was "
+                f"trained on features at {int(rate)} Hz (its metadata); export the model again"
+            )
+        fps = meta.get("fps")
+        if fps and float(fps) != float(manifest["fps"]):
+            raise InputError(
+                f"{where} 'fps' is {manifest['fps']:g}, but {manifest[key]} was trained at "
+                f"{float(fps):g} frames/s (its metadata); export the model again"
+            )
 
 
 def file_sha256(path: str | os.PathLike) -> str:
@@ -255,15 +298,19 @@ def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
     _check_manifest(manifest, manifest_path)
     network, network_meta = load_checkpoint(_checked_file(folder, manifest, "network"))
     _check_network(network, network_meta, str(folder / manifest["network"]), causal=False)
+    metas = {"network": (network, network_meta)}
     causal = causal_meta = None
     if manifest.get("causal"):
         causal, causal_meta = load_checkpoint(_checked_file(folder, manifest, "causal"))
         _check_network(causal, causal_meta, str(folder / manifest["causal"]), causal=True)
-        if feature_settings(causal_meta) != feature_settings(network_meta) or causal_meta.get(
-            "fps", 60.0
-        ) != network_meta.get("fps", 60.0):
+        metas["causal"] = (causal, causal_meta)
+    _check_roles(folder, manifest, metas)
+    if causal is not None:
+        if feature_settings(causal_meta) != feature_settings(network_meta):
             raise InputError(
-                f"model {folder}: the two networks use different feature settings or frame rates"
+                f"model {folder}: {manifest['causal']} and {manifest['network']} were trained on "
+                "different acoustic feature settings (their metadata 'features'); export the "
+                "model again"
             )
     face = aam_module.load_model(_checked_file(folder, manifest, "aam"))
     if face.n_code != network.n_out:

@@ -22,6 +22,7 @@ F0_ANALYSIS_RATE = 16000
 def check_config(config: dict, train_clips: list[str] | None = None) -> None:
     """Raise :class:`InputError` naming the key of the first cross-field problem of a
     (schema-validated) workflow ``config``; ``train_clips``: the training clips of the split."""
+    check_corpus_name(config["corpus"]["name"])
     _check_f0(config)
     _check_aam(config, train_clips)
     if train_clips is not None and len(train_clips) < 2:
@@ -39,6 +40,16 @@ def check_config(config: dict, train_clips: list[str] | None = None) -> None:
                 "train.device: 'cuda' but torch sees no CUDA device on this machine "
                 "(use 'cpu', or 'auto' to take a GPU when there is one)"
             )
+
+
+def check_corpus_name(name: str) -> None:
+    """Outputs go to ``results/<name>/``: a name that is a path step (``.``, ``..``) or holds a
+    separator would put them elsewhere."""
+    if name in (".", "..") or set(name) & {"/", "\\"} or not name.strip():
+        raise InputError(
+            f"corpus.name {name!r}: names the folder results/<name>/, so it must be a plain "
+            "folder name (not '.', '..' or a path)"
+        )
 
 
 def _check_f0(config: dict) -> None:

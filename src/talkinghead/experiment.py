@@ -317,6 +317,7 @@ def train_network(
     hyper: str,
     fps: float,
     corpus: str,
+    sample_rate: int | None = None,
     input_delay: int = 0,
     drop_emotion: bool = False,
     lr_table: str | None = None,
@@ -328,7 +329,8 @@ def train_network(
     (feature set ``features``; ``drop_emotion``: without the emotion one-hot), seed
     ``seed``, at the learning rate chosen for feature set ``hyper`` (``lr_table``, else the
     paper's; ``settings``: the ``train`` config section); then predict the held-out clips.
-    ``acoustic``, ``fps`` and ``corpus`` go into the checkpoint's record."""
+    ``acoustic``, ``fps``, ``corpus`` and ``sample_rate`` (the corpus's audio rate, which the
+    features were computed at) go into the checkpoint's record."""
     from talkinghead.models import build_model, count_parameters
     from talkinghead.training import train
 
@@ -367,6 +369,7 @@ def train_network(
         "features": acoustic,
         "fps": float(fps),
         "corpus": corpus,
+        **({"sample_rate": int(sample_rate)} if sample_rate else {}),
     }
     predicted = predict_clips(model, [data["val"], data["test"]], x_stats, y_stats)
     return TrainedNetwork(model, meta, result, predicted)

@@ -35,6 +35,17 @@ Oracles (:data:`ORACLES`), each a prediction of every clip's codes:
 
 With every prosody coupling off (``Couplings.off()``) the voice predicts nothing more
 of the face, and ``voice_all`` equals ``phones_label``.
+
+The driver-by-driver account (:func:`driver_account`, issue 27) asks where a predictor
+loses what the voice carries. The drivers (:data:`ACCOUNT_DRIVERS`: :data:`DRIVERS` with
+``head_brow`` split into the head motion the voice predicts, ``voice_head``, and the rest,
+``head_brow_events``) are switched on one after another, so that their parts of the codes add
+up to the codes (:func:`driver_contributions`; switching one off at a time, as the budget
+does, counts an interaction twice: the loudness gain scales the visemes). The predicted codes
+are regressed on all the parts at once, per code dimension; a driver's recovered share is the
+regression's gain on it, weighted by the driver's variance per dimension
+(:func:`recovered_shares`): 1 when the prediction moves fully with that driver, 0 when it
+ignores it; the true codes recover 1 of each.
 """
 
 from __future__ import annotations
@@ -56,6 +67,9 @@ from talkinghead.simulated.prosody import EMOTION_RULES
 from talkinghead.simulated.truth import rebuild_landmarks, truth_tracks
 
 DRIVERS = ("phones", "label", "voice_affect", "head_brow", "unheard_affect", "blinks")
+ACCOUNT_DRIVERS = (
+    "phones", "label", "voice_affect", "voice_head", "head_brow_events", "unheard_affect", "blinks",
+)  # fmt: skip
 ORACLES = ("label_only", "phones_only", "phones_label", "voice_all")
 _REST = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])  # head pose at rest
 
@@ -219,6 +233,145 @@ def oracle_budget(
     shares = variance_shares(truths, encode, codes)
     predictions = oracle_codes(truths, encode, codes, train_clips)
     return shares, ceilings(predictions, codes, train_clips, clip_sets)
+
+
+def switched_off(truth: Mapping, drivers: Sequence[str]) -> motion_mod.FaceTracks:
+    """The clip's stored drivers with every one of ``drivers`` (:data:`ACCOUNT_DRIVERS`)
+    switched off at once. Each is taken away as a part of the truth (the affect is the sum of
+    its voice and unheard parts, the head the posture plus the voice's motion plus the rest),
+    so switching several off composes."""
+    t = truth_tracks(truth)
+    n = len(t.affect)
+    head, affect = t.head.copy(), t.affect.copy()
+    changes: dict[str, object] = {}
+    for driver in drivers:
+        if driver == "phones":
+            changes["phone_visemes"] = np.zeros_like(t.phone_visemes)
+        elif driver == "label":
+            head -= _arr(truth, "head_label") - _REST
+            changes |= {"envelope": np.zeros(n), "articulation": 1.0}
+        elif driver == "voice_affect":
+            affect -= _arr(truth, "affect_voice")
+            changes["loudness_gain"] = np.ones(n)
+        elif driver == "voice_head":
+            head -= _arr(truth, "head_voice") - _arr(truth, "head_label")
+        elif driver == "head_brow_events":
+            head -= t.head - _arr(truth, "head_voice")
+            changes["brow"] = np.zeros(n)
+        elif driver == "unheard_affect":
+            affect -= _arr(truth, "affect_unheard")
+        elif driver == "blinks":
+            changes["blink"] = np.zeros(n)
+        else:
+            raise InputError(f"driver {driver!r}: use one of {', '.join(ACCOUNT_DRIVERS)}")
+    return replace(t, head=head, affect=affect, **changes)
+
+
+def driver_contributions(
+    truths: Mapping[str, Mapping], encode: Encoder, drivers: Sequence[str] = ACCOUNT_DRIVERS
+) -> dict[str, dict[str, np.ndarray]]:
+    """``{driver: {clip: (F, D)}}``: each driver's part of each clip's codes, taken in the
+    order of ``drivers`` so that the parts add up to the codes (less the face with every
+    driver off): the codes with the first k drivers on minus those with the first k - 1 on.
+    A driver's interaction with earlier ones is its own (the loudness gain's effect on the
+    visemes counts to ``voice_affect``, not to ``phones``)."""
+    out: dict[str, dict[str, np.ndarray]] = {d: {} for d in drivers}
+    for clip, truth in truths.items():
+        previous = encode(_landmarks(truth, switched_off(truth, drivers)))
+        for k, driver in enumerate(drivers):
+            current = encode(_landmarks(truth, switched_off(truth, drivers[k + 1 :])))
+            out[driver][clip] = current - previous
+            previous = current
+    return out
+
+
+def seed_averaged(paths: Sequence[str], names: Sequence[str]) -> dict[str, dict[str, np.ndarray]]:
+    """``{"<input> <layout>": {clip: (F, D)}}``: the prediction files ``paths`` of the networks
+    ``names`` (``<input>_<layout>_s<seed>``), averaged over the seeds of each input and layout."""
+    from talkinghead.networks import parse_network
+
+    groups: dict[str, list[dict[str, np.ndarray]]] = {}
+    for path, name in zip(paths, names, strict=True):
+        inp, layout, _ = parse_network(name)
+        with np.load(path, allow_pickle=False) as data:
+            groups.setdefault(f"{inp} {layout}", []).append({c: data[c] for c in data.files})
+    return {
+        key: {c: np.mean([run[c] for run in runs], axis=0) for c in runs[0]}
+        for key, runs in groups.items()
+    }
+
+
+def recovered_shares(
+    prediction: np.ndarray, contributions: Mapping[str, np.ndarray]
+) -> dict[str, float]:
+    """How much of each driver a prediction carries: ``prediction`` ``(N, D)`` regressed (least
+    squares, with an intercept, per dimension) on every driver's contribution ``(N, D)`` at
+    once; a driver's share is its gain, averaged over the dimensions weighted by the driver's
+    variance there. 1: the prediction moves fully with the driver; 0: not at all."""
+    names = list(contributions)
+    y = np.asarray(prediction, dtype=float)
+    c = np.stack([np.asarray(contributions[d], dtype=float) for d in names])  # (K, N, D)
+    if c.shape[1:] != y.shape:
+        raise InputError(f"recovered_shares: contributions {c.shape[1:]} vs prediction {y.shape}")
+    variance = c.var(axis=1)  # (K, D)
+    gains = np.zeros_like(variance)
+    for j in range(y.shape[1]):
+        live = variance[:, j] > 1e-12 * max(float(variance[:, j].max()), 1e-300)
+        design = np.column_stack([np.ones(len(y)), c[live, :, j].T])
+        coef, *_ = np.linalg.lstsq(design, y[:, j], rcond=None)
+        gains[live, j] = coef[1:]
+    weights = variance.sum(axis=1)
+    return {
+        d: float((gains[k] * variance[k]).sum() / weights[k]) if weights[k] > 0 else float("nan")
+        for k, d in enumerate(names)
+    }
+
+
+def driver_account(
+    predictions: Mapping[str, Mapping[str, np.ndarray]],
+    contributions: Mapping[str, Mapping[str, np.ndarray]],
+    codes: Mapping[str, np.ndarray],
+    clips: Sequence[str],
+) -> pd.DataFrame:
+    """Rows ``predictor, driver, variance_share, recovered``: for each named prediction
+    (``{name: {clip: (F, D)}}``, networks or oracles) and each driver, the driver's share of
+    the true codes' variance over ``clips`` and the share of it the prediction recovers
+    (:func:`recovered_shares`)."""
+    stacked = {d: np.concatenate([per[c] for c in clips]) for d, per in contributions.items()}
+    total = float(np.concatenate([codes[c] for c in clips]).var(axis=0).sum())
+    width = next(iter(stacked.values())).shape[1]  # the shape part of the predicted codes
+    rows = []
+    for name, pred in predictions.items():
+        y = np.concatenate([np.asarray(pred[c])[:, :width] for c in clips])
+        shares = recovered_shares(y, stacked)
+        for d in contributions:
+            share = float(stacked[d].var(axis=0).sum()) / total if total > 0 else float("nan")
+            rows.append({"predictor": name, "driver": d, "variance_share": share,
+                         "recovered": shares[d]})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def plot_account(account: pd.DataFrame, title: str = ""):
+    """Figure: the recovered share of each driver (columns) by each predictor (rows)."""
+    from matplotlib.figure import Figure
+
+    table = account.pivot(index="predictor", columns="driver", values="recovered")
+    table = table.loc[
+        list(dict.fromkeys(account["predictor"])), list(dict.fromkeys(account["driver"]))
+    ]
+    share = account.drop_duplicates("driver").set_index("driver")["variance_share"]
+    fig = Figure(figsize=(1.2 * table.shape[1] + 3, 0.42 * table.shape[0] + 1.6))
+    ax = fig.subplots()
+    image = ax.imshow(table.to_numpy(), cmap="RdBu", vmin=-1, vmax=1, aspect="auto")
+    for (i, j), value in np.ndenumerate(table.to_numpy()):
+        ax.text(j, i, f"{value:.2f}", ha="center", va="center", fontsize=7)
+    labels = [f"{d}\n({share[d]:.0%} of var.)" for d in table.columns]
+    ax.set_xticks(range(table.shape[1]), labels, fontsize=7)
+    ax.set_yticks(range(table.shape[0]), table.index, fontsize=7)
+    fig.colorbar(image, ax=ax, label="share of the driver recovered")
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return fig
 
 
 def budget_clips(

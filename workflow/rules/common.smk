@@ -12,9 +12,20 @@ from talkinghead import numerics  # noqa: E402
 NUMERIC_PIN = numerics.pin_environment()
 
 from talkinghead import networks, savee  # noqa: E402
+from talkinghead.configcheck import check_corpus_name  # noqa: E402
 from talkinghead.simulated.plan import plan_from_config  # noqa: E402
 
-CORPUS = config["corpus"]
+
+def checked_corpus(section):
+    """The ``corpus`` section, its name checked before any path is made from it."""
+    try:
+        check_corpus_name(section["name"])
+    except savee.InputError as exc:
+        raise WorkflowError(f"config: {exc}") from None
+    return section
+
+
+CORPUS = checked_corpus(config["corpus"])
 RESULTS = f"results/{CORPUS['name']}"
 ROOT = CORPUS["root"]
 SPK = CORPUS["speaker"]
@@ -188,10 +199,14 @@ def eval_targets():
 
 
 def oracle_targets():
-    """The voice profile, and the oracle budget of the synthetic corpus (oracle.smk)."""
+    """The voice profile, and the oracle budget and the driver-by-driver account of the
+    synthetic corpus (oracle.smk)."""
     targets = [f"{RESULTS}/oracle/voice_profile.tsv"]
     if SYNTHETIC:
-        targets.append(f"{RESULTS}/oracle/budget.tsv")
+        targets += [
+            f"{RESULTS}/oracle/budget.tsv",
+            f"{RESULTS}/oracle/driver_account.tsv",
+        ]
     return targets
 
 
@@ -327,6 +342,7 @@ def training_data(wildcards):
         "features": paths,
         "codes": expand(f"{RESULTS}/codes/{{clip}}.npz", clip=clips),
         "stats": f"{RESULTS}/features/{features}_stats.npz",
+        "manifest": f"{RESULTS}/manifest.tsv",  # the corpus's sample rate, for the checkpoint
     }
 
 

@@ -3,11 +3,13 @@
 import numpy as np
 
 from talkinghead import experiment as ex
+from talkinghead import savee
 from talkinghead.runlog import rule_log
 from talkinghead.training import plot_history, save_checkpoint, write_history_tsv
 
 with rule_log(snakemake) as log:
     wc, p = snakemake.wildcards, snakemake.params
+    sample_rate, _ = savee.corpus_rates(savee.read_manifest(snakemake.input.manifest))
     net = ex.train_network(
         snakemake.input.features,
         snakemake.input.codes,
@@ -22,6 +24,7 @@ with rule_log(snakemake) as log:
         hyper=p.hyper,  # the feature set whose learning rate it takes
         fps=snakemake.config["media"]["fps"],
         corpus=snakemake.config["corpus"]["name"],
+        sample_rate=sample_rate,
         input_delay=p.input_delay,
         drop_emotion=p.drop_emotion,
         lr_table=snakemake.input.get("lr") or None,
