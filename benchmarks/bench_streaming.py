@@ -16,9 +16,12 @@ free (a slow chunk, e.g. one that runs SWIPE', delays the chunks behind it). It 
 algorithmic look-ahead + waiting for the chunk to fill + queueing + computing. One thread
 (OMP/MKL/torch). Also checked: the streamed codes against the offline causal network on the
 same audio (equal in the exact mode; the low-latency mode's F0 differs a little), and how many
-SWIPE' analyses the stream ran.
+SWIPE' analyses the stream ran. Each setting runs ``--repeats`` times (fresh streamers); the
+figures are medians over them, with the p95's spread (max - min) beside it, and the mean
+computing time per chunk as a multiple of the machine reference (SWIPE' on the utterance,
+printed first and last), so that two machines compare.
 
-Run: ``.venv/bin/python benchmarks/bench_streaming.py [--repeats 2]``
+Run: ``.venv/bin/python benchmarks/bench_streaming.py [--repeats 5]``
 """
 
 from __future__ import annotations
@@ -27,6 +30,10 @@ import os
 
 for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
+
+from talkinghead import numerics  # noqa: E402
+
+numerics.pin_environment()  # as the command line does (TALKINGHEAD_NUMERIC_PIN=off: not)
 
 import argparse  # noqa: E402
 import tempfile  # noqa: E402
@@ -46,6 +53,7 @@ from bench_synthesize import (  # noqa: E402
     SETTINGS,
     SR,
     load_utterance,
+    machine_reference,
     make_bundle,
 )
 
@@ -61,14 +69,13 @@ from talkinghead.synthesize import speech_codes  # noqa: E402
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=2, help="runs per setting (best kept)")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per setting (medians)")
     parser.add_argument("--features", choices=("paper", "robust"), default="paper")
     args = parser.parse_args()
-    signal = load_utterance()
+    signal, ref_ms = load_utterance()
     with tempfile.TemporaryDirectory() as scratch:
         bundle = load_bundle(make_bundle(Path(scratch) / "model", signal, args.features))
     offline = speech_codes(bundle, signal, SR, causal=True)
-    streamer_of: dict[int, Streamer] = {}
     for low in (False, True):
         print(
             f"\n{'low-latency' if low else 'exact'} mode: algorithmic latency "
@@ -77,34 +84,42 @@ def main() -> None:
         print(
             "  chunk render | computing per chunk, ms: wall mean/max, CPU mean/max |"
             " audio in -> frame out, ms: wall p50/p95/max/max after start-up, CPU p50/p95/max |"
-            " x real time |"
+            " x real time | p95 spread | compute / reference |"
             " max |code - offline| | F0 analyses"
         )
         for chunk_ms in (10, 20, 50):
             for render in (False, True):
                 chunk = int(round(chunk_ms / 1000 * SR))
-                best = None
+                runs = []
                 for _ in range(args.repeats):
                     streamer = Streamer(bundle, render=render, low_latency=low)
                     frames = list(stream_signal(streamer, signal, chunk))
-                    summary = latency_summary(streamer, frames, chunk)
-                    streamer_of[id(summary)] = streamer
-                    if best is None or summary.end_to_end_p95_ms < best[0].end_to_end_p95_ms:
-                        best = (summary, frames)
-                s, frames = best
-                diff = np.abs(np.stack([f.code for f in frames]) - offline).max()
+                    runs.append((latency_summary(streamer, frames, chunk), frames, streamer))
+                med = {
+                    k: float(np.median([getattr(r[0], k) for r in runs]))
+                    for k in vars(runs[0][0])
+                    if isinstance(getattr(runs[0][0], k), float)
+                }
+                p95s = [r[0].end_to_end_p95_ms for r in runs]
+                frames, streamer = runs[0][1], runs[0][2]
+                diff = max(np.abs(np.stack([f.code for f in r[1]]) - offline).max() for r in runs)
                 print(
                     f"  {chunk_ms:2d} ms {'yes' if render else 'no ':<3} |"
-                    f" {s.compute_mean_ms:6.1f} {s.compute_max_ms:6.1f}"
-                    f" {s.compute_cpu_mean_ms:6.1f} {s.compute_cpu_max_ms:6.1f} |"
-                    f" {s.end_to_end_p50_ms:6.1f} {s.end_to_end_p95_ms:6.1f}"
-                    f" {s.end_to_end_max_ms:6.1f} {s.end_to_end_max_steady_ms:6.1f}"
-                    f"  {s.end_to_end_cpu_p50_ms:6.1f}"
-                    f" {s.end_to_end_cpu_p95_ms:6.1f} {s.end_to_end_cpu_max_ms:6.1f} |"
-                    f" {s.realtime_factor:5.1f}x | {diff:.1e} | {streamer_of[id(s)].f0_analyses}"
+                    f" {med['compute_mean_ms']:6.1f} {med['compute_max_ms']:6.1f}"
+                    f" {med['compute_cpu_mean_ms']:6.1f} {med['compute_cpu_max_ms']:6.1f} |"
+                    f" {med['end_to_end_p50_ms']:6.1f} {med['end_to_end_p95_ms']:6.1f}"
+                    f" {med['end_to_end_max_ms']:6.1f} {med['end_to_end_max_steady_ms']:6.1f}"
+                    f"  {med['end_to_end_cpu_p50_ms']:6.1f}"
+                    f" {med['end_to_end_cpu_p95_ms']:6.1f} {med['end_to_end_cpu_max_ms']:6.1f} |"
+                    f" {med['realtime_factor']:5.1f}x | {max(p95s) - min(p95s):5.1f} |"
+                    f" {med['compute_mean_ms'] / ref_ms:6.3f} |"
+                    f" {diff:.1e} | {streamer.f0_analyses}"
                 )
     print("\ntarget: audio in -> frame out under 100 ms on one core")
-    print(f"load average at the end: {os.getloadavg()[0]:.1f}")
+    print(
+        f"load average at the end: {os.getloadavg()[0]:.1f}; machine speed reference at the "
+        f"end: {machine_reference():.1f} ms (at the start: {ref_ms:.1f} ms)"
+    )
 
 
 if __name__ == "__main__":

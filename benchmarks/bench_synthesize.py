@@ -13,8 +13,23 @@ into I420 (time spent producing frames) and encoding (H.264 x264 ``ultrafast`` a
 (OMP/MKL/torch); ffmpeg runs as a child process with ``-threads 1``, so the work uses two
 single-threaded processes: the script reports wall time, CPU time of both (user + sys, the
 one-core cost) and wall time with the whole run pinned to one core, at the network's 60 fps and
-at 30 fps (``--fps 30``). Best and median of ``--repeats`` runs (the machine may be shared).
-Then decoding and encoding alone, and the encoder settings side by side.
+at 30 fps (``--fps 30``). Best, median and spread (interquartile range / median) of
+``--repeats`` runs (the machine may be shared; 15 by default: issue 30 asks for a median stable
+to 5 % between two invocations on a quiet host -- compare two invocations' medians, the spread
+column says how noisy each was), and the median as a multiple of the machine reference. Then
+decoding and encoding alone, and the encoder settings side by side.
+
+Start-up: a fresh process imports the package (torch, scipy, cv2), loads the bundle and
+synthesises twice; start-up = interpreter start and exit (the process's wall time less what it
+timed itself) + imports + bundle load + the first call's extra time over the second (numba's import
+and first cache load, most of it, and the decoder's tables), its own row.
+
+Before / after: ``--baseline SRC`` (the ``src`` folder of another tree, e.g. an older commit
+from ``git archive``) runs the pinned 60 fps synthesis in fresh processes, alternating between
+that tree and this one (``--rounds`` pairs of ``--ab-repeats`` runs each, the same bundle and
+audio), and prints the medians of both and their ratio per part: less sensitive to the host's
+load than absolute figures (on a busy host read the CPU row; wall times there include waiting
+for the core).
 
 Long input: ``--long-minutes`` (default 10) of speech (the utterance repeated with pauses) goes
 through the command line in a fresh process; its peak resident memory (``ru_maxrss``) is
@@ -24,7 +39,8 @@ The machine-speed reference printed first (SWIPE' on the utterance) lets figures
 and a quiet machine be compared: this VM's host ran it in 38 ms when quiet and 83 ms when busy,
 and everything below scales with it.
 
-Run: ``.venv/bin/python benchmarks/bench_synthesize.py [--repeats 5] [--long-minutes 10]``
+Run: ``.venv/bin/python benchmarks/bench_synthesize.py [--repeats 15] [--long-minutes 10]
+[--baseline OLD/src]``
 """
 
 from __future__ import annotations
@@ -34,7 +50,12 @@ import os
 for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
+from talkinghead import numerics  # noqa: E402
+
+numerics.pin_environment()  # as the command line does (TALKINGHEAD_NUMERIC_PIN=off: not)
+
 import argparse  # noqa: E402
+import json  # noqa: E402
 import resource  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -88,31 +109,39 @@ def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Pat
     return write_bundle(folder, (bbf, meta), face, (uuf, dict(meta)), sample_rate=SR)
 
 
-def reference_ms(speech: np.ndarray, sr: int) -> float:
+def reference_ms(speech: np.ndarray, sr: int, repeats: int = 7) -> float:
     """A machine-speed gauge to read the other figures by: SPTK's SWIPE' on the 4 s utterance
-    at its own 16 kHz, best of 3, in ms (about 38 ms on a quiet core of the development VM, 83 ms
-    when its host was busy; every figure here scales with it)."""
+    at its own 16 kHz, median of ``repeats``, in ms (about 38 ms on a quiet core of the
+    development VM, 83 ms when its host was busy; every figure here scales with it)."""
     import pysptk
 
     x = np.asarray(speech, np.float64)
-    best = np.inf
-    for _ in range(3):
+    spent = []
+    for _ in range(repeats):
         t0 = time.perf_counter()
         pysptk.swipe(x, sr, int(0.005 * sr), min=60.0, max=400.0, otype="f0")
-        best = min(best, time.perf_counter() - t0)
-    return 1000.0 * best
+        spent.append(time.perf_counter() - t0)
+    return 1000.0 * float(np.median(spent))
 
 
-def load_utterance() -> np.ndarray:
-    """Print the machine's state and speed reference; return the utterance at :data:`SR`."""
+def machine_reference() -> float:
+    """:func:`reference_ms` on the pysptk sample at its own rate."""
+    import pysptk
+
+    speech, sr = load_audio(pysptk.util.example_audio_file())
+    return reference_ms(speech, sr)
+
+
+def load_utterance() -> tuple[np.ndarray, float]:
+    """Print the machine's state and speed reference; return the utterance at :data:`SR` and
+    the reference (ms)."""
     import pysptk
 
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
+    ref = machine_reference()
+    print(f"machine speed reference (SWIPE' on the 4 s utterance, median of 7): {ref:.1f} ms")
     speech, sr = load_audio(pysptk.util.example_audio_file())
-    print(
-        f"machine speed reference (SWIPE' on the 4 s utterance): {reference_ms(speech, sr):.1f} ms"
-    )
-    return resample(speech, sr, SR)
+    return resample(speech, sr, SR), ref
 
 
 def cpu_seconds() -> float:
@@ -133,17 +162,32 @@ def timed_runs(wav: Path, bundle, out: Path, repeats: int, fps: float | None = N
     return rows
 
 
-def report(label: str, rows: list[dict], duration: float) -> None:
-    keys = ("load", "features", "network", "decode", "encode", "wall", "cpu")
-    best = {k: min(r[k] for r in rows) for k in keys}
-    median = {k: float(np.median([r[k] for r in rows])) for k in keys}
-    print(f"\n{label} ({len(rows)} runs; best / median, seconds)")
-    for k in keys:
-        print(f"  {k:<9} {best[k]:7.3f} / {median[k]:7.3f}")
+KEYS = ("load", "features", "network", "decode", "encode", "wall", "cpu")
+
+
+def spread(values) -> float:
+    """Interquartile range over median (a fraction)."""
+    q1, q2, q3 = np.percentile(values, [25, 50, 75])
+    return float((q3 - q1) / q2) if q2 > 0 else 0.0
+
+
+def report(label: str, rows: list[dict], duration: float, ref_ms: float) -> None:
+    """Best / median / spread per part, the median as multiples of the reference, real time."""
+    print(f"\n{label} ({len(rows)} runs; seconds: best / median / spread (IQR/median))")
+    for k in KEYS:
+        values = [r[k] for r in rows]
+        med = float(np.median(values))
+        print(
+            f"  {k:<9} {min(values):7.3f} / {med:7.3f} / {100 * spread(values):4.1f} %"
+            f"   = {1000 * med / ref_ms:5.2f} x reference"
+        )
+    wall = float(np.median([r["wall"] for r in rows]))
+    cpu = float(np.median([r["cpu"] for r in rows]))
     print(
-        f"  => best wall {best['wall']:.3f} s = {duration / best['wall']:.1f}x real time; "
-        f"CPU {best['cpu']:.3f} s = {duration / best['cpu']:.1f}x real time on one core "
-        f"(target: 10x, < {duration / 10:.2f} s)"
+        f"  => median wall {wall:.3f} s = {duration / wall:.1f}x real time; median CPU "
+        f"{cpu:.3f} s = {duration / cpu:.1f}x real time on one core; best wall "
+        f"{min(r['wall'] for r in rows):.3f} s (targets: 10x, < {duration / 10:.2f} s; "
+        f"issue 30: 20x, < {duration / 20:.2f} s)"
     )
 
 
@@ -193,6 +237,103 @@ def _cpu_clock(fn) -> float:
     return cpu_seconds() - c0
 
 
+_STARTUP = """
+import json, sys, time
+t0 = time.perf_counter()
+import torch
+torch.set_num_threads(1)
+from talkinghead.bundle import load_bundle
+from talkinghead.synthesize import synthesize
+t1 = time.perf_counter()
+bundle = load_bundle(sys.argv[1])
+t2 = time.perf_counter()
+synthesize(sys.argv[2], bundle, video=sys.argv[3], progress=False)
+t3 = time.perf_counter()
+synthesize(sys.argv[2], bundle, video=sys.argv[3], progress=False)
+t4 = time.perf_counter()
+print(json.dumps({"imports": t1 - t0, "bundle": t2 - t1, "first": t3 - t2, "second": t4 - t3}))
+"""
+
+_PINNED = """
+import json, os, resource, sys, time
+import torch
+torch.set_num_threads(1)
+from talkinghead.bundle import load_bundle
+from talkinghead.synthesize import synthesize
+cpus = os.sched_getaffinity(0)
+os.sched_setaffinity(0, {min(cpus)})
+bundle = load_bundle(sys.argv[1])
+synthesize(sys.argv[2], bundle, video=sys.argv[3], progress=False)
+def cpu():
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+rows = []
+for _ in range(int(sys.argv[4])):
+    c0, t0 = cpu(), time.perf_counter()
+    result = synthesize(sys.argv[2], bundle, video=sys.argv[3], progress=False)
+    row = dict(result.timings)
+    row["wall"], row["cpu"] = time.perf_counter() - t0, cpu() - c0
+    rows.append(row)
+print(json.dumps(rows))
+"""
+
+
+def _child(snippet: str, src: Path, *args) -> object:
+    """Run ``snippet`` in a fresh interpreter with ``src`` first on the path; its JSON line."""
+    env = dict(os.environ, PYTHONPATH=str(src))
+    cmd = [sys.executable, "-c", snippet, *map(str, args)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        print(proc.stderr)
+        raise SystemExit(f"child process on {src} failed")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def own_src() -> Path:
+    import talkinghead
+
+    return Path(talkinghead.__file__).resolve().parents[1]
+
+
+def startup(bundle_dir: Path, wav: Path, folder: Path, ref_ms: float, repeats: int = 3) -> None:
+    """Start-up of a fresh process (median of ``repeats``): imports, bundle, first call."""
+    rows = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        row = _child(_STARTUP, own_src(), bundle_dir, wav, folder / "s.mp4")
+        row["process"] = time.perf_counter() - t0
+        rows.append(row)
+    med = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
+    interpreter = med["process"] - med["imports"] - med["bundle"] - med["first"] - med["second"]
+    total = interpreter + med["imports"] + med["bundle"] + med["first"] - med["second"]
+    print(
+        f"\nstart-up of a fresh process (median of {repeats}; seconds): interpreter start and exit "
+        f"{interpreter:.3f}, imports (torch, scipy, cv2) {med['imports']:.3f}, bundle "
+        f"load {med['bundle']:.3f}, first call's extra time {med['first'] - med['second']:.3f} "
+        f"(first {med['first']:.3f}, second {med['second']:.3f}) => start-up {total:.3f} s = "
+        f"{1000 * total / ref_ms:.1f} x reference"
+    )
+
+
+def baseline_runs(
+    base: Path, bundle_dir: Path, wav: Path, folder: Path, rounds: int, repeats: int
+) -> None:
+    """Interleaved before / after: fresh processes, pinned to one core, alternating trees."""
+    trees = {"baseline": base.resolve(), "this": own_src()}
+    rows: dict[str, list] = {k: [] for k in trees}
+    for _ in range(rounds):
+        for name, src in trees.items():
+            rows[name] += _child(_PINNED, src, bundle_dir, wav, folder / "ab.mp4", repeats)
+    print(
+        f"\nbefore / after, interleaved ({rounds} rounds x {repeats} runs each, pinned to one "
+        f"core, 60 fps; baseline {trees['baseline']}): median seconds, baseline / this"
+    )
+    for k in KEYS:
+        old = float(np.median([r[k] for r in rows["baseline"]]))
+        new = float(np.median([r[k] for r in rows["this"]]))
+        print(f"  {k:<9} {old:7.3f} {new:7.3f}   ratio {old / new:5.2f}")
+
+
 _LONG = """
 import resource, sys, time
 import torch
@@ -237,11 +378,15 @@ def long_run(bundle_dir: Path, signal: np.ndarray, minutes: float, folder: Path)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--long-minutes", type=float, default=10.0, help="0 skips the long run")
     parser.add_argument("--features", choices=acoustic.VARIANTS, default="paper")
+    parser.add_argument("--baseline", type=Path, help="src folder of a tree to compare with")
+    parser.add_argument("--rounds", type=int, default=4, help="baseline / this pairs")
+    parser.add_argument("--ab-repeats", type=int, default=5, help="runs per process")
+    parser.add_argument("--skip-startup", action="store_true")
     args = parser.parse_args()
-    signal = load_utterance()
+    signal, ref_ms = load_utterance()
     duration = signal.size / SR
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch)
@@ -255,6 +400,7 @@ def main() -> None:
             f"4 s utterance -> MP4 with sound at {FPS:g} fps (the network's rate, the default)",
             timed_runs(wav, bundle, folder / "o.mp4", args.repeats),
             duration,
+            ref_ms,
         )
         if hasattr(os, "sched_setaffinity"):
             cpus = os.sched_getaffinity(0)
@@ -266,13 +412,21 @@ def main() -> None:
                         f"same at {fps:g} fps, whole run (python + ffmpeg) pinned to one core",
                         rows,
                         duration,
+                        ref_ms,
                     )
             finally:
                 os.sched_setaffinity(0, cpus)
         encoder_presets(bundle, duration, signal, folder)
+        if not args.skip_startup:
+            startup(bundle_dir, wav, folder, ref_ms)
+        if args.baseline is not None:
+            baseline_runs(args.baseline, bundle_dir, wav, folder, args.rounds, args.ab_repeats)
         if args.long_minutes > 0:
             long_run(bundle_dir, signal, args.long_minutes, folder)
-    print(f"\nload average at the end: {os.getloadavg()[0]:.1f}")
+    print(
+        f"\nload average at the end: {os.getloadavg()[0]:.1f}; machine speed reference at the "
+        f"end: {machine_reference():.1f} ms"
+    )
 
 
 if __name__ == "__main__":

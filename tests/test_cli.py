@@ -432,7 +432,7 @@ def test_numba_cache_falls_back_to_a_temporary_folder(monkeypatch):
     from talkinghead import numerics
 
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
-    monkeypatch.delitem(sys.modules, "numba")  # (as before numba is first imported)
+    monkeypatch.delitem(sys.modules, "numba", raising=False)  # (as before numba is imported)
     monkeypatch.setattr(numerics, "writable_dir", lambda folder: False)
     numerics.numba_cache_fallback()
     assert os.environ["NUMBA_CACHE_DIR"].startswith(tempfile.gettempdir())

@@ -275,3 +275,14 @@ def test_psnr_ssim_and_seam_measures():
     assert scores["psnr_outside"][0] > scores["psnr"][0]
     with pytest.raises(InputError, match="frames"):
         rq.psnr(smooth, smooth[:10])
+
+
+def test_importing_the_package_does_not_load_numba():
+    """The drawing kernel's numba (about half a second) is imported where frames are drawn, not
+    by importing the synthesis or the command line (codes-only runs, ``--help``)."""
+    import subprocess
+    import sys
+
+    code = "import sys, talkinghead.cli, talkinghead.synthesize; print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

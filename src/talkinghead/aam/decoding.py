@@ -15,7 +15,9 @@ from talkinghead.aam.geometry import apply_similarity, rms_radius
 from talkinghead.aam.model import FaceModel, reference_texture
 from talkinghead.errors import InputError
 from talkinghead.landmarks import N_POINTS
-from talkinghead.warp import warp_planes
+
+# talkinghead.warp (numba, about half a second to import) is imported where frames are drawn,
+# so that importing the package (codes only, the command line's --help) does not pay for it
 
 
 def _check_codes(model: FaceModel, codes: np.ndarray) -> np.ndarray:
@@ -289,6 +291,8 @@ def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -
     cached = scene["base"]
     if cached is not None and np.abs(cached[0] - anchors).max() <= 1e-6:
         return cached[1]
+    from talkinghead.warp import warp_planes
+
     height, width = size
     frame = np.zeros((height * 3 // 2, width) if yuv else (height, width, 3), np.uint8)
     src = scene["points"]
@@ -352,6 +356,8 @@ def _plate_textures(model: FaceModel, scene: dict, yuv: bool) -> list[tuple]:
 
 def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
     """Frames of the plate renderer (see :func:`iter_decode`)."""
+    from talkinghead.warp import warp_planes
+
     scene = plate_scene(model, size, yuv)
     # per group: a buffer of its texture planes then its feather planes, its slice of the
     # texture model and that model's mean over the band, the plate's points
@@ -400,6 +406,8 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
 
 def _iter_mask(model, codes, shapes, size, yuv, background) -> Iterator[np.ndarray]:
     """Frames of the ``"mask"`` renderer (see :func:`iter_decode`)."""
+    from talkinghead.warp import warp_planes
+
     height, width = size
     key = ("background", size, yuv, str(background))
     if key not in model.cache:  # (the streaming mode decodes a few frames a call)
