@@ -15,6 +15,9 @@ loaded -- holding
                read with ``torch.load(weights_only=True)``)
 ``causal.pt``  the causal acoustic network (layout of U/F layers), optional
 ``aam.npz``    the AAM (:func:`talkinghead.aam.save_model`: arrays and a JSON header)
+``controls.npz`` optional, named by model.json ``"controls"`` (absent in older bundles): the
+               neutral and per-emotion mean codes of the training corpus that the user
+               controls use (:func:`talkinghead.controls.save_control_data`; arrays only)
 ============== =============================================================================
 
 :func:`load_bundle` validates every manifest field by type and range (the header with
@@ -48,6 +51,8 @@ BUNDLE_VERSION = 2
 BUNDLE_MANIFEST = "model.json"
 #: The files of a bundle, by manifest key.
 BUNDLE_FILES = {"network": "network.pt", "causal": "causal.pt", "aam": "aam.npz"}
+#: The optional file of the controls' data (model.json names it only when present).
+CONTROLS_FILE = "controls.npz"
 
 #: Environment variable naming the default bundle folder of the command line.
 MODEL_ENV = "TALKINGHEAD_MODEL"
@@ -68,6 +73,7 @@ class Bundle:
     aam: aam_module.FaceModel
     causal: SequenceRegressor | None = None  # the causal network, if the bundle has one
     causal_meta: dict | None = None
+    controls: dict | None = None  # controls.npz (talkinghead.controls.load_control_data)
 
     @property
     def fps(self) -> float:
@@ -179,7 +185,7 @@ def _check_manifest(manifest, where: Path) -> dict:
         raise InputError(f"model {where}: '{key}' is {manifest.get(key)!r}, expected {expected}")
 
     names = []
-    for key, optional in (("network", False), ("aam", False), ("causal", True)):
+    for key, optional in (("network", False), ("aam", False), ("causal", True), ("controls", True)):
         value = manifest.get(key)
         if value is None and optional:
             continue
@@ -271,7 +277,12 @@ def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
             f"model {folder}: the AAM has {face.n_code}-dim codes, the network predicts "
             f"{network.n_out}"
         )
-    bundle = Bundle(folder, manifest, network, network_meta, face, causal, causal_meta)
+    controls = None
+    if manifest.get("controls"):
+        from talkinghead.controls import load_control_data
+
+        controls = load_control_data(_checked_file(folder, manifest, "controls"), face.n_code)
+    bundle = Bundle(folder, manifest, network, network_meta, face, causal, causal_meta, controls)
     settings = feature_settings(network_meta)
     if "acoustic" in manifest and AcousticSettings.from_config(manifest["acoustic"]) != settings:
         raise InputError(
@@ -288,9 +299,11 @@ def write_bundle(
     network: tuple[SequenceRegressor, dict],
     face: aam_module.FaceModel,
     causal: tuple[SequenceRegressor, dict] | None = None,
+    controls: dict | None = None,
     **info,
 ) -> Path:
-    """Write a bundle folder from in-memory models (tests, benchmarks): checkpoints, AAM and
+    """Write a bundle folder from in-memory models (tests, benchmarks): checkpoints, AAM,
+    ``controls`` (optional: :func:`talkinghead.controls.control_data_from_codes`) and
     ``model.json`` (:func:`write_bundle_manifest`); ``info`` adds manifest keys (``corpus``,
     ``network_name``, ``corr``, ``sample_rate``, ``fps``, ``acoustic``; the last three default
     to the network meta's, else 44.1 kHz and 60 fps). Returns the folder."""
@@ -299,6 +312,11 @@ def write_bundle(
     if causal is not None:
         save_checkpoint(folder / BUNDLE_FILES["causal"], *causal)
     aam_module.save_model(face, folder / BUNDLE_FILES["aam"])
+    if controls is not None:
+        from talkinghead.controls import save_control_data
+
+        save_control_data(folder / CONTROLS_FILE, controls)
+        info["has_controls"] = True
     info.setdefault("fps", float(network[1].get("fps") or 60.0))
     info.setdefault("sample_rate", recorded_sample_rate(network[1]))
     info.setdefault("acoustic", feature_settings(network[1]).as_dict())
@@ -312,6 +330,7 @@ def export_bundle(
     aam: str | os.PathLike,
     causal: str | os.PathLike | None = None,
     *,
+    controls: str | os.PathLike | None = None,
     sample_rate: int,
     fps: float,
     **info,
@@ -322,8 +341,12 @@ def export_bundle(
     ``info``; the bundle is loaded back as a check. Returns the manifest's path."""
     folder = Path(folder)
     sources = {"network": network, "aam": aam, **({"causal": causal} if causal else {})}
+    if controls:
+        sources["controls"] = controls
+        info["has_controls"] = True
     for key, source in sources.items():
-        with atomic_output(folder / BUNDLE_FILES[key], "model file") as tmp:
+        name = BUNDLE_FILES.get(key, CONTROLS_FILE)
+        with atomic_output(folder / name, "model file") as tmp:
             shutil.copyfile(source, tmp)
     info.setdefault("acoustic", feature_settings(load_checkpoint(network)[1]).as_dict())
     path = write_bundle_manifest(
@@ -333,16 +356,22 @@ def export_bundle(
     return path
 
 
-def write_bundle_manifest(folder: str | os.PathLike, has_causal: bool, **info) -> Path:
+def write_bundle_manifest(
+    folder: str | os.PathLike, has_causal: bool, has_controls: bool = False, **info
+) -> Path:
     """Write ``model.json`` for a folder holding ``network.pt``, ``aam.npz`` (and, with
-    ``has_causal``, ``causal.pt``), with each file's SHA-256; ``info`` adds manifest keys and
+    ``has_causal``, ``causal.pt``; with ``has_controls``, ``controls.npz``, named by a
+    ``"controls"`` key only then), with each file's SHA-256; ``info`` adds manifest keys and
     must give ``sample_rate`` and ``fps``. The manifest is validated before it is written.
     Returns its path."""
     folder = Path(folder)
     files = {k: v for k, v in BUNDLE_FILES.items() if has_causal or k != "causal"}
+    extra = {"controls": CONTROLS_FILE} if has_controls else {}
+    files.update(extra)
     manifest = {
         **file_header(BUNDLE_FORMAT, BUNDLE_VERSION),
         **{key: files.get(key) for key in BUNDLE_FILES},
+        **extra,
         "sha256": {name: file_sha256(folder / name) for name in files.values()},
         "corpus": "",
         "network_name": "",

@@ -141,6 +141,9 @@ def _common_outputs(p: argparse.ArgumentParser) -> None:
         "(default: refuse it as damaged)",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    from talkinghead.controls import add_arguments
+
+    add_arguments(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -237,6 +240,7 @@ def _outputs(args) -> dict:
 
 def _run_synthesize(args, parser) -> int:
     from talkinghead.bundle import load_bundle
+    from talkinghead.controls import check_controls, from_args
     from talkinghead.outputs import parse_size
     from talkinghead.synthesize import synthesize
 
@@ -244,7 +248,9 @@ def _run_synthesize(args, parser) -> int:
     size = parse_size(args.size) if args.size else None
     if args.fps is not None and not 0 < args.fps <= 240:
         raise InputError(f"--fps {args.fps:g}: expected a frame rate in (0, 240]")
+    controls = from_args(args)
     bundle = load_bundle(args.model)
+    check_controls(bundle, controls, args.causal)
     t0 = time.perf_counter()
     result = synthesize(
         args.input,
@@ -258,6 +264,7 @@ def _run_synthesize(args, parser) -> int:
         progress=False if args.quiet else None,
         max_duration_s=args.max_duration,
         allow_truncated=args.allow_truncated,
+        controls=controls,
     )
     seconds = time.perf_counter() - t0
     wrote = ", ".join(str(p) for p in result.outputs.values())
@@ -274,6 +281,7 @@ def _run_stream(args, parser) -> int:
     import numpy as np
 
     from talkinghead.bundle import load_bundle
+    from talkinghead.controls import check_controls, from_args
     from talkinghead.outputs import Progress, parse_size, write_outputs
     from talkinghead.streaming import Streamer, latency_summary, stream_signal
     from talkinghead.synthesize import load_speech
@@ -282,8 +290,10 @@ def _run_stream(args, parser) -> int:
     size = parse_size(args.size) if args.size else None
     if not 1 <= args.chunk_ms <= 1000:
         raise InputError(f"--chunk-ms {args.chunk_ms:g}: expected 1..1000 milliseconds")
+    controls = from_args(args)
     bundle = load_bundle(args.model)
     model, _ = bundle.network_for(causal=True)  # clear error if the bundle has none
+    check_controls(bundle, controls, True)
     speech = load_speech(
         args.input,
         bundle.sample_rate,
@@ -291,7 +301,13 @@ def _run_stream(args, parser) -> int:
         allow_truncated=args.allow_truncated,
     )
     render = not args.no_video
-    streamer = Streamer(bundle, render=render, frame_size=size, low_latency=args.low_latency)
+    streamer = Streamer(
+        bundle,
+        render=render,
+        frame_size=size,
+        low_latency=args.low_latency,
+        controls=None if controls.is_neutral() else controls,
+    )
     size = streamer.frame_size or size or tuple(bundle.aam.frame_size)
     chunk = max(1, int(round(args.chunk_ms / 1000 * streamer.sample_rate)))
     bar = Progress(

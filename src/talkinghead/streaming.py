@@ -103,6 +103,8 @@ class Streamer:
     Give a :class:`~talkinghead.bundle.Bundle` (its causal network and AAM are used), or a
     causal ``model`` with its checkpoint ``meta`` (and ``face``, an AAM, to render frames).
     ``render``: also decode each code into an image of ``frame_size`` (H, W).
+    ``controls``: a :class:`talkinghead.controls.Controls` applied to each code before it is
+    decoded and returned (:meth:`set_controls` changes them mid-stream; ``None``: unchanged).
     """
 
     def __init__(
@@ -117,8 +119,10 @@ class Streamer:
         frame_size: tuple[int, int] | None = None,
         low_latency: bool = False,
         f0_lookahead_s: float = 0.033,
+        controls=None,
     ):
         fps = None
+        self._bundle = bundle
         if bundle is not None:
             model, meta = bundle.network_for(causal=True)
             face = face or bundle.aam
@@ -160,7 +164,27 @@ class Streamer:
         if self.render:  # the decoder builds its tables on first use (a few 100 ms): now
             blank = np.zeros((1, face.n_code), np.float32)
             next(aam_module.iter_decode(face, blank, frame_size=self.frame_size))
+        self._control_data = self._controller = None
+        self.controls = controls
         self.reset()
+        if controls is not None:
+            self.set_controls(controls)
+
+    def set_controls(self, controls) -> None:
+        """Apply :class:`talkinghead.controls.Controls` to the frames from now on."""
+        from talkinghead import controls as controls_module
+
+        if self._control_data is None:
+            if self.face is None:
+                raise InputError("Streamer: controls need an AAM (face)")
+            mean = self.meta["code_stats"].mean
+            extra = getattr(self._bundle, "controls", None)
+            self._control_data = controls_module.control_data(self.face, mean, extra)
+        if self._controller is None:
+            self._controller = controls_module.Controller(self._control_data, controls, self.fps)
+        else:
+            self._controller.set_controls(controls)
+        self.controls = controls
 
     def reset(self) -> None:
         """Forget all audio and network state (start a new stream)."""
@@ -172,6 +196,9 @@ class Streamer:
         self._state: CausalState = self.model.initial_state()
         self._done = False
         self._norm = feature_normaliser(self.settings, self.fps)  # robust set: running state
+        if getattr(self, "_controller", None) is not None:  # a new stream: new blink clock
+            self._controller = None
+            self.set_controls(self.controls)
         # low-latency F0: the last analysis (track, its period, where it starts and ends, s)
         self._f0: tuple[np.ndarray, float, float, float] | None = None
         self.f0_analyses = 0
@@ -268,6 +295,19 @@ class Streamer:
         with torch.inference_mode():
             y, self._state = self.model.stream(x, self._state)
         codes = self.meta["code_stats"].invert(y).astype(np.float32)
+        if self._controller is not None and not self._controller.neutral_controls:
+            from talkinghead.controls import frame_levels_db
+
+            levels = frame_levels_db(
+                self._buf,
+                self.sample_rate,
+                len(codes),
+                self.fps,
+                float(self.settings.window_s),
+                start=self._frames,
+                offset=self._buf_start,
+            )
+            codes = self._controller.process(codes, levels)
         images: list = [None] * len(codes)
         if self.render:
             images = list(aam_module.iter_decode(self.face, codes, frame_size=self.frame_size))

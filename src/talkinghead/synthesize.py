@@ -13,7 +13,9 @@ Pipeline, for a recording of any length, rate and channel count:
    bidirectional network needs the whole utterance); the codes are mapped back to AAM units
    (:func:`talkinghead.training.predict_codes`; both steps: :func:`speech_codes`);
 4. if another frame rate is asked for, the code sequence is resampled in time
-   (:func:`resample_codes`: linear interpolation between the network's frame centres);
+   (:func:`resample_codes`: linear interpolation between the network's frame centres); the
+   user's controls, if any, act on these codes (:mod:`talkinghead.controls`), so the video
+   and both tables show the same controlled face;
 5. the AAM decodes the codes into frames lazily (:func:`talkinghead.aam.iter_decode`), and the
    frames are streamed to ffmpeg with the input audio, so no more than one frame is held at a
    time; the video and the tables are written all or nothing
@@ -200,6 +202,7 @@ def synthesize(
     stream=None,
     max_duration_s: float | None = MAX_DURATION_S,
     allow_truncated: bool = False,
+    controls=None,
 ) -> SynthesisResult:
     """Turn a recording (a file, or ``(signal, sr)``) into codes and, if asked, an MP4/AVI
     talking head with the input's sound, a code table and a landmark table.
@@ -209,6 +212,8 @@ def synthesize(
     ``progress``: draw progress bars on ``stream`` (stderr); ``None``: only on a terminal.
     ``max_duration_s``: refuse longer recordings (:func:`check_signal`); ``allow_truncated``:
     accept a WAV/FLAC shorter than its header says (:func:`talkinghead.audio.load_audio`).
+    ``controls``: a :class:`talkinghead.controls.Controls` (``None`` or neutral: the network's
+    codes unchanged).
     The outputs are checked writable before any work; every output is
     written all or nothing (:func:`talkinghead.io.atomic_output`): a failure leaves none.
     """
@@ -238,12 +243,23 @@ def synthesize(
     if not (0 < out_fps <= 240):
         raise InputError(f"fps={fps!r}: expected a frame rate in (0, 240]")
     size = tuple(frame_size) if frame_size is not None else tuple(bundle.aam.frame_size)
+    controller = None
+    if controls is not None and not controls.is_neutral():  # (checked before any work)
+        from talkinghead import controls as controls_module
+
+        data = controls_module.bundle_control_data(bundle, causal)
+        controller = controls_module.Controller(data, controls, out_fps)
     n_net = max(1, acoustic.n_frames_for(signal.size, sr, bundle.fps))
     bar = Progress("features", n_net, stream, progress)
     codes = speech_codes(bundle, signal, sr, causal=causal, progress=bar.update, timings=timings)
     bar.close()
     n_out = max(1, acoustic.n_frames_for(signal.size, sr, out_fps))
     codes = resample_codes(codes, bundle.fps, out_fps, n_out)
+    if controller is not None:
+        levels = controls_module.frame_levels_db(
+            signal, sr, n_out, out_fps, float(bundle.settings.window_s)
+        )
+        codes = controller.process(codes, levels, lookahead=True)
     result = SynthesisResult(codes, out_fps, size, signal.size / sr, timings=timings)
     frames = spent = bar = None
     if "video" in wanted:  # decoded lazily, straight into the encoder's pixel format
