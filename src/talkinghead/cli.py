@@ -199,8 +199,46 @@ def build_parser() -> argparse.ArgumentParser:
     stream.add_argument(
         "--latency-json", metavar="FILE", help="also write the latency summary as JSON"
     )
-    parser.commands = {"synthesize": synth, "stream": stream}
+    serve = sub.add_parser(
+        "serve",
+        help="a local web app: microphone or dropped file in, live talking head out",
+        description=SERVE_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _serve_options(serve)
+    parser.commands = {"synthesize": synth, "stream": stream, "serve": serve}
     return parser
+
+
+SERVE_HELP = """\
+Serve one page that takes the microphone (or a dropped audio file), streams it over a
+WebSocket to the causal network (the streaming mode of `talkinghead stream`, low-latency by
+default) and draws the talking head live, with the sound, the measured latency and the
+controls as sliders. Each browser tab has its own stream, up to --max-clients. The page
+loads nothing from elsewhere. It binds 127.0.0.1; --host exposes it to others, with a
+warning. Stop it with Ctrl-C. The control flags set the sliders' starting values; blinks
+start natural here (a live face that never blinks looks wrong; the page switches them off).
+"""
+
+
+def _serve_options(p: argparse.ArgumentParser) -> None:
+    from talkinghead.controls import add_arguments
+
+    p.add_argument("--model", metavar="DIR", help="model bundle folder (as synthesize)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free)")
+    p.add_argument("--max-clients", type=int, default=4, help="streams at once (default 4), 1..64")
+    p.add_argument(
+        "--max-upload-mb", type=float, default=50.0, help="largest dropped file (default 50 MB)"
+    )
+    p.add_argument(
+        "--exact",
+        action="store_true",
+        help="the exact streaming mode (133 ms look-ahead) instead of the low-latency one",
+    )
+    p.add_argument("--size", metavar="WxH", help="frame size (default: the AAM's)")
+    add_arguments(p)
+    p.set_defaults(blinks="natural")
 
 
 def _say(args, text: str) -> None:
@@ -358,6 +396,32 @@ def _run_stream(args, parser) -> int:
     return EXIT_OK
 
 
+def _run_serve(args, parser) -> int:
+    from talkinghead.bundle import load_bundle
+    from talkinghead.controls import from_args
+    from talkinghead.outputs import parse_size
+    from talkinghead.serve import ServeConfig, serve
+
+    controls = from_args(args)
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"--port {args.port}: expected 0..65535")
+    if not 1 <= args.max_clients <= 64:
+        raise InputError(f"--max-clients {args.max_clients}: expected 1..64")
+    if not 0 < args.max_upload_mb <= 2000:
+        raise InputError(f"--max-upload-mb {args.max_upload_mb:g}: expected 0 < MB <= 2000")
+    size = parse_size(args.size) if args.size else None
+    bundle = load_bundle(args.model)
+    config = ServeConfig(
+        frame_size=size,
+        low_latency=not args.exact,
+        max_clients=args.max_clients,
+        max_upload_bytes=int(args.max_upload_mb * 1e6),
+        controls=controls,
+    )
+    serve(bundle, args.host, args.port, config)
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``talkinghead``; returns the exit status (see ``talkinghead --help``).
 
@@ -375,7 +439,8 @@ def _main(argv: list[str] | None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    run = {"synthesize": _run_synthesize, "stream": _run_stream}[args.command]
+    run = {"synthesize": _run_synthesize, "stream": _run_stream, "serve": _run_serve}
+    run = run[args.command]
     previous = _on_sigterm()
     try:
         numba_cache_fallback()

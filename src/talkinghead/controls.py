@@ -440,6 +440,15 @@ class BlinkPlanner:
         return value
 
 
+def mouth_opening_iod(data: ControlData, codes: np.ndarray) -> np.ndarray:
+    """Inner-lip opening of each code ``(n, D)`` in IODs of the mean shape, ``(n,)``."""
+    from talkinghead.landmarks import mouth_opening
+
+    codes = np.asarray(codes, np.float64)
+    shapes = data.mean_shape + (codes[:, : data.n_shape] @ data.basis.T).reshape(-1, 68, 2)
+    return mouth_opening(shapes) / data.iod
+
+
 class Controller:
     """The controls applied to a stream of codes, frame by frame (state: the blinks).
 
@@ -478,11 +487,7 @@ class Controller:
 
     def closed_mouth(self, codes: np.ndarray) -> np.ndarray:
         """Inner-lip opening below :data:`CLOSED_MOUTH_IOD` IOD, per code ``(n,)`` bool."""
-        from talkinghead.landmarks import mouth_opening
-
-        d = self.data
-        shapes = d.mean_shape + (codes[:, : d.n_shape] @ d.basis.T).reshape(-1, 68, 2)
-        return mouth_opening(shapes) < CLOSED_MOUTH_IOD * d.iod
+        return mouth_opening_iod(self.data, codes) < CLOSED_MOUTH_IOD
 
     def process(self, codes: np.ndarray, levels_db: np.ndarray, lookahead: bool = False):
         if self.neutral_controls:
