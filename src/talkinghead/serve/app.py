@@ -234,6 +234,8 @@ async def _websocket(request: web.Request) -> web.WebSocketResponse:
                     await _on_chunk(app, ws, client, msg.data)
                 else:
                     break
+            except ConnectionResetError:
+                break
             except InputError as exc:
                 fatal = isinstance(exc, protocol.ProtocolError) and exc.fatal
                 await _send_error(ws, str(exc), fatal)
@@ -313,5 +315,8 @@ async def _send_frames(app, ws, client: Client, frames) -> None:
         message = protocol.pack_frame(
             frame.index, frame.time, client.capture_ms, frame.available_s, opening, frame.image
         )
-        await ws.send_bytes(message)
+        try:
+            await ws.send_bytes(message)
+        except ConnectionResetError:  # the page went away mid-stream
+            return
         client.frames += 1
