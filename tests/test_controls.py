@@ -279,3 +279,23 @@ def test_out_of_range_flags_get_one_line(synth_bundle, tmp_path, capsys, flag, v
         err = capsys.readouterr().err.strip().splitlines()
         assert err == [f"talkinghead: error: {expected}"]
     assert not (tmp_path / "o.mp4").exists()
+
+
+def test_stream_command_applies_the_controls(bundle, data, synth_bundle, speech, tmp_path):
+    """`stream --mouth-open`: the codes table is the network's plus the mouth code."""
+    import soundfile
+
+    from talkinghead.cli import main
+    from talkinghead.outputs import read_codes
+
+    wav = tmp_path / "speech.wav"
+    soundfile.write(wav, speech, SR, subtype="FLOAT")
+    tables = {}
+    for name, extra in (("plain", []), ("open", ["--mouth-open", "0.1"])):
+        out = tmp_path / f"{name}.npz"
+        argv = ["stream", str(wav), "--no-video", "--codes", str(out), "-q"]
+        assert main([*argv, "--model", str(synth_bundle["bundle"]), *extra]) == 0
+        tables[name] = read_codes(out)[0]
+    shift = tables["open"] - tables["plain"]
+    expected = np.concatenate([0.1 * data.mouth_code, np.zeros(len(data.neutral) - data.n_shape)])
+    np.testing.assert_allclose(shift, np.tile(expected, (len(shift), 1)), atol=1e-4)

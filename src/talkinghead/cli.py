@@ -40,7 +40,9 @@ examples:
   talkinghead synthesize talk.mp3 -o head.mp4 --size 640x512 --fps 25 --codes codes.csv
   talkinghead synthesize speech.flac --no-video --landmarks landmarks.npz
   talkinghead stream speech.wav -o head.mp4 --chunk-ms 10 --low-latency
-  (`talkinghead synthesize --help`, `talkinghead stream --help`: all options)
+  talkinghead synthesize speech.wav -o head.mp4 --blinks natural --expression 1.3
+  talkinghead serve          (then open http://127.0.0.1:8000/ in a browser)
+  (`talkinghead synthesize --help`, `talkinghead stream --help`, `talkinghead serve --help`)
 
 model:
   --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.npz). The
