@@ -299,8 +299,12 @@ def test_the_command_binds_loopback_and_warns_for_another_host(synth_bundle, cap
             ports.append(port)
             ready.set()
 
+        stop = threading.Event()
         thread = threading.Thread(
-            target=serve, args=(bundle, host, 0), kwargs={"ready": listening}, daemon=True
+            target=serve,
+            args=(bundle, host, 0),
+            kwargs={"ready": listening, "stop": stop},
+            daemon=True,
         )
         thread.start()
         assert ready.wait(30)
@@ -310,6 +314,9 @@ def test_the_command_binds_loopback_and_warns_for_another_host(synth_bundle, cap
         assert f"serving on http://{host}:{ports[0]}/" in out
         warned = "anyone who can reach port" in err
         assert warned == (host != "127.0.0.1"), err
+        stop.set()
+        thread.join(30)
+        assert not thread.is_alive()
 
 
 def test_serve_options_are_checked_before_any_work(capsys):

@@ -39,11 +39,12 @@ def fake_microphone_args(wav: Path) -> list[str]:
     ]
 
 
-def start_server(bundle, **config) -> tuple[int, threading.Thread]:
-    """``serve`` on a free loopback port in a daemon thread; returns (port, thread)."""
+def start_server(bundle, **config) -> tuple[int, threading.Event]:
+    """``serve`` on a free loopback port in a daemon thread; returns the port and the event
+    that stops it."""
     from talkinghead.serve import ServeConfig, serve
 
-    ports, ready = [], threading.Event()
+    ports, ready, stop = [], threading.Event(), threading.Event()
 
     def listening(port):
         ports.append(port)
@@ -52,12 +53,12 @@ def start_server(bundle, **config) -> tuple[int, threading.Thread]:
     thread = threading.Thread(
         target=serve,
         args=(bundle, "127.0.0.1", 0, ServeConfig(**config)),
-        kwargs={"ready": listening},
+        kwargs={"ready": listening, "stop": stop},
         daemon=True,
     )
     thread.start()
     assert ready.wait(60), "the server did not start"
-    return ports[0], thread
+    return ports[0], stop
 
 
 def status(port: int) -> dict:
@@ -92,7 +93,7 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
     signal = recording(speechlike)
     wav = tmp_path / "mic.wav"
     soundfile.write(wav, signal, SR, subtype="PCM_16")
-    port, _ = start_server(bundle, controls=Controls(), max_clients=2)
+    port, stop = start_server(bundle, controls=Controls(), max_clients=2)
     seconds = signal.size / SR
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=fake_microphone_args(wav))
@@ -123,6 +124,7 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
             time.sleep(0.1)
         freed = status(port)
         browser.close()
+    stop.set()
     latency = np.array([f["latency"] for f in frames[int(FPS) :]])
     with capsys.disabled():
         print(

@@ -23,10 +23,13 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 __all__ = ["LOOPBACK", "ServeConfig", "make_app", "serve"]
 
 
-def serve(bundle, host: str = "127.0.0.1", port: int = 8000, config=None, ready=None) -> None:
-    """Run the app until interrupted (Ctrl-C or SIGTERM); prints its address on stdout and,
-    for a ``host`` other than loopback, a warning on stderr. ``ready(port)`` is called once
-    it listens (tests). The temporary folder is removed on the way out."""
+def serve(
+    bundle, host: str = "127.0.0.1", port: int = 8000, config=None, ready=None, stop=None
+) -> None:
+    """Run the app until interrupted (Ctrl-C or SIGTERM), or until the ``threading.Event``
+    ``stop`` is set; prints its address on stdout and, for a ``host`` other than loopback, a
+    warning on stderr. ``ready(port)`` is called once it listens (tests). The temporary
+    folder is removed on the way out."""
     from aiohttp import web
 
     if host not in LOOPBACK:
@@ -49,8 +52,8 @@ def serve(bundle, host: str = "127.0.0.1", port: int = 8000, config=None, ready=
             print(f"serving on http://{host}:{bound}/ (Ctrl-C to stop)", flush=True)
             if ready is not None:
                 ready(bound)
-            while True:
-                await asyncio.sleep(3600)
+            while stop is None or not stop.is_set():
+                await asyncio.sleep(0.1 if stop is not None else 3600)
         finally:
             await runner.cleanup()
 

@@ -249,7 +249,12 @@ async def _websocket(request: web.Request) -> web.WebSocketResponse:
 
 
 async def _run(app, function, *args):
-    return await asyncio.get_running_loop().run_in_executor(app[STATE].executor, function, *args)
+    """``function(*args)`` on the app's one worker thread."""
+    try:
+        future = asyncio.get_running_loop().run_in_executor(app[STATE].executor, function, *args)
+    except RuntimeError:  # the executor is shut down: the server is stopping
+        raise ConnectionResetError("the server is stopping") from None
+    return await future
 
 
 async def _on_text(app, ws, client: Client, message: dict) -> None:
