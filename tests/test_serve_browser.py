@@ -104,6 +104,13 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
         # the whole file and some of its repeated silent last buffer
         wait_for(page, f"window.__th.frames.length >= {int((seconds + 0.5) * FPS)}", 60)
         frames = page.evaluate("window.__th.frames")
+        sent = page.evaluate("window.__th.acks")[0]["values"]  # the sliders' start: neutral
+        assert {k: sent[k] for k in ("expression", "upper_face", "mouth_open", "blink_rate")} == {
+            "expression": 1.0,
+            "upper_face": 1.0,
+            "mouth_open": 0.0,
+            "blink_rate": 20.0,
+        }
         assert status(port) == {"clients": 1, "streams": 1, "max_clients": 2}
         # a slider: the mouth-open offset; the face changes in the frames after it
         acks = len(page.evaluate("window.__th.acks"))

@@ -149,8 +149,8 @@ class Controls:
                 clean[name] = value if value not in ("", "none") else None
             elif isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError(f"control {name}: {value!r} is not a number")
-            else:
-                clean[name] = float(value)
+            else:  # (rounded: a slider's 0.1 + 0.2 steps are 0.3)
+                clean[name] = round(float(value), 6) if math.isfinite(value) else float(value)
         return replace(self, **clean).check()
 
 
