@@ -214,7 +214,8 @@ async def _send_error(ws: web.WebSocketResponse, message: str, fatal: bool) -> N
 
 async def _websocket(request: web.Request) -> web.WebSocketResponse:
     app = request.app
-    ws = web.WebSocketResponse(max_msg_size=MAX_WS_BYTES)
+    # no permessage-deflate: zlib on every frame's pixels would cost more than drawing them
+    ws = web.WebSocketResponse(max_msg_size=MAX_WS_BYTES, compress=False)
     await ws.prepare(request)
     config = app[STATE].config
     if len(app[STATE].clients) >= config.max_clients:
