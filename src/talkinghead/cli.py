@@ -239,8 +239,7 @@ def _serve_options(p: argparse.ArgumentParser) -> None:
         help="the exact streaming mode (133 ms look-ahead) instead of the low-latency one",
     )
     p.add_argument("--size", metavar="WxH", help="frame size (default: the AAM's)")
-    add_arguments(p)
-    p.set_defaults(blinks="natural")
+    add_arguments(p, blinks="natural")
 
 
 def _say(args, text: str) -> None:

@@ -154,8 +154,9 @@ class Controls:
         return replace(self, **clean).check()
 
 
-def add_arguments(parser) -> None:
-    """The control flags of ``synthesize``, ``stream`` and ``serve`` (an argparse parser)."""
+def add_arguments(parser, blinks: str = "off") -> None:
+    """The control flags of ``synthesize``, ``stream`` and ``serve`` (an argparse parser);
+    ``blinks``: the default of ``--blinks``."""
     group = parser.add_argument_group(
         "controls (defaults leave the network's output unchanged; see talkinghead.controls)"
     )
@@ -171,9 +172,9 @@ def add_arguments(parser) -> None:
     group.add_argument(
         "--blinks",
         choices=BLINK_MODES,
-        default="off",
-        help="blinks added to the face: off (default: the network's eyes) or natural "
-        "(in pauses, never in a closed-mouth consonant)",
+        default=blinks,
+        help=f"blinks added to the face: off (the network's eyes) or natural (in pauses, "
+        f"never in a closed-mouth consonant); default {blinks}",
     )
     group.add_argument(
         "--emotion",
