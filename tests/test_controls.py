@@ -134,7 +134,10 @@ def test_mouth_open_offset_opens_the_lips(bundle, data, speech):
     for offset in (-0.05, 0.05, 0.1):
         moved = apply_controls(codes, data, Controls(mouth_open=offset), FPS)
         gain = mouth_opening(_landmarks(bundle, moved)) - base
-        np.testing.assert_allclose(gain / iod, offset, rtol=0.05)  # (placed: IOD in pixels)
+        room = base / iod > 0.06  # (closing stops where the lips meet)
+        np.testing.assert_allclose(gain[room] / iod, offset, rtol=0.05)  # (IOD in pixels)
+    shut = apply_controls(codes, data, Controls(mouth_open=-0.1), FPS)
+    assert mouth_opening(_landmarks(bundle, shut)).min() > -1e-3 * iod  # the lips never cross
 
 
 def test_head_motion_scales_the_affine_part(bundle, data, speech):
@@ -170,7 +173,7 @@ def test_natural_blinks_close_the_eyes_in_pauses(bundle, data, speechlike):
     controller = Controller(data, Controls(blinks="natural", blink_rate=20.0), FPS)
     blinked = controller.process(codes, levels, lookahead=True)
     starts = controller.planner.starts
-    assert 5 <= len(starts) <= 14, starts  # 20 a minute over 30 s, fewer when no pause comes
+    assert 7 <= len(starts) <= 13, starts  # 20 a minute over 30 s
     eyes_before = _eye_opening(_landmarks(bundle, codes))
     eyes_after = _eye_opening(_landmarks(bundle, blinked))
     closing = eyes_before - eyes_after
@@ -178,8 +181,10 @@ def test_natural_blinks_close_the_eyes_in_pauses(bundle, data, speechlike):
     for s in starts:
         in_blink[s : s + len(controller.planner.envelope)] = True
     assert closing[~in_blink].max() < 1e-3  # the eyes move only in blinks
-    peak = [closing[s : s + 8].max() for s in starts]
-    assert min(peak) > 0.3 * np.median(eyes_before)  # each blink closes the eyes visibly
+    for s in starts:  # each blink closes the eyes fully, without the lids crossing
+        window = slice(s, s + len(controller.planner.envelope))
+        assert eyes_after[window].min() < 0.02 * eyes_before[window].mean()
+        assert eyes_after[window].min() > -1e-3 * eyes_before[window].mean()
     pause = levels < PAUSE_DBFS
     closure = controller.closed_mouth(codes) & ~pause
     for s in starts:  # in a pause, or at least never on a closed-mouth consonant

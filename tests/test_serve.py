@@ -290,7 +290,9 @@ def test_the_command_binds_loopback_and_warns_for_another_host(synth_bundle, cap
     from talkinghead.cli import build_parser
     from talkinghead.serve import serve
 
-    assert build_parser().parse_args(["serve"]).host == "127.0.0.1"
+    defaults = build_parser().parse_args(["serve"])
+    assert defaults.host == "127.0.0.1" and defaults.blinks == "natural"
+    assert build_parser().parse_args(["stream", "x.wav"]).blinks == "off"
     bundle = load_bundle(synth_bundle["bundle"])
     for host in ("127.0.0.1", "127.0.0.2"):  # (127.0.0.2: not the default: a warning)
         ports, ready = [], threading.Event()

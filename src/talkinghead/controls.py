@@ -24,15 +24,17 @@ eigenvalues), in this order:
    holds the brow, eye and nose points of ``N`` and ``N_lower`` the jaw and mouth points;
    ``d_s' = B^+ X'`` (least squares: the nearest code the model can represent);
    the appearance part is scaled by ``expression``;
-4. ``d_s' += mouth_open * m + blink(t) * blink_strength * b``: ``m`` opens the inner lips
-   by one inter-ocular distance (IOD) of the mean shape, ``b`` closes the eyelid gap of the
-   mean shape; each is the least-squares code of the motion asked for (the lips or lids
-   alone) through ``B`` -- the direction this model can show that moves the other points
-   least -- scaled so that the gap changes by exactly that much; ``blink(t)`` in [0, 1] is
-   the blink envelope (:class:`BlinkPlanner`);
-5. the emotion override adds ``emotion_strength * (e - n)``, the chosen emotion's mean code
+4. the emotion override adds ``emotion_strength * (e - n)``, the chosen emotion's mean code
    ``e`` relative to the neutral one (speech movement stays; the expression shifts);
-6. ``c' = n + d'``.
+5. ``d_s' += mouth_open * m``: ``m`` opens the inner lips by one inter-ocular distance (IOD)
+   of the mean shape (a negative offset closes them at most until they meet);
+6. ``d_s' += blink(t) * blink_strength * g(t) * b``: ``b`` narrows the eyelid gap by one
+   model-frame pixel, ``g(t)`` is the frame's gap, so strength 1 closes the eyes exactly;
+   ``blink(t)`` in [0, 1] is the blink envelope (:class:`BlinkPlanner`). ``m`` and ``b`` are
+   each the least-squares code of the motion asked for (the lips or the lids alone) through
+   ``B`` -- the direction this model can show that moves the other points least -- scaled
+   so that the gap changes by exactly the amount asked;
+7. ``c' = n + d'``.
 
 Data. ``n`` is the mean code of the training corpus's neutral clips when the model bundle
 has a ``controls.npz`` (:func:`control_data_from_codes`, :func:`save_control_data`), else the
@@ -41,8 +43,8 @@ The per-emotion means exist only in a bundle with ``controls.npz``; the emotion 
 refuses a bundle without them in one line. ``B``, ``m`` and ``b`` come from the bundle's AAM.
 
 Blinks (``blinks="natural"``) follow a renewal process of ``blink_rate`` blinks a minute
-(inter-blink gaps of at least :data:`BLINK_REFRACTORY_S`, exponential above it; seeded, so
-the same input gives the same blinks). A due blink waits for a pause -- at least
+(gaps between due times of at least :data:`BLINK_REFRACTORY_S`, exponential above it;
+seeded, so the same input gives the same blinks). A due blink waits for a pause -- at least
 :data:`PAUSE_MIN_S` of audio below :data:`PAUSE_DBFS` (longer than a stop closure) -- since
 speakers blink mostly in pauses; after :data:`BLINK_MAX_WAIT_S` without one it starts on a
 frame with an open mouth. A blink never starts on, and (offline, where the frames ahead are
@@ -78,6 +80,8 @@ CLOSED_MOUTH_IOD = 0.02
 #: Landmarks of the upper face (brows, nose, eyes; iBUG 68 numbering from 0); the rest (jaw,
 #: mouth) are the lower face.
 UPPER_FACE = tuple(range(17, 48))
+#: The eyelid points, upper and lower, paired (iBUG 68 from 0).
+UPPER_LIDS, LOWER_LIDS = [37, 38, 43, 44], [41, 40, 47, 46]
 BLINK_MODES = ("off", "natural")
 
 #: name -> (neutral value, low, high, flag, meaning); the ranges are checked by
@@ -202,7 +206,7 @@ class ControlData:
     mean_shape: np.ndarray  # (68, 2) model frame
     iod: float  # inter-ocular distance of the mean shape, model-frame pixels
     mouth_code: np.ndarray  # (S,) shape code opening the inner lips by 1 IOD
-    blink_code: np.ndarray  # (S,) shape code closing the eyelids
+    blink_code: np.ndarray  # (S,) shape code narrowing the eyelid gap by 1 model-frame pixel
     emotions: dict  # name -> (D,) mean code; empty without controls.npz
     source: str  # where ``neutral`` came from
     _maps: dict | None = None
@@ -247,7 +251,7 @@ def _lip_gap(points: np.ndarray) -> float:
 
 
 def _lid_gap(points: np.ndarray) -> float:
-    return float(np.mean(points[[41, 40, 47, 46], 1] - points[[37, 38, 43, 44], 1]))
+    return float(np.mean(points[LOWER_LIDS, 1] - points[UPPER_LIDS, 1]))
 
 
 def _calibrated(basis, basis_pinv, displacement, gap, change: float) -> np.ndarray:
@@ -274,7 +278,7 @@ def control_data(face, code_mean: np.ndarray, extra: dict | None = None) -> Cont
     mouth[[61, 62, 63], 1] = -0.5 * iod  # upper inner lip up, lower down: +1 IOD opening
     mouth[[67, 66, 65], 1] = 0.5 * iod
     blink = np.zeros((68, 2))
-    for up, low in ((37, 41), (38, 40), (43, 47), (44, 46)):  # upper lids onto lower lids
+    for up, low in zip(UPPER_LIDS, LOWER_LIDS, strict=True):  # upper lids onto lower lids
         blink[up] = s0[low] - s0[up]
     emotions, source = {}, "the networks' mean training code (code_stats)"
     neutral = np.asarray(code_mean, np.float64)
@@ -288,7 +292,7 @@ def control_data(face, code_mean: np.ndarray, extra: dict | None = None) -> Cont
         mean_shape=np.asarray(s0, np.float64),
         iod=iod,
         mouth_code=_calibrated(basis, pinv, mouth, _lip_gap, iod),
-        blink_code=_calibrated(basis, pinv, blink, _lid_gap, -float(_lid_gap(s0))),
+        blink_code=_calibrated(basis, pinv, blink, _lid_gap, -1.0),
         emotions={str(k): np.asarray(v, np.float64) for k, v in emotions.items()},
         source=source,
     )
@@ -434,20 +438,30 @@ class BlinkPlanner:
         if self.blink_at is not None:
             k = self.frame - self.blink_at
             value = float(self.envelope[k])
-            if k + 1 >= len(self.envelope):
-                self.blink_at = None
-                self.due = self._next_due(t)
+            if k + 1 >= len(self.envelope):  # the next is due a gap after this one was due
+                self.blink_at = None  # (so waiting for pauses does not lower the rate)
+                self.due = max(self._next_due(self.due), t + BLINK_REFRACTORY_S)
         self.frame += 1
         return value
+
+
+def _model_shapes(data: ControlData, codes: np.ndarray) -> np.ndarray:
+    """``(n, 68, 2)`` shapes of codes ``(n, D)`` in the model frame (pose removed)."""
+    codes = np.asarray(codes, np.float64)
+    return data.mean_shape + (codes[:, : data.n_shape] @ data.basis.T).reshape(-1, 68, 2)
 
 
 def mouth_opening_iod(data: ControlData, codes: np.ndarray) -> np.ndarray:
     """Inner-lip opening of each code ``(n, D)`` in IODs of the mean shape, ``(n,)``."""
     from talkinghead.landmarks import mouth_opening
 
-    codes = np.asarray(codes, np.float64)
-    shapes = data.mean_shape + (codes[:, : data.n_shape] @ data.basis.T).reshape(-1, 68, 2)
-    return mouth_opening(shapes) / data.iod
+    return mouth_opening(_model_shapes(data, codes)) / data.iod
+
+
+def _lid_gaps(data: ControlData, codes: np.ndarray) -> np.ndarray:
+    """Mean eyelid gap of each code, model-frame pixels, ``(n,)``."""
+    shapes = _model_shapes(data, codes)
+    return np.mean(shapes[:, LOWER_LIDS, 1] - shapes[:, UPPER_LIDS, 1], axis=1)
 
 
 class Controller:
@@ -499,7 +513,11 @@ class Controller:
         out = np.empty_like(dev)
         out[:, :s] = dev[:, :s] @ d.split_map(c).T
         out[:, s:] = c.expression * dev[:, s:]
-        out[:, :s] += c.mouth_open * d.mouth_code
+        if c.emotion is not None and c.emotion_strength > 0:
+            out += c.emotion_strength * (d.emotions[c.emotion] - d.neutral)
+        if c.mouth_open != 0.0:  # (a negative offset closes the lips at most until they meet)
+            opening = np.maximum(mouth_opening_iod(d, d.neutral + out), 0.0)
+            out[:, :s] += np.maximum(c.mouth_open, -opening)[:, None] * d.mouth_code
         if self.planner is not None:
             pause = np.asarray(levels_db) < PAUSE_DBFS
             closure = self.closed_mouth(x) & ~pause
@@ -507,9 +525,8 @@ class Controller:
             for i in range(len(x)):
                 ahead = closure[i + 1 :] if lookahead else None
                 env[i] = self.planner.step(bool(pause[i]), bool(closure[i]), ahead)
-            out[:, :s] += (c.blink_strength * env)[:, None] * d.blink_code
-        if c.emotion is not None and c.emotion_strength > 0:
-            out += c.emotion_strength * (d.emotions[c.emotion] - d.neutral)
+            gap = np.maximum(_lid_gaps(d, d.neutral + out), 0.0)  # closes what is open
+            out[:, :s] += (c.blink_strength * env * gap)[:, None] * d.blink_code
         return (d.neutral + out).astype(np.asarray(codes).dtype)
 
 
