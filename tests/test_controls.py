@@ -304,3 +304,34 @@ def test_stream_command_applies_the_controls(bundle, data, synth_bundle, speech,
     shift = tables["open"] - tables["plain"]
     expected = np.concatenate([0.1 * data.mouth_code, np.zeros(len(data.neutral) - data.n_shape)])
     np.testing.assert_allclose(shift, np.tile(expected, (len(shift), 1)), atol=1e-4)
+
+
+def test_corpus_control_data_from_the_training_clips(tmp_path):
+    from talkinghead.controls import corpus_control_data, load_control_data, save_control_data
+
+    rng = np.random.default_rng(0)
+    paths, split, means = [], {}, {}
+    for clip, offset, part in (
+        ("n1", 0.0, "train"),
+        ("n2", 0.2, "train"),
+        ("h1", 1.0, "train"),
+        ("h2", 9.0, "test"),
+        ("sa1", -1.0, "train"),
+    ):
+        codes = offset + rng.normal(0, 0.01, (30, 16))
+        np.savez(tmp_path / f"{clip}.npz", codes=codes)
+        paths.append(tmp_path / f"{clip}.npz")
+        split[clip] = part
+        means[clip] = codes.mean(axis=0)
+    data = corpus_control_data(paths, split)
+    assert list(data["emotions"]) == ["happiness", "neutral", "sadness"]
+    np.testing.assert_allclose(data["neutral"], (means["n1"] + means["n2"]) / 2)
+    np.testing.assert_allclose(data["emotion_codes"][0], means["h1"])  # (h2 is a test clip)
+    back = load_control_data(save_control_data(tmp_path / "controls.npz", data), 16)
+    assert back["emotions"] == ["happiness", "neutral", "sadness"]
+    # clips without emotion labels: the neutral code is the mean of all, no emotions
+    np.savez(tmp_path / "clip_a.npz", codes=np.ones((5, 16)))
+    bare = corpus_control_data([tmp_path / "clip_a.npz"], {"clip_a": "train"})
+    assert len(bare["emotions"]) == 0 and bare["emotion_codes"].shape == (0, 16)
+    np.testing.assert_allclose(bare["neutral"], 1.0)
+    assert load_control_data(save_control_data(tmp_path / "c2.npz", bare), 16)["emotions"] == []

@@ -315,14 +315,15 @@ def check_controls(bundle, controls: Controls, causal: bool = False) -> None:
 CONTROLS_FORMAT = "talkinghead-controls"
 
 
-def control_data_from_codes(codes: list[np.ndarray], emotions: list[str]) -> dict:
+def control_data_from_codes(codes: list[np.ndarray], emotions: list[str | None]) -> dict:
     """The data ``controls.npz`` holds, from the training corpus's code sequences (each
-    ``(F, D)``) and each clip's emotion name: ``neutral`` ``(D,)`` (the mean code over the
-    frames of clips labelled ``"neutral"``, else over all frames), ``emotions`` ``(E,)`` names
-    and ``emotion_codes`` ``(E, D)`` each emotion's mean code over its clips' frames."""
+    ``(F, D)``) and each clip's emotion name (``None``: unlabelled): ``neutral`` ``(D,)`` (the
+    mean code over the frames of clips labelled ``"neutral"``, else over all frames),
+    ``emotions`` ``(E,)`` names and ``emotion_codes`` ``(E, D)`` each emotion's mean code over
+    its clips' frames."""
     if not codes or len(codes) != len(emotions):
         raise InputError("control data: give one emotion name per code sequence")
-    names = sorted(set(emotions))
+    names = sorted({e for e in emotions if e is not None})
     means = []
     for name in names:
         frames = np.concatenate([c for c, e in zip(codes, emotions, strict=True) if e == name])
@@ -332,8 +333,28 @@ def control_data_from_codes(codes: list[np.ndarray], emotions: list[str]) -> dic
     return {
         "neutral": np.asarray(by_name.get("neutral", everything), np.float64),
         "emotions": np.array(names),
-        "emotion_codes": np.asarray(means, np.float64),
+        "emotion_codes": np.asarray(means, np.float64).reshape(len(names), everything.size),
     }
+
+
+def corpus_control_data(code_paths, split: dict[str, str]) -> dict:
+    """:func:`control_data_from_codes` of a corpus's training clips: ``code_paths`` the
+    workflow's per-clip code files (``<clip>.npz``), ``split`` clip -> train/val/test; each
+    clip's emotion from its SAVEE-style name (``n3`` -> ``neutral``, ``sa12`` -> ``sadness``).
+    For the export step (``export_bundle(..., controls=...)``)."""
+    from talkinghead.experiment import clip_of, load_codes
+    from talkinghead.savee import EMOTIONS, parse_clip_id
+
+    codes, emotions = [], []
+    for path in code_paths:
+        clip = clip_of(path)
+        if split.get(clip) == "train":
+            codes.append(load_codes(path))
+            try:
+                emotions.append(EMOTIONS[parse_clip_id(clip).emotion])
+            except InputError:  # (a corpus without SAVEE names: no emotion labels)
+                emotions.append(None)
+    return control_data_from_codes(codes, emotions)
 
 
 def save_control_data(path: str | os.PathLike, data: dict) -> Path:
@@ -346,7 +367,7 @@ def save_control_data(path: str | os.PathLike, data: dict) -> Path:
             f,
             format=np.array(CONTROLS_FORMAT),
             neutral=np.asarray(data["neutral"], np.float64),
-            emotions=np.asarray(data["emotions"]).astype(str),
+            emotions=np.asarray(data["emotions"], dtype=str),
             emotion_codes=np.asarray(data["emotion_codes"], np.float64),
         )
     return path
