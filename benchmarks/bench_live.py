@@ -141,12 +141,13 @@ def browser_run(port: int, signal: np.ndarray, folder: Path) -> list[float]:
     return [r["latency"] for r in rows if r["time"] >= 1.0]
 
 
-def report(label: str, latencies: list[float], cpu_share: float) -> None:
+def report(label: str, latencies: list[float], cpu_share: float, cpu_per_audio: float) -> None:
     x = np.asarray(latencies)
     print(
         f"{label}: {x.size} frames; latency median {np.median(x):.1f} ms, 95th percentile "
         f"{np.percentile(x, 95):.1f} ms, max {x.max():.1f} ms; server CPU {100 * cpu_share:.0f}% "
-        f"of its core; load average {os.getloadavg()[0]:.2f}"
+        f"of its core over the run, {cpu_per_audio:.2f} CPU s per second of audio per client "
+        f"(under 1/clients keeps one core real time); load average {os.getloadavg()[0]:.2f}"
     )
 
 
@@ -170,13 +171,16 @@ def main() -> None:
                     return await asyncio.gather(*(one_client(port, signal) for _ in range(n)))
 
                 runs = asyncio.run(many())
-                share = (cpu_of(proc.pid) - c0) / (time.perf_counter() - t0)
-                report(f"{n} client(s), 10 ms chunks", [x for r in runs for x in r], share)
+                cpu, wall = cpu_of(proc.pid) - c0, time.perf_counter() - t0
+                per_audio = cpu / (n * signal.size / SR)
+                latencies = [x for r in runs for x in r]
+                report(f"{n} client(s), 10 ms chunks", latencies, cpu / wall, per_audio)
             if args.browser:
                 c0, t0 = cpu_of(proc.pid), time.perf_counter()
                 latencies = browser_run(port, signal, folder)
-                share = (cpu_of(proc.pid) - c0) / (time.perf_counter() - t0)
-                report("headless Chromium page, fake microphone", latencies, share)
+                cpu, wall = cpu_of(proc.pid) - c0, time.perf_counter() - t0
+                per_audio = cpu / (signal.size / SR)  # (the page streams a little more)
+                report("headless Chromium page, fake microphone", latencies, cpu / wall, per_audio)
         finally:
             proc.terminate()
             proc.wait(10)

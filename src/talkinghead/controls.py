@@ -37,7 +37,8 @@ eigenvalues), in this order:
 7. ``c' = n + d'``.
 
 Data. ``n`` is the mean code of the training corpus's neutral clips when the model bundle
-has a ``controls.npz`` (:func:`control_data_from_codes`, :func:`save_control_data`), else the
+has a ``controls.npz`` (made at export from the training clips' codes and emotion labels:
+:func:`corpus_control_data`, :func:`save_control_data`), else the
 networks' own mean training code (``code_stats.mean`` of the checkpoint; every bundle has it).
 The per-emotion means exist only in a bundle with ``controls.npz``; the emotion override
 refuses a bundle without them in one line. ``B``, ``m`` and ``b`` come from the bundle's AAM.
