@@ -3,6 +3,8 @@ each control moves what it names, blinks land in pauses, ranges are checked."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -301,6 +303,14 @@ def test_stream_command_applies_the_controls(bundle, data, synth_bundle, speech,
         argv = ["stream", str(wav), "--no-video", "--codes", str(out), "-q"]
         assert main([*argv, "--model", str(synth_bundle["bundle"]), *extra]) == 0
         tables[name] = read_codes(out)[0]
+    # neutral flags given: the same bytes as none (codes table and video)
+    files = {}
+    for name, extra in (("none", []), ("neutral", ["--expression", "1", "--blinks", "off"])):
+        out = tmp_path / name
+        argv = ["stream", str(wav), "-o", str(out) + ".mp4", "--codes", str(out) + ".csv", "-q"]
+        assert main([*argv, "--model", str(synth_bundle["bundle"]), *extra]) == 0
+        files[name] = [Path(str(out) + s).read_bytes() for s in (".mp4", ".csv")]
+    assert files["none"] == files["neutral"]
     shift = tables["open"] - tables["plain"]
     expected = np.concatenate([0.1 * data.mouth_code, np.zeros(len(data.neutral) - data.n_shape)])
     np.testing.assert_allclose(shift, np.tile(expected, (len(shift), 1)), atol=1e-4)
