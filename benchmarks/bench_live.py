@@ -6,7 +6,8 @@ Audio: CMU ARCTIC ``arctic_a0007`` (the pysptk sample, 4.0 s) at 44.1 kHz, then 
 silence, in 10 ms chunks, paced in real time.
 
 The server runs in its own process pinned to one CPU (``sched_setaffinity``), low-latency
-mode, frames rendered at 320x256. Two ways to feed it:
+mode, frames rendered at 320x256, no chunk dropped however far behind it falls
+(``max_lag_s=0``: the figures are the pipeline's own). Two ways to feed it:
 
 - ``client`` (default): N Python WebSocket clients at once (``--clients 1 2``), each sending
   the recording chunk by chunk in real time with its capture time; latency of a frame =
@@ -56,7 +57,7 @@ import torch
 torch.set_num_threads(1)
 from talkinghead.bundle import load_bundle
 from talkinghead.serve import ServeConfig, serve
-serve(load_bundle(sys.argv[1]), "127.0.0.1", 0, ServeConfig(max_clients=8))
+serve(load_bundle(sys.argv[1]), "127.0.0.1", 0, ServeConfig(max_clients=8, max_lag_s=0))
 """
 
 

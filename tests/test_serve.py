@@ -41,6 +41,8 @@ def run(bundle, scenario, **config):
     """Run ``await scenario(client, app)`` against a fresh app on a test server."""
     from talkinghead.serve import ServeConfig, make_app
 
+    config.setdefault("max_lag_s", 0.0)  # (the test clients send faster than real time)
+
     async def main():
         app = make_app(bundle, ServeConfig(**config))
         async with TestClient(TestServer(app)) as client:
@@ -117,7 +119,7 @@ def test_a_stream_gives_frames_that_follow_the_speech(bundle, speech):
     n = len(speech) * FPS // SR
     assert [f[0]["index"] for f in fields] == list(range(len(fields)))
     assert abs(len(fields) - n) <= 1
-    assert texts[-1] == {"type": "end", "frames": len(fields)}
+    assert texts[-1] == {"type": "end", "frames": len(fields), "dropped_chunks": 0}
     mouth = np.array([f[0]["mouth"] for f in fields])
     times = np.array([f[0]["time"] for f in fields])
     silent = (times < 0.4) | (times > times[-1] - 0.3)
@@ -327,7 +329,29 @@ def test_serve_options_are_checked_before_any_work(capsys):
     for argv, expected in (
         (["--port", "70000"], "--port 70000: expected 0..65535"),
         (["--max-clients", "0"], "--max-clients 0: expected 1..64"),
+        (["--max-lag-ms", "-5"], "--max-lag-ms -5: expected 0..60000"),
         (["--expression", "-1"], "--expression -1: expected a number in [0, 3]"),
     ):
         assert main(["serve", *argv, "--model", "/nonexistent"]) == 2
         assert capsys.readouterr().err.strip() == f"talkinghead: error: {expected}"
+
+
+def test_a_server_behind_real_time_drops_chunks_to_catch_up(bundle, speech, monkeypatch):
+    """A server clock that runs 3x faster than the audio: the chunks that arrive more than
+    max_lag_s late are dropped, so frames come out for the rest only."""
+    from talkinghead.serve import app as app_module
+
+    ticks = iter(np.arange(100000) * 0.03)  # each chunk read 30 ms after the last: 3x behind
+    monkeypatch.setattr(app_module, "clock", lambda: float(next(ticks)))
+
+    async def scenario(client, app):
+        ws = await client.ws_connect("/ws")
+        frames, texts = await _stream(ws, speech)
+        return frames, texts
+
+    (frames, texts), _ = run(bundle, scenario, max_lag_s=0.2)
+    n_chunks = -(-speech.size // CHUNK)
+    dropped = texts[-1]["dropped_chunks"]
+    assert n_chunks * 0.5 < dropped < n_chunks  # (after 0.2 s of lag, two in three go)
+    kept = n_chunks - dropped
+    assert abs(len(frames) - kept * CHUNK / SR * FPS) <= 10  # frames for the audio kept

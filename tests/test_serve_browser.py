@@ -93,7 +93,8 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
     signal = recording(speechlike)
     wav = tmp_path / "mic.wav"
     soundfile.write(wav, signal, SR, subtype="PCM_16")
-    port, stop = start_server(bundle, controls=Controls(), max_clients=2)
+    # (max_lag_s 0: every chunk is heard, however loaded the test machine is)
+    port, stop = start_server(bundle, controls=Controls(), max_clients=2, max_lag_s=0.0)
     seconds = signal.size / SR
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=fake_microphone_args(wav))

@@ -239,6 +239,13 @@ def _serve_options(p: argparse.ArgumentParser) -> None:
         help="the exact streaming mode (133 ms look-ahead) instead of the low-latency one",
     )
     p.add_argument("--size", metavar="WxH", help="frame size (default: the AAM's)")
+    p.add_argument(
+        "--max-lag-ms",
+        type=float,
+        default=500.0,
+        help="drop audio that reaches the server this late, to keep latency bounded when the "
+        "CPU cannot keep up (default 500; 0: never)",
+    )
     add_arguments(p, blinks="natural")
 
 
@@ -410,9 +417,12 @@ def _run_serve(args, parser) -> int:
         raise InputError(f"--max-clients {args.max_clients}: expected 1..64")
     if not 0 < args.max_upload_mb <= 2000:
         raise InputError(f"--max-upload-mb {args.max_upload_mb:g}: expected 0 < MB <= 2000")
+    if not 0 <= args.max_lag_ms <= 60000:
+        raise InputError(f"--max-lag-ms {args.max_lag_ms:g}: expected 0..60000")
     size = parse_size(args.size) if args.size else None
     bundle = load_bundle(args.model)
     config = ServeConfig(
+        max_lag_s=args.max_lag_ms / 1000.0,
         frame_size=size,
         low_latency=not args.exact,
         max_clients=args.max_clients,

@@ -10,8 +10,10 @@ Each WebSocket client has its own :class:`~talkinghead.streaming.Streamer` (the 
 network's state, the feature buffer, the blink clock) and its own controls, up to
 ``max_clients`` at once; one more is told the server is full. The streamers' computing runs
 on one worker thread, so the server uses one core however many clients it has, and the
-event loop stays free to read and write. Uploads are written to a temporary folder, decoded
-and removed at once; the folder is removed when the application stops.
+event loop stays free to read and write. When that core cannot keep up, a chunk read more
+than ``max_lag_s`` after real time is dropped unheard (counted in the ``end`` message), so
+that the latency stays bounded instead of growing. Uploads are written to a temporary
+folder, decoded and removed at once; the folder is removed when the application stops.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import asyncio
 import json
 import shutil
 import tempfile
+import time
 import uuid
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -49,6 +52,9 @@ class ServeConfig:
     max_clients: int = 4
     max_upload_bytes: int = 50 << 20
     max_upload_s: float = 600.0
+    #: a client's chunk that arrives this long after real time (the server is behind: too
+    #: little CPU) is dropped unheard, so that latency stays bounded; 0: never drop, s
+    max_lag_s: float = 0.5
     controls: controls_module.Controls = field(default_factory=controls_module.Controls)
 
 
@@ -66,6 +72,8 @@ class ServeState:
 
 
 STATE = web.AppKey("talkinghead", ServeState)
+#: The server's clock, s (a module attribute, so that tests can stand in a slow one).
+clock = time.monotonic
 
 
 class Client:
@@ -78,6 +86,9 @@ class Client:
         self.capture_ms = 0.0
         self.frames = 0
         self.sample_rate = 0
+        self.first_at = None  # server clock when the stream's first chunk was read, s
+        self.audio_s = 0.0  # audio the client has sent, s (dropped chunks included)
+        self.dropped = 0  # chunks dropped to catch up
 
     @property
     def streaming(self) -> bool:
@@ -281,6 +292,7 @@ async def _on_text(app, ws, client: Client, message: dict) -> None:
 
         client.streamer = await _run(app, make)
         client.seq, client.frames, client.sample_rate = 0, 0, int(rate)
+        client.first_at, client.audio_s, client.dropped = None, 0.0, 0
         await ws.send_str(json.dumps({"type": "ready", **info(app)}))
     elif kind == "controls":
         client.controls = client.controls.updated(message["values"])
@@ -292,7 +304,8 @@ async def _on_text(app, ws, client: Client, message: dict) -> None:
             raise protocol.ProtocolError("stop: no stream was started", fatal=False)
         frames = await _run(app, client.streamer.flush)
         await _send_frames(app, ws, client, frames)
-        await ws.send_str(json.dumps({"type": "end", "frames": client.frames}))
+        end = {"type": "end", "frames": client.frames, "dropped_chunks": client.dropped}
+        await ws.send_str(json.dumps(end))
         client.streamer = None
 
 
@@ -305,6 +318,15 @@ async def _on_chunk(app, ws, client: Client, data: bytes) -> None:
         raise protocol.ProtocolError("audio chunk before 'start': send a start message first")
     capture_ms, samples = protocol.parse_chunk(data, client.seq, client.sample_rate)
     client.seq += 1
+    now = clock()
+    if client.first_at is None:
+        client.first_at = now
+    lag = now - (client.first_at + client.audio_s)  # > 0: read later than real time
+    client.audio_s += samples.size / client.sample_rate
+    limit = app[STATE].config.max_lag_s
+    if limit > 0 and lag > limit:
+        client.dropped += 1
+        return
     client.capture_ms = capture_ms
     frames = await _run(app, client.streamer.push, samples)
     await _send_frames(app, ws, client, frames)
