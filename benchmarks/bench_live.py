@@ -7,7 +7,8 @@ silence, in 10 ms chunks, paced in real time.
 
 The server runs in its own process pinned to one CPU (``sched_setaffinity``), low-latency
 mode, frames rendered at 320x256, no chunk dropped however far behind it falls
-(``max_lag_s=0``: the figures are the pipeline's own). Two ways to feed it:
+(``--max-lag-ms 0``, the default here: the figures are the pipeline's own). Two ways to
+feed it:
 
 - ``client`` (default): N Python WebSocket clients at once (``--clients 1 2``), each sending
   the recording chunk by chunk in real time with its capture time; latency of a frame =
@@ -21,7 +22,7 @@ Printed per run: median, 95th percentile and max latency over the frames after t
 second, frames received, the server's CPU use as a share of its core, the load average.
 Target (issue 26): p95 <= 150 ms end to end on one core with 10 ms chunks.
 
-Run: ``.venv/bin/python benchmarks/bench_live.py [--clients 1 2] [--browser]``
+Run: ``.venv/bin/python benchmarks/bench_live.py [--clients 1 2] [--browser] [--max-lag-ms 500]``
 """
 
 from __future__ import annotations
@@ -57,13 +58,14 @@ import torch
 torch.set_num_threads(1)
 from talkinghead.bundle import load_bundle
 from talkinghead.serve import ServeConfig, serve
-serve(load_bundle(sys.argv[1]), "127.0.0.1", 0, ServeConfig(max_clients=8, max_lag_s=0))
+config = ServeConfig(max_clients=8, max_lag_s=float(sys.argv[2]))
+serve(load_bundle(sys.argv[1]), "127.0.0.1", 0, config)
 """
 
 
-def start_server(bundle: Path, cpu: int) -> tuple[subprocess.Popen, int]:
+def start_server(bundle: Path, cpu: int, max_lag_s: float) -> tuple[subprocess.Popen, int]:
     proc = subprocess.Popen(
-        [sys.executable, "-c", SERVER % cpu, str(bundle)],
+        [sys.executable, "-c", SERVER % cpu, str(bundle), str(max_lag_s)],
         stdout=subprocess.PIPE,
         text=True,
     )
@@ -78,6 +80,9 @@ def cpu_of(pid: int) -> float:
     """User + system CPU seconds of a process so far."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+DROPPED: list[int] = []  # chunks the server dropped, per client run
 
 
 async def one_client(port: int, signal: np.ndarray) -> list[float]:
@@ -100,6 +105,7 @@ async def one_client(port: int, signal: np.ndarray) -> list[float]:
                         if head["time"] >= 1.0:
                             latencies.append(got - centre)
                     elif json.loads(msg.data)["type"] in ("end", "error"):
+                        DROPPED.append(json.loads(msg.data).get("dropped_chunks", 0))
                         return
 
             task = asyncio.create_task(receive())
@@ -157,13 +163,20 @@ def main() -> None:
     parser.add_argument("--clients", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--browser", action="store_true", help="also a headless Chromium run")
     parser.add_argument("--cpu", type=int, default=0, help="the CPU the server is pinned to")
+    parser.add_argument(
+        "--max-lag-ms",
+        type=float,
+        default=0.0,
+        help="the server's --max-lag-ms (default 0: nothing dropped, the pipeline's own "
+        "latency; 500 shows the live default, which drops audio when behind)",
+    )
     args = parser.parse_args()
     speech = load_utterance()
     signal = np.concatenate([speech, np.zeros(SR, np.float32)]).astype(np.float32)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         bundle = make_bundle(folder / "model", speech)
-        proc, port = start_server(bundle, args.cpu)
+        proc, port = start_server(bundle, args.cpu, args.max_lag_ms / 1000.0)
         try:
             for n in args.clients:
                 c0, t0 = cpu_of(proc.pid), time.perf_counter()
@@ -176,6 +189,9 @@ def main() -> None:
                 per_audio = cpu / (n * signal.size / SR)
                 latencies = [x for r in runs for x in r]
                 report(f"{n} client(s), 10 ms chunks", latencies, cpu / wall, per_audio)
+                if args.max_lag_ms:
+                    chunks = -(-signal.size // int(round(CHUNK_S * SR)))
+                    print(f"  chunks dropped to keep up, per client: {DROPPED[-n:]} of {chunks}")
             if args.browser:
                 c0, t0 = cpu_of(proc.pid), time.perf_counter()
                 latencies = browser_run(port, signal, folder)
