@@ -124,17 +124,11 @@ def browser_run(port: int, signal: np.ndarray, folder: Path) -> list[float]:
     import soundfile
     from playwright.sync_api import sync_playwright
 
-    from talkinghead.study import BROWSER_ARGS
+    from talkinghead.serve import fake_microphone_args
 
     wav = folder / "mic.wav"
     soundfile.write(wav, signal, SR, subtype="PCM_16")
-    args = [
-        *BROWSER_ARGS,
-        "--use-fake-device-for-media-stream",
-        "--use-fake-ui-for-media-stream",
-        f"--use-file-for-fake-audio-capture={wav}%noloop",
-        "--autoplay-policy=no-user-gesture-required",
-    ]
+    args = fake_microphone_args(wav)
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=args)
         page = browser.new_page()

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from talkinghead.serve import fake_microphone_args
+
 CHROMIUM = "/usr/bin/chromium"
 SR, FPS = 16000, 60.0  # the conftest bundle's
 
@@ -23,20 +25,6 @@ pytestmark = [
         reason=f"{CHROMIUM} is missing (Debian package 'chromium'): no browser to run the page",
     ),
 ]
-
-
-def fake_microphone_args(wav: Path) -> list[str]:
-    """Chromium flags that make ``wav`` the microphone (played once; it must end in digital
-    silence, which then repeats) and grant the permission without asking."""
-    from talkinghead.study import BROWSER_ARGS
-
-    return [
-        *BROWSER_ARGS,
-        "--use-fake-device-for-media-stream",
-        "--use-fake-ui-for-media-stream",
-        f"--use-file-for-fake-audio-capture={wav}%noloop",
-        "--autoplay-policy=no-user-gesture-required",
-    ]
 
 
 def start_server(bundle, **config) -> tuple[int, threading.Event]:
@@ -97,7 +85,8 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
     port, stop = start_server(bundle, controls=Controls(), max_clients=2, max_lag_s=0.0)
     seconds = signal.size / SR
     with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=fake_microphone_args(wav))
+        args = fake_microphone_args(wav)
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=args)
         page = browser.new_page()
         page.goto(f"http://127.0.0.1:{port}/")
         wait_for(page, "window.__th.state === 'idle'", 30)

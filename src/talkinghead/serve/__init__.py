@@ -20,7 +20,23 @@ from talkinghead.serve.app import ServeConfig, make_app
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
-__all__ = ["LOOPBACK", "ServeConfig", "make_app", "serve"]
+__all__ = ["LOOPBACK", "ServeConfig", "fake_microphone_args", "make_app", "serve"]
+
+
+def fake_microphone_args(wav) -> list[str]:
+    """Headless Chromium flags that make the recording ``wav`` the page's microphone (for the
+    browser test and the latency benchmark): played once (``%noloop``; then its last buffer
+    repeats, so it must end in digital silence), the permission granted without asking. Any
+    option after ``%`` other than ``noloop`` crashes Chromium at start-up."""
+    from talkinghead.study import BROWSER_ARGS
+
+    return [
+        *BROWSER_ARGS,
+        "--use-fake-device-for-media-stream",
+        "--use-fake-ui-for-media-stream",
+        f"--use-file-for-fake-audio-capture={wav}%noloop",
+        "--autoplay-policy=no-user-gesture-required",
+    ]
 
 
 def serve(
