@@ -22,7 +22,7 @@ Printed per run: median, 95th percentile and max latency over the frames after t
 second, frames received, the server's CPU use as a share of its core, the load average.
 Target (issue 26): p95 <= 150 ms end to end on one core with 10 ms chunks.
 
-Run: ``.venv/bin/python benchmarks/bench_live.py [--clients 1 2] [--browser] [--max-lag-ms 500]``
+Run: ``.venv/bin/python benchmarks/bench_live.py [--clients 1 2] [--browser] [--max-lag-ms 250]``
 """
 
 from __future__ import annotations
@@ -162,7 +162,7 @@ def main() -> None:
         type=float,
         default=0.0,
         help="the server's --max-lag-ms (default 0: nothing dropped, the pipeline's own "
-        "latency; 500 shows the live default, which drops audio when behind)",
+        "latency; 250 shows the live default, which drops audio when behind)",
     )
     args = parser.parse_args()
     speech = load_utterance()

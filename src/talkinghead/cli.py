@@ -242,9 +242,9 @@ def _serve_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--max-lag-ms",
         type=float,
-        default=500.0,
+        default=250.0,
         help="drop audio that reaches the server this late, to keep latency bounded when the "
-        "CPU cannot keep up (default 500; 0: never)",
+        "CPU cannot keep up (default 250; 0: never)",
     )
     add_arguments(p, blinks="natural")
 

@@ -54,7 +54,7 @@ class ServeConfig:
     max_upload_s: float = 600.0
     #: a client's chunk that arrives this long after real time (the server is behind: too
     #: little CPU) is dropped unheard, so that latency stays bounded; 0: never drop, s
-    max_lag_s: float = 0.5
+    max_lag_s: float = 0.25
     controls: controls_module.Controls = field(default_factory=controls_module.Controls)
 
 
