@@ -40,7 +40,9 @@ examples:
   talkinghead synthesize talk.mp3 -o head.mp4 --size 640x512 --fps 25 --codes codes.csv
   talkinghead synthesize speech.flac --no-video --landmarks landmarks.npz
   talkinghead stream speech.wav -o head.mp4 --chunk-ms 10 --low-latency
-  (`talkinghead synthesize --help`, `talkinghead stream --help`: all options)
+  talkinghead synthesize speech.wav -o head.mp4 --blinks natural --expression 1.3
+  talkinghead serve          (then open http://127.0.0.1:8000/ in a browser)
+  (`talkinghead synthesize --help`, `talkinghead stream --help`, `talkinghead serve --help`)
 
 model:
   --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.npz). The
@@ -141,6 +143,9 @@ def _common_outputs(p: argparse.ArgumentParser) -> None:
         "(default: refuse it as damaged)",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    from talkinghead.controls import add_arguments
+
+    add_arguments(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -196,8 +201,52 @@ def build_parser() -> argparse.ArgumentParser:
     stream.add_argument(
         "--latency-json", metavar="FILE", help="also write the latency summary as JSON"
     )
-    parser.commands = {"synthesize": synth, "stream": stream}
+    serve = sub.add_parser(
+        "serve",
+        help="a local web app: microphone or dropped file in, live talking head out",
+        description=SERVE_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _serve_options(serve)
+    parser.commands = {"synthesize": synth, "stream": stream, "serve": serve}
     return parser
+
+
+SERVE_HELP = """\
+Serve one page that takes the microphone (or a dropped audio file), streams it over a
+WebSocket to the causal network (the streaming mode of `talkinghead stream`, low-latency by
+default) and draws the talking head live, with the sound, the measured latency and the
+controls as sliders. Each browser tab has its own stream, up to --max-clients. The page
+loads nothing from elsewhere. It binds 127.0.0.1; --host exposes it to others, with a
+warning. Stop it with Ctrl-C. The control flags set the sliders' starting values; blinks
+start natural here (a live face that never blinks looks wrong; the page switches them off).
+"""
+
+
+def _serve_options(p: argparse.ArgumentParser) -> None:
+    from talkinghead.controls import add_arguments
+
+    p.add_argument("--model", metavar="DIR", help="model bundle folder (as synthesize)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free)")
+    p.add_argument("--max-clients", type=int, default=4, help="streams at once (default 4), 1..64")
+    p.add_argument(
+        "--max-upload-mb", type=float, default=50.0, help="largest dropped file (default 50 MB)"
+    )
+    p.add_argument(
+        "--exact",
+        action="store_true",
+        help="the exact streaming mode (133 ms look-ahead) instead of the low-latency one",
+    )
+    p.add_argument("--size", metavar="WxH", help="frame size (default: the AAM's)")
+    p.add_argument(
+        "--max-lag-ms",
+        type=float,
+        default=250.0,
+        help="drop audio that reaches the server this late, to keep latency bounded when the "
+        "CPU cannot keep up (default 250; 0: never)",
+    )
+    add_arguments(p, blinks="natural")
 
 
 def _say(args, text: str) -> None:
@@ -237,6 +286,7 @@ def _outputs(args) -> dict:
 
 def _run_synthesize(args, parser) -> int:
     from talkinghead.bundle import load_bundle
+    from talkinghead.controls import check_controls, from_args
     from talkinghead.outputs import parse_size
     from talkinghead.synthesize import synthesize
 
@@ -244,7 +294,9 @@ def _run_synthesize(args, parser) -> int:
     size = parse_size(args.size) if args.size else None
     if args.fps is not None and not 0 < args.fps <= 240:
         raise InputError(f"--fps {args.fps:g}: expected a frame rate in (0, 240]")
+    controls = from_args(args)
     bundle = load_bundle(args.model)
+    check_controls(bundle, controls, args.causal)
     t0 = time.perf_counter()
     result = synthesize(
         args.input,
@@ -258,6 +310,7 @@ def _run_synthesize(args, parser) -> int:
         progress=False if args.quiet else None,
         max_duration_s=args.max_duration,
         allow_truncated=args.allow_truncated,
+        controls=controls,
     )
     seconds = time.perf_counter() - t0
     wrote = ", ".join(str(p) for p in result.outputs.values())
@@ -274,6 +327,7 @@ def _run_stream(args, parser) -> int:
     import numpy as np
 
     from talkinghead.bundle import load_bundle
+    from talkinghead.controls import check_controls, from_args
     from talkinghead.outputs import Progress, parse_size, write_outputs
     from talkinghead.streaming import Streamer, latency_summary, stream_signal
     from talkinghead.synthesize import load_speech
@@ -282,8 +336,10 @@ def _run_stream(args, parser) -> int:
     size = parse_size(args.size) if args.size else None
     if not 1 <= args.chunk_ms <= 1000:
         raise InputError(f"--chunk-ms {args.chunk_ms:g}: expected 1..1000 milliseconds")
+    controls = from_args(args)
     bundle = load_bundle(args.model)
     model, _ = bundle.network_for(causal=True)  # clear error if the bundle has none
+    check_controls(bundle, controls, True)
     speech = load_speech(
         args.input,
         bundle.sample_rate,
@@ -291,7 +347,13 @@ def _run_stream(args, parser) -> int:
         allow_truncated=args.allow_truncated,
     )
     render = not args.no_video
-    streamer = Streamer(bundle, render=render, frame_size=size, low_latency=args.low_latency)
+    streamer = Streamer(
+        bundle,
+        render=render,
+        frame_size=size,
+        low_latency=args.low_latency,
+        controls=None if controls.is_neutral() else controls,
+    )
     size = streamer.frame_size or size or tuple(bundle.aam.frame_size)
     chunk = max(1, int(round(args.chunk_ms / 1000 * streamer.sample_rate)))
     bar = Progress(
@@ -342,6 +404,35 @@ def _run_stream(args, parser) -> int:
     return EXIT_OK
 
 
+def _run_serve(args, parser) -> int:
+    from talkinghead.bundle import load_bundle
+    from talkinghead.controls import from_args
+    from talkinghead.outputs import parse_size
+    from talkinghead.serve import ServeConfig, serve
+
+    controls = from_args(args)
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"--port {args.port}: expected 0..65535")
+    if not 1 <= args.max_clients <= 64:
+        raise InputError(f"--max-clients {args.max_clients}: expected 1..64")
+    if not 0 < args.max_upload_mb <= 2000:
+        raise InputError(f"--max-upload-mb {args.max_upload_mb:g}: expected 0 < MB <= 2000")
+    if not 0 <= args.max_lag_ms <= 60000:
+        raise InputError(f"--max-lag-ms {args.max_lag_ms:g}: expected 0..60000")
+    size = parse_size(args.size) if args.size else None
+    bundle = load_bundle(args.model)
+    config = ServeConfig(
+        max_lag_s=args.max_lag_ms / 1000.0,
+        frame_size=size,
+        low_latency=not args.exact,
+        max_clients=args.max_clients,
+        max_upload_bytes=int(args.max_upload_mb * 1e6),
+        controls=controls,
+    )
+    serve(bundle, args.host, args.port, config)
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``talkinghead``; returns the exit status (see ``talkinghead --help``).
 
@@ -360,7 +451,8 @@ def _main(argv: list[str] | None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    run = {"synthesize": _run_synthesize, "stream": _run_stream}[args.command]
+    run = {"synthesize": _run_synthesize, "stream": _run_stream, "serve": _run_serve}
+    run = run[args.command]
     previous = _on_sigterm()
     try:
         numerics.numba_cache_fallback()
