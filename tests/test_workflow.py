@@ -223,10 +223,12 @@ def test_exported_bundle_is_data_only_with_the_corpus_rates(tiny_run):
     assert sorted(p.name for p in folder.iterdir()) == [
         "aam.npz",
         "causal.pt",
+        "controls.npz",
         "model.json",
         "network.pt",
     ]
     bundle = load_bundle(folder)  # SHA-256 of each file checked
+    assert "neutral" in bundle.controls["emotions"]  # the emotion override has its codes
     manifest = read_manifest(tiny_run / R / "manifest.tsv")
     assert bundle.sample_rate == int(manifest["sample_rate"].iloc[0]) and bundle.fps == 60.0
     for meta in (bundle.network_meta, bundle.causal_meta):  # what the manifest is checked by

@@ -16,6 +16,7 @@ rule export_model:
         network=f"{RESULTS}/model/network.pt",
         aam=f"{RESULTS}/model/aam.npz",
         causal=f"{RESULTS}/model/causal.pt" if EXPORTED_CAUSAL else [],
+        controls=f"{RESULTS}/model/controls.npz",
     log:
         f"{LOGS}/export_model.log",
     benchmark:
