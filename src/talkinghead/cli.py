@@ -45,9 +45,10 @@ examples:
   (`talkinghead synthesize --help`, `talkinghead stream --help`, `talkinghead serve --help`)
 
 model:
-  --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.npz). The
-  default is ${{TALKINGHEAD_MODEL}} if set, else results/synthetic/model in the current folder;
-  make it with `make reproduce` or `snakemake --cores 2 results/synthetic/model/model.json`.
+  --model DIR names a model bundle folder (model.json, network.pt, causal.pt, aam.npz and
+  controls.npz). The default is ${{TALKINGHEAD_MODEL}} if set, else results/synthetic/model in
+  the current folder; make it with `make reproduce` or
+  `snakemake --cores 2 results/synthetic/model/model.json`.
 
 exit status:
   {EXIT_OK}    success
