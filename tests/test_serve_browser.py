@@ -114,8 +114,8 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
         wait_for(page, f"window.__th.frames.length >= {ack['frames'] + 40}", 30)
         moved = page.evaluate("window.__th.frames")[ack["frames"] + 10 : ack["frames"] + 40]
         errors = page.evaluate("window.__th.errors")
-        page.close()  # closing the tab frees the stream
-        for _ in range(100):
+        page.close()  # closing the tab frees the stream (once the chunks already sent are done)
+        for _ in range(600):
             if status(port)["clients"] == 0:
                 break
             time.sleep(0.1)

@@ -338,13 +338,10 @@ async def _send_frames(app, ws, client: Client, frames) -> None:
     codes = np.stack([f.code for f in frames])
     mouth = controls_module.mouth_opening_iod(app[STATE].data, codes)
     for frame, opening in zip(frames, mouth, strict=True):
-        if ws.closed:
-            return
+        if ws.closed:  # the page went away mid-stream: end this client's loop
+            raise ConnectionResetError("the client has gone")
         message = protocol.pack_frame(
             frame.index, frame.time, client.capture_ms, frame.available_s, opening, frame.image
         )
-        try:
-            await ws.send_bytes(message)
-        except ConnectionResetError:  # the page went away mid-stream
-            return
+        await ws.send_bytes(message)  # (ConnectionResetError, too, ends the client's loop)
         client.frames += 1
