@@ -32,6 +32,15 @@ synthetic:
     loudness_jaw: true
     blinks_in_pauses: true
 
+# where the 68-point annotations come from (issue 25 item 1): manual = the corpus's Landmarks
+# folder, as annotated by hand; automatic = rule annotate_landmarks, the face mesh of the
+# optional environment (make annotate-env) on the frames export_annotation_frames chooses
+landmarks:
+  source: manual
+  keep_manual: true
+  face: 1
+  min_iod_px: 20.0
+
 # clips per job of the per-clip stages (corpus, frames, features, encoding): a job's start-up
 # (interpreter, imports, the AAM's fitting tables) costs as much as a few clips' work
 jobs:

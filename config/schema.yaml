@@ -168,6 +168,29 @@ properties:
         minimum: 1
         default: 20
         description: "Default corpus only: clips on which the forced aligner is checked."
+  landmarks:
+    type: object
+    additionalProperties: false
+    properties:
+      source:
+        type: string
+        enum: [manual, automatic]
+        default: manual
+        description: manual = the corpus's hand annotations; automatic = rule annotate_landmarks.
+      keep_manual:
+        type: boolean
+        default: true
+        description: With source automatic, hand annotations (where the corpus has them) win.
+      face:
+        type: integer
+        minimum: 1
+        default: 1
+        description: With several faces in a frame, the N-th largest is annotated.
+      min_iod_px:
+        type: number
+        minimum: 0
+        default: 20.0
+        description: Smallest face annotated, pixels between the outer eye corners.
   aam:
     type: object
     additionalProperties: false

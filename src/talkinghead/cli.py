@@ -196,7 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
     stream.add_argument(
         "--latency-json", metavar="FILE", help="also write the latency summary as JSON"
     )
-    parser.commands = {"synthesize": synth, "stream": stream}
+    from talkinghead.annotate import command as annotate
+
+    parser.commands = {"synthesize": synth, "stream": stream, "annotate": annotate.add_parser(sub)}
     return parser
 
 
@@ -342,6 +344,12 @@ def _run_stream(args, parser) -> int:
     return EXIT_OK
 
 
+def _run_annotate(args, parser) -> int:
+    from talkinghead.annotate import command
+
+    return command.run(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``talkinghead``; returns the exit status (see ``talkinghead --help``).
 
@@ -360,7 +368,9 @@ def _main(argv: list[str] | None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    run = {"synthesize": _run_synthesize, "stream": _run_stream}[args.command]
+    run = {"synthesize": _run_synthesize, "stream": _run_stream, "annotate": _run_annotate}[
+        args.command
+    ]
     previous = _on_sigterm()
     try:
         numerics.numba_cache_fallback()

@@ -246,7 +246,29 @@ def all_targets():
     )
 
 
+LANDMARKS = config.get("landmarks", {})
+AUTOMATIC_LANDMARKS = LANDMARKS.get("source", "manual") == "automatic"
+AUTO_LANDMARKS = f"{RESULTS}/landmarks/automatic"
+
+
+def annotation_folder():
+    """Where ingest_landmarks reads the annotations: the corpus's hand annotations, or
+    annotate_landmarks' folder (landmarks.source: automatic)."""
+    return AUTO_LANDMARKS if AUTOMATIC_LANDMARKS else f"{ROOT}/Landmarks"
+
+
+def manual_annotation_inputs(wildcards):
+    """The hand annotations that win over the automatic ones (landmarks.keep_manual)."""
+    if not LANDMARKS.get("keep_manual", True):
+        return []
+    if SYNTHETIC:
+        return expand(f"{ROOT}/Landmarks/{SPK}/{{clip}}", clip=CLIPS)
+    return [f"{ROOT}/Landmarks"] if Path(f"{ROOT}/Landmarks").is_dir() else []
+
+
 def annotation_inputs(wildcards):
+    if AUTOMATIC_LANDMARKS:
+        return [AUTO_LANDMARKS]
     if SYNTHETIC:
         return expand(f"{ROOT}/Landmarks/{SPK}/{{clip}}", clip=CLIPS)
     return [f"{ROOT}/Landmarks"]

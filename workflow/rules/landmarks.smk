@@ -25,10 +25,41 @@ rule ingest_landmarks:
         mem_mb=1000,
         runtime=10,
     params:
-        folder=f"{ROOT}/Landmarks",
+        folder=annotation_folder(),
         speaker=SPK,
     script:
         "../scripts/ingest_landmarks.py"
+
+
+# Issue 25 item 1: the 68 points placed automatically (landmarks.source: automatic) on the frames
+# export_annotation_frames chooses, by the face mesh of the optional environment .venv-annotate
+# (make annotate-env); hand annotations, where the corpus has them, win (landmarks.keep_manual).
+rule annotate_landmarks:
+    input:
+        images=f"{RESULTS}/to_annotate/images",
+        listing=f"{RESULTS}/to_annotate/frames.tsv",
+        manual=manual_annotation_inputs,
+    output:
+        annotations=directory(AUTO_LANDMARKS),
+        summary=f"{RESULTS}/landmarks/automatic.json",
+    log:
+        f"{LOGS}/annotate_landmarks.log",
+    benchmark:
+        f"{BENCH}/annotate_landmarks.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=60,
+    params:
+        speaker=SPK,
+        manual_folder=f"{ROOT}/Landmarks",
+        keep_manual=LANDMARKS.get("keep_manual", True),
+        face=LANDMARKS.get("face", 1),
+        min_iod_px=LANDMARKS.get("min_iod_px", 20.0),
+    script:
+        "../scripts/annotate_landmarks.py"
 
 
 rule export_annotation_frames:
