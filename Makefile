@@ -5,10 +5,15 @@ VENV ?= .venv
 CORES ?= 2
 SNAKEMAKE = $(VENV)/bin/snakemake
 
-.PHONY: setup reproduce sweep robust-table report test lint format
+.PHONY: setup annotate-env reproduce sweep robust-table report test lint format
 
 setup:
 	tools/setup.sh
+
+# the optional environment of automatic landmarks (talkinghead annotate, landmarks.source:
+# automatic): .venv-annotate with envs/requirements-annotate.txt; the main .venv is not touched
+annotate-env:
+	tools/setup-annotate.sh
 
 reproduce: setup
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES)
