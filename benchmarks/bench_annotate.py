@@ -84,15 +84,15 @@ def photo_meshes(paths: list[Path], truths: np.ndarray, work: Path) -> np.ndarra
 
 
 def corpus_frames(corpus: Path, n_clips: int, work: Path) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Meshes and true landmarks of the annotated frames of the first ``n_clips`` clips."""
+    """Meshes and true landmarks of the annotated frames of ``n_clips`` clips, evenly spaced
+    over the sorted clip ids (every emotion)."""
     speaker = next(p.name for p in (corpus / "GroundTruth").iterdir())
     truths, meshes, seconds, frames = [], [], 0.0, 0
     clips = sorted(p.stem for p in (corpus / "GroundTruth" / speaker).glob("*.npz"))
-    clips = sorted(
-        clips,
-        key=lambda c: (c.rstrip("0123456789"), int(c.lstrip("abcdefghijklmnopqrstuvwxyz") or 0)),
-    )
-    for clip in clips[:n_clips]:
+    chosen = [
+        clips[i] for i in np.linspace(0, len(clips) - 1, min(n_clips, len(clips))).astype(int)
+    ]
+    for clip in chosen:
         truth = np.load(corpus / "GroundTruth" / speaker / f"{clip}.npz")
         video = corpus / "AudioVisualClip" / speaker / f"{clip}.avi"
         result = run_meshes([video], work / clip)

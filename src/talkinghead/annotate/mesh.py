@@ -177,6 +177,7 @@ def annotate_image(detector, rgb, face: int, min_iod: float, where: str):
 
 def run(args: argparse.Namespace) -> dict:
     """Annotate every input; returns a summary (counts, seconds)."""
+    from talkinghead.io import write_npz
     from talkinghead.landmarks import write_pts
 
     out = Path(args.output)
@@ -231,7 +232,11 @@ def run(args: argparse.Namespace) -> dict:
     summary["seconds"] = time.perf_counter() - t0
     if args.meshes:
         keys = sorted(meshes)
-        np.savez(args.meshes, keys=np.array(keys), meshes=np.array([meshes[k] for k in keys]))
+        write_npz(
+            args.meshes,
+            {"keys": np.array(keys), "meshes": np.array([meshes[k] for k in keys])},
+            compress=False,
+        )
     return summary
 
 
@@ -263,7 +268,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"talkinghead annotate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.summary:
-        Path(args.summary).write_text(json.dumps(summary, indent=1))
+        from talkinghead.io import write_text_atomic
+
+        write_text_atomic(args.summary, json.dumps(summary, indent=1) + "\n", "summary")
     n = summary["images"] + summary["frames"]
     print(
         f"annotated {n} image(s)/frame(s), skipped {summary['skipped']}, "
