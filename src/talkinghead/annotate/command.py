@@ -14,8 +14,6 @@ from pathlib import Path
 
 from talkinghead.errors import InputError
 
-HELP = __doc__.split("\n\n")[0].strip("`")
-
 EPILOG = """\
 faces:
   A face is found with mediapipe's face mesh (models inside the wheel; nothing is downloaded),
@@ -36,7 +34,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "annotate",
         help="place the 68 iBUG landmarks on photos or video frames automatically",
-        description=__doc__.split("\n\n", 1)[1],
+        description=__doc__.split("\n\n", 1)[1].replace("``", "").replace(":mod:", ""),
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
