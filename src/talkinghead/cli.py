@@ -209,7 +209,14 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _serve_options(serve)
-    parser.commands = {"synthesize": synth, "stream": stream, "serve": serve}
+    from talkinghead.annotate import command as annotate
+
+    parser.commands = {
+        "synthesize": synth,
+        "stream": stream,
+        "serve": serve,
+        "annotate": annotate.add_parser(sub),
+    }
     return parser
 
 
@@ -434,6 +441,12 @@ def _run_serve(args, parser) -> int:
     return EXIT_OK
 
 
+def _run_annotate(args, parser) -> int:
+    from talkinghead.annotate import command
+
+    return command.run(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``talkinghead``; returns the exit status (see ``talkinghead --help``).
 
@@ -452,8 +465,12 @@ def _main(argv: list[str] | None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    run = {"synthesize": _run_synthesize, "stream": _run_stream, "serve": _run_serve}
-    run = run[args.command]
+    run = {
+        "synthesize": _run_synthesize,
+        "stream": _run_stream,
+        "serve": _run_serve,
+        "annotate": _run_annotate,
+    }[args.command]
     previous = _on_sigterm()
     try:
         numerics.numba_cache_fallback()
