@@ -157,3 +157,23 @@ def test_patience_is_one_number_or_one_per_feature_set():
     config["train"]["patience"] = {"acoustic": 10}  # phonetic missing
     with pytest.raises(WorkflowError):
         validate(config, SCHEMA)
+
+
+def test_automatic_landmarks_count_the_frames_to_annotate(tmp_path):
+    """A SAVEE-layout corpus with a few hand annotations is enough under automatic landmarks
+    (the rule annotates aam.export_frames frames); under manual ones it is refused."""
+    from talkinghead.configcheck import check_config
+    from talkinghead.errors import InputError
+
+    folder = tmp_path / "Landmarks" / "DC" / "a01"
+    folder.mkdir(parents=True)
+    (folder / "00001.pts").write_text("")
+    config = merged(corpus__kind="savee", corpus__root=str(tmp_path), corpus__speaker="DC")
+    train = ["a01", "a02"]
+    with pytest.raises(InputError, match="1 annotated training frames"):
+        check_config(config, train)
+    config["landmarks"]["source"] = "automatic"
+    check_config(config, train)
+    config["aam"]["export_frames"] = 3
+    with pytest.raises(InputError, match="aam.export_frames: 3 annotated training frames"):
+        check_config(config, train)

@@ -96,6 +96,9 @@ def _check_aam(config: dict, train_clips: list[str] | None) -> None:
     if config["corpus"]["kind"] == "synthetic":
         per_clip = int(config["synthetic"]["annotated_frames_per_clip"])
         have, where = per_clip * len(train_clips), "synthetic.annotated_frames_per_clip"
+    elif config.get("landmarks", {}).get("source", "manual") == "automatic":
+        # the frames annotate_landmarks places the points on (hand annotations only replace some)
+        have, where = int(aam.get("export_frames", 5400)), "aam.export_frames"
     else:
         folder = Path(config["corpus"]["root"]) / "Landmarks" / config["corpus"]["speaker"]
         if not folder.is_dir():
