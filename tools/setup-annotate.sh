@@ -2,7 +2,8 @@
 # Optional environment for automatic landmarks (talkinghead annotate, landmarks.source: automatic):
 # a virtual environment of its own, .venv-annotate, with the pins of envs/requirements-annotate.txt
 # (mediapipe's face mesh, models inside the wheel). Idempotent. A few minutes the first time
-# (about 410 MB, mostly downloads; 3 minutes measured here). Usage: tools/setup-annotate.sh   (or: make annotate-env)
+# (about 410 MB, mostly downloads; 3 minutes measured here).
+# Usage: tools/setup-annotate.sh   (or: make annotate-env)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${ANNOTATE_VENV:-.venv-annotate}
