@@ -1,7 +1,8 @@
 """Benchmark of the decoder's two renderers: milliseconds per frame, one core.
 
-Model: an AAM (8 + 8 components) built on 30 frames of the test faces
-(:func:`talkinghead.simulated.test_faces.test_faces`) at 320x256, as in ``bench_synthesize.py``;
+Model: an AAM (8 + 8 components) built on 30 warped photographs
+(:func:`talkinghead.simulated.warped_photos.warped_photos`) at 320x256, as in
+``bench_synthesize.py``;
 240 codes (a 4 s utterance at 60 fps) drawn from the model's prior (unit normal). Each renderer
 (``"mask"``: the face on the mean background, the earlier decoder; ``"plate"``: the whole frame
 warped from the plate, the face feathered in) in both pixel formats (RGB, and the I420 frames
@@ -24,14 +25,14 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from talkinghead import aam  # noqa: E402
-from talkinghead.simulated.test_faces import test_faces  # noqa: E402
+from talkinghead.simulated.warped_photos import warped_photos  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args()
-    frames, shapes = test_faces(30, frame_size=(256, 320), seed=0)
+    frames, shapes = warped_photos(30, frame_size=(256, 320), seed=0)
     model = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
     codes = np.random.default_rng(0).standard_normal((240, model.n_code))
     settings = [(r, f) for r in aam.RENDERERS for f in aam.PIXEL_FORMATS]

@@ -2,7 +2,7 @@
 
 Model: a causal UUF network of width 262 on the 40 acoustic inputs (random weights; 874,048
 parameters) and an AAM (8 + 8 components) built on 30 frames of
-:func:`talkinghead.simulated.test_faces.test_faces` at 320x256. Audio: CMU ARCTIC
+:func:`talkinghead.simulated.warped_photos.warped_photos` at 320x256. Audio: CMU ARCTIC
 ``arctic_a0007`` (the pysptk sample, 4.0 s) at 44.1 kHz, pushed as a live microphone would, in
 chunks of 10, 20 and
 50 ms, in the exact and the low-latency mode, with and without decoding frames.

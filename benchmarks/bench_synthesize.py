@@ -3,7 +3,7 @@
 Model: real size, random weights -- a BBF network of width 262 on the 40 acoustic inputs
 (599,472 parameters, as in paper 4.2; input statistics from the utterance itself so the inputs
 are standardised as in use), and an AAM (8 + 8 components) built on 30 frames of
-:func:`talkinghead.simulated.test_faces.test_faces` at 320x256. Audio: CMU ARCTIC
+:func:`talkinghead.simulated.warped_photos.warped_photos` at 320x256. Audio: CMU ARCTIC
 ``arctic_a0007`` (the pysptk sample, 4.0 s), resampled to 44.1 kHz like the training corpora,
 read from a WAV file.
 
@@ -74,7 +74,7 @@ from talkinghead import aam, acoustic  # noqa: E402
 from talkinghead.audio import load_audio, resample, write_wav  # noqa: E402
 from talkinghead.bundle import load_bundle, write_bundle  # noqa: E402
 from talkinghead.models import build_model, count_parameters  # noqa: E402
-from talkinghead.simulated.test_faces import test_faces  # noqa: E402
+from talkinghead.simulated.warped_photos import warped_photos  # noqa: E402
 from talkinghead.synthesize import synthesize  # noqa: E402
 from talkinghead.training import NormStats  # noqa: E402
 
@@ -88,7 +88,7 @@ def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Pat
     """Real-size random-weight networks (BBF 262, causal UUF 262 with the workflow's input
     delay) and a 320x256 AAM; ``variant``: the acoustic feature set (paper or robust)."""
     settings = dict(SETTINGS, variant=variant)
-    frames, shapes = test_faces(30, frame_size=(256, 320), seed=0)
+    frames, shapes = warped_photos(30, frame_size=(256, 320), seed=0)
     face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
     n = acoustic.n_frames_for(signal.size, SR, FPS)
     feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **settings)

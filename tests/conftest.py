@@ -136,11 +136,11 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
     from talkinghead import aam, acoustic
     from talkinghead.bundle import write_bundle
     from talkinghead.models import build_model
-    from talkinghead.simulated.test_faces import test_faces
+    from talkinghead.simulated.warped_photos import warped_photos
     from talkinghead.training import TrainConfig, fit_stats, train
 
     root = tmp_path_factory.mktemp("bundle")
-    _SYNTH_CACHE["faces"] = test_faces(24, frame_size=(96, 120), seed=0)
+    _SYNTH_CACHE["faces"] = warped_photos(24, frame_size=(96, 120), seed=0)
     face = aam.build_aam(*_SYNTH_CACHE["faces"], n_shape=8, n_appearance=8)
     closed, opened = _mouth_codes(face)
     rng = np.random.default_rng(0)

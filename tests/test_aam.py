@@ -12,7 +12,7 @@ from talkinghead import aam
 from talkinghead.detection import box_of_shape, box_overlap, detect_face
 from talkinghead.errors import InputError
 from talkinghead.landmarks import interocular_distance
-from talkinghead.simulated.test_faces import test_faces
+from talkinghead.simulated.warped_photos import warped_photos
 
 SIZE = (256, 320)
 
@@ -29,8 +29,8 @@ def face_pixels(shape: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def data():
-    frames, shapes = test_faces(30, frame_size=SIZE, seed=11)
-    held_frames, held_shapes = test_faces(6, frame_size=SIZE, seed=12)
+    frames, shapes = warped_photos(30, frame_size=SIZE, seed=11)
+    held_frames, held_shapes = warped_photos(6, frame_size=SIZE, seed=12)
     return frames, shapes, held_frames, held_shapes
 
 
@@ -42,7 +42,7 @@ def model(data):
 
 @pytest.fixture(scope="module")
 def clip():
-    return test_faces(14, frame_size=SIZE, seed=13, smooth=True)
+    return warped_photos(14, frame_size=SIZE, seed=13, smooth=True)
 
 
 def test_model_has_eight_plus_eight_components_and_honest_variance(model, data):

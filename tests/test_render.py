@@ -11,7 +11,7 @@ from talkinghead import aam, plate
 from talkinghead import render_quality as rq
 from talkinghead.aam import decoding
 from talkinghead.errors import InputError
-from talkinghead.simulated.test_faces import test_faces
+from talkinghead.simulated.warped_photos import warped_photos
 from talkinghead.warp import warp_planes
 
 SIZE = (96, 120)
@@ -19,7 +19,7 @@ SIZE = (96, 120)
 
 @pytest.fixture(scope="module")
 def data():
-    return test_faces(16, frame_size=SIZE, seed=3)
+    return warped_photos(16, frame_size=SIZE, seed=3)
 
 
 @pytest.fixture(scope="module")

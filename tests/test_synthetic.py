@@ -594,11 +594,11 @@ def test_renderer_warp_is_the_canvas_at_the_neutral_points_and_follows_a_shift()
     assert np.abs(moved[face].astype(int) - canvas[face]).mean() > 1.0
 
 
-def test_test_faces_are_reproducible_with_their_landmarks_in_the_frame():
-    from talkinghead.simulated.test_faces import test_faces
+def test_warped_photos_are_reproducible_with_their_landmarks_in_the_frame():
+    from talkinghead.simulated.warped_photos import warped_photos
 
-    frames, shapes = test_faces(3, frame_size=(96, 120), seed=5)
-    again, _ = test_faces(3, frame_size=(96, 120), seed=5)
+    frames, shapes = warped_photos(3, frame_size=(96, 120), seed=5)
+    again, _ = warped_photos(3, frame_size=(96, 120), seed=5)
     assert frames.shape == (3, 96, 120, 3) and frames.dtype == np.uint8
     assert shapes.shape == (3, 68, 2)
     np.testing.assert_array_equal(frames, again)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from talkinghead import aam
-from talkinghead.simulated.test_faces import test_faces
+from talkinghead.simulated.warped_photos import warped_photos
 from talkinghead.video import probe_video, read_video, rgb_to_yuv420, write_video, yuv420_to_rgb
 from talkinghead.warp import warp_planes, warp_triangles
 
@@ -118,7 +118,7 @@ def test_yuv420_round_trip_and_conversions():
 
 @pytest.fixture(scope="module")
 def face():
-    frames, shapes = test_faces(16, frame_size=(96, 120), seed=3)
+    frames, shapes = warped_photos(16, frame_size=(96, 120), seed=3)
     return aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
 
 
