@@ -286,3 +286,29 @@ def test_importing_the_package_does_not_load_numba():
     code = "import sys, talkinghead.cli, talkinghead.synthesize; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_renderer_comparison_scores_every_frame_of_each_renderer(model, data):
+    frames, _ = data
+    fit = aam.encode_clip(model, frames[:3])
+    second = aam.encode_clip(model, frames[3:5])
+    clips = [
+        ("x", frames[:3], fit["codes"], fit["poses"]),
+        ("y", frames[3:5], second["codes"], second["poses"]),
+    ]
+    summary, shown, titles = rq.compare_renderers(model, iter(clips), n_shown=2)
+    assert list(summary["renderer"]) == list(rq.RENDERERS) and set(summary["frames"]) == {5}
+    # each mean is the mean of the per-frame scores over both clips; the ratio is the seams'
+    plate_frames = [aam.decode(model, c, placement=p, renderer="plate") for _, _, c, p in clips]
+    shapes = [aam.decode_landmarks(model, c, placement=p) for _, _, c, p in clips]
+    pairs = zip(clips, plate_frames, shapes, strict=True)
+    per_frame = [rq.clip_scores(r, d, s) for (_, r, _, _), d, s in pairs]
+    ssim = np.concatenate([s["ssim"] for s in per_frame]).mean()
+    row = summary.set_index("renderer").loc["plate"]
+    assert row["ssim"] == pytest.approx(round(ssim, 4), abs=1e-4)
+    assert row["seam_ratio"] == pytest.approx(row["seam"] / row["seam_real"], rel=1e-2)
+    # the figure's frames come from the first clip only: its first and last frame
+    assert titles == ["clip x, frame 0", "clip x, frame 2"]
+    assert {len(v) for v in shown.values()} == {2} and list(shown)[0] == "real frame"
+    with pytest.raises(InputError, match="no clip"):
+        rq.compare_renderers(model, iter([]))

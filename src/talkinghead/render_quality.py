@@ -159,3 +159,50 @@ def clip_scores(real: np.ndarray, decoded: np.ndarray, shapes: np.ndarray) -> di
         raise InputError(f"{len(real)} real, {len(decoded)} decoded frames, {len(shapes)} shapes")
     scores = [frame_scores(r, d, s) for r, d, s in zip(real, decoded, shapes, strict=True)]
     return {k: np.array([s[k] for s in scores], dtype=float) for k in scores[0]}
+
+
+#: The renderers compared, the earlier first (the table's rows, the figure's columns).
+RENDERERS = {"mask": "earlier: face on the mean background", "plate": "new: plate, feathered face"}
+
+
+def compare_renderers(model, clips, n_shown: int = 3):
+    """Every renderer of :data:`RENDERERS` on fitted codes against the real frames.
+
+    ``clips``: iterable of ``(clip, real, codes, poses)``: real frames ``(F, H, W, 3)`` uint8,
+    codes ``(F, n_codes)`` and poses ``(F, 4)`` of the frames whose fit succeeded. Returns
+    ``(summary, shown, titles)``: one row per renderer (``frames``, the mean of each measure of
+    :func:`frame_scores`, ``seam_ratio`` = decoded seam / real seam), and for the figure
+    (:func:`plot_comparison`) ``n_shown`` frames spread over the first clip, real and decoded.
+    """
+    import pandas as pd
+
+    from talkinghead import aam
+
+    scores = {name: [] for name in RENDERERS}
+    shown = {"real frame": [], **{label: [] for label in RENDERERS.values()}}
+    titles: list[str] = []
+    for clip, real, codes, poses in clips:
+        shapes = aam.decode_landmarks(model, codes, placement=poses)
+        first = not titles
+        pick = sorted(set(np.linspace(0, len(codes) - 1, n_shown).round().astype(int)))
+        pick = pick if first else []
+        for name, label in RENDERERS.items():
+            decoded = aam.decode(model, codes, placement=poses, renderer=name)
+            scores[name].append(pd.DataFrame(clip_scores(real, decoded, shapes)))
+            shown[label] += [decoded[i] for i in pick]
+        shown["real frame"] += [real[i] for i in pick]
+        titles += [f"clip {clip}, frame {i}" for i in pick]
+    if not titles:
+        raise InputError("compare_renderers: no clip with a successful fit")
+    rows = []
+    for name in RENDERERS:
+        means = pd.concat(scores[name]).mean()
+        rows.append(
+            {
+                "renderer": name,
+                "frames": int(sum(len(t) for t in scores[name])),
+                **means.round(4).to_dict(),
+                "seam_ratio": round(means["seam"] / means["seam_real"], 4),
+            }
+        )
+    return pd.DataFrame(rows), shown, titles
