@@ -51,3 +51,9 @@ format:
 	$(VENV)/bin/snakefmt Snakefile workflow/rules
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
+
+# docs/results.md from the committed reference run (reference/synthetic.json) and its template
+# docs/results.md.in; tests/test_docs.py fails when the committed page is stale
+.PHONY: docs
+docs:
+	$(VENV)/bin/python -m talkinghead.results_page
