@@ -239,7 +239,8 @@ def test_talkinghead_command_parses(words):
     sub = [w for w in words[1:2] if not w.startswith("-")]
     text = _help(str(BIN / "talkinghead"), *sub, "--help")
     for flag in [w for w in words[1:] if w.startswith("--")]:
-        assert flag in text, f"{' '.join(words)}: {flag} is not an option of talkinghead {sub}"
+        known = re.search(re.escape(flag) + r"(?![\w-])", text)
+        assert known, f"{' '.join(words)}: {flag} is not an option of talkinghead {sub}"
 
 
 @pytest.mark.parametrize("words", PLAN["other"], ids=" ".join)
