@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from talkinghead import evaluation as ev
 from talkinghead import results_page as rp
 from talkinghead.errors import InputError
 from talkinghead.reference import read_reference
@@ -85,6 +86,20 @@ def test_another_reference_is_refused_until_the_text_is_checked(reference):
 def test_bad_placeholder_is_named(reference, placeholder, message):
     with pytest.raises(InputError, match=message):
         rp.render(placeholder, reference, written_for=None)
+
+
+def test_readme_summary_matches_the_reference(reference):
+    """The README's short results quote Table 1's ranges (two decimals) as the page has them."""
+    table = rp.seed_table1(rp.seed_scores(reference))
+    text = " ".join(README.read_text(encoding="utf-8").split())
+
+    def span(values) -> str:
+        return f"{min(values):.2f}-{max(values):.2f}"
+
+    for inp in ("acoustic", "phonetic"):
+        rows = table[(table["input"] == inp) & table["arch"].isin(ev.PAPER_LAYOUTS)]
+        assert span(rows["corr_time"]) in text, f"README: {inp} range {span(rows['corr_time'])}"
+        assert span(ev.PAPER_TABLE1[inp].values()) in text
 
 
 def test_page_says_which_corpus():

@@ -186,8 +186,8 @@ def render(template: str, reference: Mapping, written_for: str | None = WRITTEN_
     if written_for is not None and digest != written_for:
         raise InputError(
             f"reference Table 1 digest {digest} is not the {written_for} that the hand-written "
-            "text of docs/results.md.in describes: check that text against the new reference, "
-            "then set talkinghead.results_page.WRITTEN_FOR"
+            "text of docs/results.md.in describes: check that text and the README's 'Results in "
+            "short' against the new reference, then set talkinghead.results_page.WRITTEN_FOR"
         )
     scores = seed_scores(reference)
     table = seed_table1(scores)
