@@ -58,12 +58,12 @@ def test_page_numbers_are_read_from_the_reference(reference):
         "{{cell:acoustic BBF:corr_time}} / {{diff:acoustic BBF - phonetic BBF:corr_time}}\n{{rows}}"
     )
     before = rp.render(template, reference, written_for=None)
-    assert before.startswith("0.478 ± 0.022 / -0.158\n")
+    assert before.startswith(rp.GENERATED + "0.478 ± 0.022 / -0.158\n")
     # one seed 0.3 higher: the mean 0.1 higher, the difference to the phoneme network too
     after = rp.render(
         template, _moved(reference, "acoustic_BBF_s0", "corr_time", 0.3), written_for=None
     )
-    assert after.startswith("0.578 ± 0.195 / -0.058\n")
+    assert after.startswith(rp.GENERATED + "0.578 ± 0.195 / -0.058\n")
     assert "| proposed (acoustic) | BBF | 3 | 0.564 ± 0.047 | 0.578 ± 0.195 |" in after
 
 
