@@ -157,3 +157,16 @@ def test_aligned_phones_renamed_into_the_corpus_phone_set():
     assert x.shape == (3, 3 * 3 + 3 + 7)
     assert x[:, 3 * 3 + 3 + 3].tolist() == [1, 1, 1]  # "h" is the fourth emotion code
     assert x[1, 3 + phones.index("ax")] == 1  # current phone of the second frame
+
+
+@needs_festival
+def test_alignment_check_scores_clips_and_names_failures(festival_speech):
+    signal, sr, phones, _, text = festival_speech[1]
+    items = [("a1", signal, sr, text, phones), ("a2", signal, sr, "Zzxq qqzx.", phones)]
+    summary, failed = AL.check_alignment(iter(items))
+    assert summary["clips"] == 1 and summary["failed"] == 1 and summary["target_median_ms"] == 20
+    expected = AL.alignment_report(AL.boundary_errors(phones, AL.align(signal, sr, text)))
+    assert summary["n"] == expected["n"] > 0 and summary["median_ms"] == expected["median_ms"]
+    assert failed[0][0] == "a2" and "CMU dictionary" in failed[0][1]
+    empty, none_failed = AL.check_alignment(iter([]))
+    assert empty["n"] == 0 and np.isnan(empty["median_ms"]) and none_failed == []

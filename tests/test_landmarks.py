@@ -93,3 +93,10 @@ def test_mouth_opening_and_interocular():
     pts[[61, 62, 63], 1] = 50
     pts[[67, 66, 65], 1] = 56
     assert lm.mouth_opening(pts) == pytest.approx(6)
+
+
+def test_annotation_summary_counts_frames_and_clips_per_split():
+    keys = [("a1", 0), ("a1", 5), ("n2", 1), ("d3", 2)]
+    summary = lm.annotation_summary(keys, {"a1": "train", "n2": "train", "d3": "test"})
+    rows = {r.split: (r.annotated_frames, r.annotated_clips) for r in summary.itertuples()}
+    assert rows == {"train": (3, 2), "test": (1, 1)}

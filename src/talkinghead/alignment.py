@@ -294,6 +294,22 @@ def alignment_report(errors: np.ndarray) -> dict:
     }
 
 
+def check_alignment(clips, target_median_ms: float = 20.0) -> tuple[dict, list[tuple[str, str]]]:
+    """The aligner against known phone times: ``clips`` yields ``(clip, signal, sr, text,
+    true_labels)``. Returns the :func:`alignment_report` of every scored boundary (plus
+    ``clips`` aligned, ``failed`` and ``target_median_ms``) and ``(clip, reason)`` of each clip
+    whose alignment failed (:class:`AlignmentError`; the others are still scored)."""
+    errors, failed = [], []
+    for clip, signal, sr, text, truth in clips:
+        try:
+            errors.append(boundary_errors(truth, align(signal, sr, text)))
+        except AlignmentError as exc:
+            failed.append((clip, str(exc)))
+    summary = alignment_report(np.concatenate(errors) if errors else np.zeros(0))
+    summary.update(clips=len(errors), failed=len(failed), target_median_ms=target_median_ms)
+    return summary, failed
+
+
 def read_festival_segs(path: str | os.PathLike) -> list[Label]:
     """Read Festival's ``utt.save.segs``/``utt.save.words`` output (ESPS xlabel: a ``#`` line,
     then ``end_time colour name`` per line) -> ``[(start_s, end_s, name)]``, first start 0."""

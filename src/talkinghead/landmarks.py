@@ -159,6 +159,21 @@ def ingest_annotations(
     return keys, np.asarray(shapes, dtype=np.float32)
 
 
+def annotation_summary(keys: list[tuple[str, int]], split: dict[str, str]):
+    """Annotated frames and clips per split: a DataFrame with ``split``, ``annotated_frames``,
+    ``annotated_clips``; ``keys``: ``(clip, frame)`` as :func:`ingest_annotations` gives them,
+    ``split``: clip -> split name."""
+    import pandas as pd
+
+    table = pd.DataFrame(keys, columns=["clip", "frame"])
+    table["split"] = table["clip"].map(split)
+    return (
+        table.groupby("split")
+        .agg(annotated_frames=("frame", "size"), annotated_clips=("clip", "nunique"))
+        .reset_index()
+    )
+
+
 def select_frames_to_annotate(
     clip_frames: dict[str, int], n: int, seed: int
 ) -> list[tuple[str, int]]:

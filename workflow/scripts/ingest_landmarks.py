@@ -1,7 +1,6 @@
 """Validate and gather the 68-point annotations (paper 3.2); counts per split."""
 
 import numpy as np
-import pandas as pd
 
 from talkinghead import landmarks, savee
 from talkinghead.runlog import rule_log
@@ -13,22 +12,16 @@ with rule_log(snakemake) as log:
         snakemake.params.folder, snakemake.params.speaker, clips
     )
     split = dict(zip(manifest["clip"], manifest["split"], strict=True))
-    table = pd.DataFrame(keys, columns=["clip", "frame"]).assign(
-        split=lambda t: t["clip"].map(split)
-    )
+    clips_of, frames_of = zip(*keys, strict=True)
     np.savez(
         snakemake.output.annotations,
-        clips=table["clip"].to_numpy(str),
-        frames=table["frame"].to_numpy(int),
+        clips=np.array(clips_of, dtype=str),
+        frames=np.array(frames_of, dtype=int),
         shapes=shapes,
     )
-    summary = (
-        table.groupby("split")
-        .agg(annotated_frames=("frame", "size"), annotated_clips=("clip", "nunique"))
-        .reset_index()
-    )
+    summary = landmarks.annotation_summary(keys, split)
     summary.to_csv(snakemake.output.summary, sep="\t", index=False)
-    log.info("%d annotated frames of %d clips", len(table), table["clip"].nunique())
+    log.info("%d annotated frames of %d clips", len(keys), len(set(clips_of)))
     for row in summary.itertuples():
         log.info(
             "  %s: %d frames of %d clips", row.split, row.annotated_frames, row.annotated_clips
