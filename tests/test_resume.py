@@ -1,5 +1,5 @@
 """A workflow run killed with SIGKILL mid-rule resumes with `snakemake --unlock` and the same
-command (README, "Errors, limits and resuming"), on the tiny config up to the corpus summary."""
+command (README, "Resuming after a kill"), on the tiny config up to the corpus summary."""
 
 import os
 import signal
