@@ -170,3 +170,24 @@ def test_alignment_check_scores_clips_and_names_failures(festival_speech):
     assert failed[0][0] == "a2" and "CMU dictionary" in failed[0][1]
     empty, none_failed = AL.check_alignment(iter([]))
     assert empty["n"] == 0 and np.isnan(empty["median_ms"]) and none_failed == []
+
+
+@needs_festival
+def test_align_clip_aligns_or_says_why_not(festival_speech):
+    signal, sr, _, _, text = festival_speech[1]
+    calls = []
+
+    def load():
+        calls.append(1)
+        return signal, sr
+
+    assert AL.align_clip("a1", None, load) == (
+        [],
+        "no transcripts file configured (corpus.transcripts)",
+    )
+    assert AL.align_clip("a1", {"a2": text}, load) == ([], "no transcript for this clip")
+    assert calls == []  # the audio is read only for a clip with a transcript
+    labels, reason = AL.align_clip("a1", {"a1": text}, load)
+    assert reason == "" and labels == AL.align(signal, sr, text)
+    labels, reason = AL.align_clip("a1", {"a1": "Zzxq qqzx."}, load)
+    assert labels == [] and reason.startswith("alignment failed: ") and "CMU" in reason

@@ -91,3 +91,28 @@ def test_absent_or_other_corpus_reference_is_no_reference(tmp_path):
     path.write_text('{"format": "talkinghead-reference", "version": 99}')
     with pytest.raises(InputError, match="version 99.*record a new reference"):
         reference.read_reference(path)
+
+
+def test_network_scores_and_seed_spread_for_the_comparison():
+    import pandas as pd
+
+    per_clip = pd.DataFrame(
+        {
+            "network": ["phonetic_BBF_s0", "phonetic_BBF_s0", "acoustic_BBF_s1", "acoustic_BBF_s1"],
+            "clip": ["a1", "a2", "a1", "a2"],
+            "corr_frame": [0.2, 0.4, 0.5, 0.7],
+            "corr_time": [0.1, 0.3, 0.6, 0.8],
+            "rmse": [1.0, 2.0, 3.0, 5.0],
+        }
+    )
+    rows = reference.network_scores(per_clip)
+    assert [r["network"] for r in rows] == ["phonetic_BBF_s0", "acoustic_BBF_s1"]  # first seen
+    assert rows[1] == pytest.approx(
+        {"network": "acoustic_BBF_s1", "corr_frame": 0.6, "corr_time": 0.7, "rmse": 4.0}
+    )
+    table1 = pd.DataFrame(
+        {"input": ["acoustic"], "arch": ["BBF"]}
+        | {f"{s}_seed_sd": [0.01 * (i + 1)] for i, s in enumerate(reference.SCORES)}
+    )
+    spread = reference.seed_spread([r["network"] for r in rows], table1)
+    assert spread == {"acoustic_BBF_s1": {"corr_frame": 0.01, "corr_time": 0.02, "rmse": 0.03}}

@@ -27,7 +27,7 @@ import os
 import re
 import subprocess
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -292,6 +292,20 @@ def alignment_report(errors: np.ndarray) -> dict:
         "p95_ms": float(np.percentile(errors, 95) * 1000),
         "n": int(errors.size),
     }
+
+
+def align_clip(clip: str, texts: Mapping[str, str] | None, load_audio_of) -> tuple[list, str]:
+    """A clip's phone labels from its transcript, or why it has none: ``(labels, "")`` or
+    ``([], reason)``. ``texts``: clip -> transcript (None: no transcripts file is configured);
+    ``load_audio_of()`` gives ``(signal, sr)`` and is called only when there is a transcript."""
+    if texts is None:
+        return [], "no transcripts file configured (corpus.transcripts)"
+    if clip not in texts:
+        return [], "no transcript for this clip"
+    try:
+        return align(*load_audio_of(), texts[clip]), ""
+    except AlignmentError as exc:
+        return [], f"alignment failed: {exc}"
 
 
 def check_alignment(clips, target_median_ms: float = 20.0) -> tuple[dict, list[tuple[str, str]]]:

@@ -231,6 +231,33 @@ def compare_table(
     return rows
 
 
+#: The Table 1 scores a snapshot records per network and seed.
+SCORES = ("corr_frame", "corr_time", "rmse")
+
+
+def network_scores(per_clip) -> list[dict]:
+    """Table 1 values per network and seed for :func:`snapshot`: the mean over the test clips of
+    each of :data:`SCORES`; ``per_clip``: a DataFrame with ``network`` and those columns, in
+    the order its networks first appear."""
+    table = per_clip.groupby("network", sort=False)[list(SCORES)].mean().reset_index()
+    return table.to_dict("records")
+
+
+def seed_spread(networks: Sequence[str], table1) -> dict[str, dict[str, float]]:
+    """network -> score -> SD over seeds of the network's Table 1 row, for :func:`compare`;
+    ``table1``: Table 1 with ``input``, ``arch`` and ``<score>_seed_sd`` columns (networks
+    without a row are left out)."""
+    from talkinghead.networks import parse_network
+
+    rows = table1.set_index(["input", "arch"])
+    spread = {}
+    for name in networks:
+        inp, arch, _ = parse_network(name)
+        if (inp, arch) in rows.index:
+            spread[name] = {s: float(rows.loc[(inp, arch), f"{s}_seed_sd"]) for s in SCORES}
+    return spread
+
+
 def compare(
     reference: Mapping | None,
     current: Mapping,

@@ -13,18 +13,14 @@ from talkinghead.runlog import rule_log
 with rule_log(snakemake) as log:
     clip = snakemake.wildcards.clip
     out = Path(snakemake.output[0])
-    if not snakemake.input.transcripts:
-        reason = "no transcripts file configured (corpus.transcripts)"
+    path = snakemake.input.transcripts
+    texts = alignment.read_transcripts(path) if path else None
+    labels, reason = alignment.align_clip(
+        clip, texts, lambda: load_audio(snakemake.input.get("audio") or snakemake.input.video)
+    )
+    if labels:
+        phonetic.write_lab(out, labels)
+        log.info("%s: aligned", clip)
     else:
-        texts = alignment.read_transcripts(snakemake.input.transcripts)
-        reason = None if clip in texts else "no transcript for this clip"
-    if reason is None:
-        signal, sr = load_audio(snakemake.input.get("audio") or snakemake.input.video)
-        try:
-            phonetic.write_lab(out, alignment.align(signal, sr, texts[clip]))
-            log.info("%s: aligned", clip)
-        except alignment.AlignmentError as exc:
-            reason = f"alignment failed: {exc}"
-    if reason is not None:
         out.write_text(f"# excluded: {reason}\n")
         log.warning("%s: excluded from the phonetic input: %s", clip, reason)
