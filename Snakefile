@@ -20,7 +20,7 @@ include: "workflow/rules/common.smk"
 wildcard_constraints:
     clip="|".join(CLIPS),
     arch="[BFU]+",
-    inp="acoustic|phonetic|phones|robust",
+    inp=networks.input_pattern(),
     seed=r"\d+",
     stem="(sa|su|a|d|f|h|n)[0-9]{2}",
     rho=r"[0-9]+\.[0-9]+",

@@ -24,13 +24,9 @@ synthetic:
   annotated_frames_per_clip: 50
   annotator_noise_px: 0.7
   sentences: full
-  # one affect per utterance drives voice and face; rho fixed in advance (issue 13)
-  affect:
-    coupling: 0.7
-    head_prosody: 0.7
-    prosodic_events: true
-    loudness_jaw: true
-    blinks_in_pauses: true
+  # affect: one affect per utterance drives voice and face; its keys (coupling, head_prosody,
+  # prosodic_events, loudness_jaw, blinks_in_pauses) take their defaults, fixed in advance
+  # (issue 13), from talkinghead.simulated.affect.Couplings unless set here (config/README.md)
 
 # where the 68-point annotations come from (issue 25 item 1): manual = the corpus's Landmarks
 # folder, as annotated by hand; automatic = rule annotate_landmarks, the face mesh of the
@@ -64,8 +60,6 @@ acoustic:
   f0_min: 60.0
   f0_max: 400.0
   f0_mode: raw
-  # paper (Table 1, the paper's exact features) or robust (recording-path-robust, acoustic.py)
-  variant: paper
 
 phonetic:
   silence_phone: pau
@@ -123,7 +117,7 @@ train:
 # issue 13's coupling sweep (its own target: snakemake --cores 2 coupling_sweep); the grid is
 # fixed in advance by the issue
 coupling_sweep:
-  rho: [0.0, 0.25, 0.5, 0.75, 1.0]
+  coupling: [0.0, 0.25, 0.5, 0.75, 1.0]
   seeds: [0, 1, 2]
   arch: BBF
 
@@ -142,8 +136,9 @@ questionnaire:
 
 synthesize:
   inputs: inputs
-  # the exported model's features: robust (trained on robust, augmented features) or paper
-  features: robust
+  # the exported model's network input: robust (trained on robust, augmented features) or
+  # acoustic (the Table 1 acoustic networks, the paper's features)
+  input: robust
   robust_arch: FBF
 
 # augmentation of the training clips for the robust networks (src/talkinghead/augment.py);

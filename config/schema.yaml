@@ -69,44 +69,44 @@ properties:
         additionalProperties: false
         description: >-
           One affect state per utterance drives voice and face (talkinghead.simulated.affect);
-          how the face follows the voice beyond the phones and the label.
+          how the face follows the voice beyond the phones and the label. A key left out takes
+          its default from talkinghead.simulated.affect.Couplings, the one place it is written.
         properties:
           coupling:
             type: number
             minimum: 0
             maximum: 1
-            default: 0.7
             description: >-
-              rho: face affect = rho * shared + sqrt(1 - rho^2) * independent (0: the face's
-              affect is independent of the voice's; 1: identical). Fixed in advance at 0.7.
+              The coupling (rho in formulas and the sweep's paths): face affect = coupling *
+              shared + sqrt(1 - coupling^2) * independent (0: the face's affect is independent
+              of the voice's; 1: identical). Fixed in advance.
           head_prosody:
             type: number
             minimum: 0
             maximum: 1
-            default: 0.7
             description: Correlation of head pitch and yaw with the F0 and energy contours.
           prosodic_events:
             type: boolean
-            default: true
             description: Brow raises on F0 rises and nods on pitch accents (false - at random times).
           loudness_jaw:
             type: boolean
-            default: true
             description: Louder speech opens the jaw and lips wider.
           blinks_in_pauses:
             type: boolean
-            default: true
             description: Blinks fall preferentially in pauses (false - uniformly).
   coupling_sweep:
     type: object
     additionalProperties: false
     description: "The coupling sweep of issue 13 (target coupling_sweep; default corpus only)."
     properties:
-      rho:
+      coupling:
         type: array
         minItems: 1
         items: {type: number, minimum: 0, maximum: 1}
-        description: Couplings rho at which the faces are rebuilt (the issue fixes 0, 0.25, 0.5, 0.75, 1).
+        description: >-
+          Values of synthetic.affect.coupling at which the faces are rebuilt (the issue fixes 0,
+          0.25, 0.5, 0.75, 1); the sweep's paths write each as rho<value>.
+      rho: {$ref: "#/$defs/removed"}
       seeds:
         type: array
         minItems: 1
@@ -115,7 +115,7 @@ properties:
         type: string
         enum: [FBF, BFF, BBF]
         default: BBF
-    required: [rho, seeds]
+    required: [coupling, seeds]
   jobs:
     type: object
     additionalProperties: false
@@ -153,11 +153,7 @@ properties:
       f0_min: {type: number, exclusiveMinimum: 0, default: 60.0}
       f0_max: {type: number, exclusiveMinimum: 0, default: 400.0}
       f0_mode: {type: string, enum: [raw, log_interp], default: raw}
-      variant:
-        type: string
-        enum: [paper, robust]
-        default: paper
-        description: "paper: HTK's MFCC_E_D_A and F0 as the paper (Table 1); robust: 0-7.6 kHz band, power floor, causal running normalisation (acoustic.py)."
+      variant: {$ref: "#/$defs/removed"}
   phonetic:
     type: object
     additionalProperties: false
@@ -344,11 +340,12 @@ properties:
         type: string
         default: inputs
         description: Folder where NAME.wav placed by a user becomes results/<name>/synthesized/NAME.mp4.
-      features:
+      input:
         type: string
-        enum: [paper, robust]
+        enum: [acoustic, robust]
         default: robust
-        description: "Feature set of the exported model: paper (the Table 1 acoustic network best on validation, and the first causal one) or robust (networks trained on robust, augmented features)."
+        description: "Network input of the exported model (the input decides the features): acoustic (the Table 1 acoustic network best on validation, and the first causal one; the paper's features) or robust (networks trained on robust, augmented features)."
+      features: {$ref: "#/$defs/removed"}
       robust_arch:
         type: string
         pattern: "^[BF]+$"
@@ -397,3 +394,8 @@ $defs:
       FBF: {type: integer, minimum: 2}
       BFF: {type: integer, minimum: 2}
       BBF: {type: integer, minimum: 2}
+  removed:
+    description: >-
+      A key of an older configuration that is no longer read. It is let through here so that
+      the workflow's start (talkinghead.configcheck.check_removed_keys) stops with one line
+      naming the key and what replaced it.

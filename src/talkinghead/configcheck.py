@@ -6,6 +6,10 @@ out after minutes of work: F0 limits in order and below the Nyquist rate, one Lu
 iteration count per AAM scale, enough annotated training frames for the AAM's components, at
 least two training clips, and a CUDA device where ``train.device`` asks for one. Each problem
 is one :class:`~talkinghead.errors.InputError` naming the config key.
+
+:func:`check_removed_keys` names a key of an older configuration that is no longer read
+(:data:`REMOVED_KEYS`) and the key or rule that replaced it; the schema lets such keys through
+(``$defs/removed``) so that this one line, not a schema error, is what the user sees.
 """
 
 from __future__ import annotations
@@ -15,6 +19,19 @@ from pathlib import Path
 
 from talkinghead.errors import InputError
 
+#: Keys an older configuration may still hold, ``(section, key)``, and what replaced each.
+REMOVED_KEYS = {
+    ("acoustic", "variant"): (
+        "the network input decides the feature set: input acoustic has the paper's features, "
+        "input robust the recording-path-robust ones (talkinghead.networks.INPUTS); the "
+        "exported model's is synthesize.input"
+    ),
+    ("synthesize", "features"): (
+        "use synthesize.input: robust (was features: robust) or acoustic (was features: paper)"
+    ),
+    ("coupling_sweep", "rho"): "use coupling_sweep.coupling (the same list of couplings)",
+}
+
 #: SWIPE'/RAPT analyse audio at no more than this rate, Hz (:data:`acoustic.F0_MAX_SR`).
 F0_ANALYSIS_RATE = 16000
 
@@ -22,6 +39,7 @@ F0_ANALYSIS_RATE = 16000
 def check_config(config: dict, train_clips: list[str] | None = None) -> None:
     """Raise :class:`InputError` naming the key of the first cross-field problem of a
     (schema-validated) workflow ``config``; ``train_clips``: the training clips of the split."""
+    check_removed_keys(config)
     check_corpus_name(config["corpus"]["name"])
     _check_f0(config)
     _check_aam(config, train_clips)
@@ -42,6 +60,14 @@ def check_config(config: dict, train_clips: list[str] | None = None) -> None:
             )
 
 
+def check_removed_keys(config: dict) -> None:
+    """Raise :class:`InputError` naming the first key of :data:`REMOVED_KEYS` that ``config``
+    still holds, and what replaced it."""
+    for (section, key), instead in REMOVED_KEYS.items():
+        if key in (config.get(section) or {}):
+            raise InputError(f"{section}.{key} is no longer a config key: {instead}")
+
+
 def check_corpus_name(name: str) -> None:
     """Outputs go to ``results/<name>/``: a name that is a path step (``.``, ``..``) or holds a
     separator would put them elsewhere."""
@@ -58,11 +84,6 @@ def _check_f0(config: dict) -> None:
     if f0_min >= f0_max:
         raise InputError(
             f"acoustic.f0_min ({f0_min:g} Hz) must be below acoustic.f0_max ({f0_max:g} Hz)"
-        )
-    if f0.get("variant", "paper") == "robust" and f0.get("f0_mode", "raw") != "raw":
-        raise InputError(
-            f"acoustic.variant 'robust' takes F0 in Hz: acoustic.f0_mode must be 'raw', "
-            f"got {f0['f0_mode']!r}"
         )
     rate = F0_ANALYSIS_RATE
     if config["corpus"]["kind"] == "synthetic":

@@ -1,8 +1,9 @@
 """The coupling sweep (issue 13): how the gap between the acoustic and the phoneme-based input
 moves as the face follows the voice more closely.
 
-For each coupling rho of :data:`GRID` the corpus's faces are rebuilt at that rho from the
-stored ground truth (the same voices, phones and draws:
+For each coupling (``synthetic.affect.coupling``; rho in the table's column, the figure and
+the workflow's paths ``sweep/rho<coupling>/``) of :data:`GRID` the corpus's faces are
+rebuilt at that coupling from the stored ground truth (the same voices, phones and draws:
 :func:`talkinghead.simulated.truth_at_couplings`; nothing is synthesised or rendered) and
 coded from the true landmarks (the AAM's whitened shape codes, no fitting). BBF is trained
 on both inputs for each seed (:func:`train_and_predict`); the acoustic and phonetic features
@@ -10,12 +11,15 @@ are the corpus's own, the same at every rho since the voice does not change. The
 (:func:`sweep_table`) gives per rho and reading of CORR the proposed and phoneme-based
 means and their paired difference with a 95 % interval over seeds and test clips, beside
 the oracle headroom (``voice_all`` minus ``phones_label``, :mod:`talkinghead.oracle`) at
-that rho.
+that coupling. :func:`sweep_runs` is the order of the workflow's sweep networks, which both
+the rule's inputs and the script's labels of them are built from (:func:`load_sweep`).
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -25,11 +29,49 @@ from talkinghead.metrics import crossed_bootstrap_ci, per_clip_scores
 
 GRID = (0.0, 0.25, 0.5, 0.75, 1.0)  # fixed in advance by the issue
 SCORES = ("corr_frame", "corr_time")
+#: The sweep's two inputs: the proposed (acoustic) and the phoneme-based one.
+INPUTS = ("acoustic", "phonetic")
 
 
-def rho_name(rho: float) -> str:
-    """A rho as the workflow's wildcard writes it: ``0.25`` -> ``"0.25"``, ``1`` -> ``"1.0"``."""
-    return f"{float(rho):g}" if float(rho) % 1 else f"{float(rho):.1f}"
+def coupling_name(coupling: float) -> str:
+    """A coupling as the workflow's ``{rho}`` wildcard writes it: ``0.25`` -> ``"0.25"``,
+    ``1`` -> ``"1.0"``."""
+    value = float(coupling)
+    return f"{value:g}" if value % 1 else f"{value:.1f}"
+
+
+def sweep_runs(
+    couplings: Sequence[float], seeds: Sequence[int], inputs: Sequence[str] = INPUTS
+) -> list[tuple[float, str, int]]:
+    """Every sweep network ``(coupling, input, seed)``, couplings outermost: the order of the
+    workflow's sweep predictions (``coupling_sweep``'s inputs)."""
+    return [(float(c), inp, int(s)) for c in couplings for inp in inputs for s in seeds]
+
+
+def load_sweep(
+    couplings: Sequence[float],
+    code_folders: Sequence[str | os.PathLike],
+    ceiling_tables: Sequence[str | os.PathLike],
+    runs: Sequence[tuple[float, str, int]],
+    prediction_paths: Sequence[str | os.PathLike],
+) -> tuple[dict, dict, dict]:
+    """The sweep's inputs by coupling, labelled by the values they were made for (never parsed
+    from their paths): ``(codes, ceilings, predictions)``: ``codes[coupling][clip]`` ``(F, D)``
+    true codes (a folder of ``<clip>.npz`` per coupling), ``ceilings[coupling]`` the oracle
+    table, ``predictions[run][clip]`` ``(F, D)`` for each run of :func:`sweep_runs`."""
+    from talkinghead import experiment as ex
+
+    codes, ceilings = {}, {}
+    pairs = zip(couplings, code_folders, ceiling_tables, strict=True)
+    for coupling, folder, table in pairs:
+        files = sorted(Path(folder).glob("*.npz"))
+        codes[float(coupling)] = {ex.clip_of(p): ex.load_codes(p) for p in files}
+        ceilings[float(coupling)] = pd.read_csv(table, sep="\t")
+    predictions = {}
+    for run, path in zip(runs, prediction_paths, strict=True):
+        with np.load(path) as data:
+            predictions[run] = {c: data[c] for c in data.files}
+    return codes, ceilings, predictions
 
 
 def train_and_predict(

@@ -12,20 +12,33 @@ from talkinghead import numerics  # noqa: E402
 NUMERIC_PIN = numerics.pin_environment()
 
 from talkinghead import networks, savee  # noqa: E402
-from talkinghead.configcheck import check_corpus_name  # noqa: E402
+from talkinghead.configcheck import check_corpus_name, check_removed_keys  # noqa: E402
+from talkinghead.simulated.affect import Couplings  # noqa: E402
 from talkinghead.simulated.plan import plan_from_config  # noqa: E402
 
 
 def checked_corpus(section):
-    """The ``corpus`` section, its name checked before any path is made from it."""
+    """The ``corpus`` section, its name checked before any path is made from it (and, first,
+    no key of an older config that is no longer read: one line naming what replaced it)."""
     try:
+        check_removed_keys(config)
         check_corpus_name(section["name"])
     except savee.InputError as exc:
         raise WorkflowError(f"config: {exc}") from None
     return section
 
 
+def filled_couplings(affect):
+    """The ``synthetic.affect`` section with every coupling: a key left out takes its default,
+    which ``talkinghead.simulated.affect.Couplings`` alone writes."""
+    try:
+        return Couplings.from_config(affect).as_config()
+    except savee.InputError as exc:
+        raise WorkflowError(f"config: {exc}") from None
+
+
 CORPUS = checked_corpus(config["corpus"])
+config["synthetic"]["affect"] = filled_couplings(config["synthetic"].get("affect"))
 RESULTS = f"results/{CORPUS['name']}"
 ROOT = CORPUS["root"]
 SPK = CORPUS["speaker"]
@@ -297,20 +310,6 @@ def label_path(clip):
     return f"{RESULTS}/labels/{clip}.lab"
 
 
-#: Network inputs: the feature set each reads, whether it drops the emotion one-hot, its
-#: training jobs' scheduling priority (the wide phoneme networks take longest), and "hyper":
-#: the feature set whose widths and learning rate it takes (default: its own).
-NETWORK_INPUTS = {
-    "acoustic": {"features": "acoustic", "drop_emotion": False, "priority": 11},
-    "phonetic": {"features": "phonetic", "drop_emotion": False, "priority": 12},
-    "phones": {"features": "phonetic", "drop_emotion": True, "priority": 10},
-    "robust": {
-        "features": "robust",
-        "drop_emotion": False,
-        "hyper": "acoustic",
-        "priority": 11,
-    },
-}
 AUGMENT = config["augment"]
 
 #: Scheduling priorities (higher runs first among ready jobs; the default is 0). On a few
@@ -322,36 +321,46 @@ PRIORITY = {"corpus": 30, "aam_inputs": 20, "build_aam": 30, "select_lr": 15}
 
 
 def training_priority(wildcards):
-    """A training job's priority: its input's (see NETWORK_INPUTS)."""
-    return NETWORK_INPUTS[wildcards.inp]["priority"]
+    """A training job's priority: its input's (``networks.INPUTS``)."""
+    return networks.network_input(wildcards.inp).priority
 
 
 def input_features(inp):
     """The feature set (folder under features/) a network input reads."""
-    return NETWORK_INPUTS[inp]["features"]
+    return networks.network_input(inp).features
 
 
 def hyper_features(inp):
     """The feature set whose widths and learning rate a network input's networks take."""
-    return NETWORK_INPUTS[inp].get("hyper", input_features(inp))
+    return networks.network_input(inp).hyper_features
+
+
+def drop_emotion(wildcards):
+    """Whether a network's input leaves out the emotion one-hot (``networks.INPUTS``)."""
+    return networks.network_input(wildcards.inp).drop_emotion
 
 
 def augmented_features(clips):
-    """Robust features of the augmented renditions of ``clips`` (training clips only)."""
-    return expand(
-        f"{RESULTS}/features/robust_aug/{{k}}/{{clip}}.npy",
-        k=range(1, AUGMENT["copies"] + 1),
-        clip=clips,
-    )
+    """Robust features of the augmented renditions of ``clips`` (training clips only), in
+    ``talkinghead.renditions.rendition_keys``' order, which the script labels them by."""
+    from talkinghead.renditions import rendition_keys
+
+    return [
+        f"{RESULTS}/features/robust_aug/{k}/{clip}.npy"
+        for k, clip in rendition_keys(AUGMENT["copies"], clips)
+    ]
+
+
+def feature_settings(inp):
+    """The acoustic feature settings of a network input's features: the config's, with the
+    input's variant (``networks.feature_settings``)."""
+    return networks.feature_settings(inp, config["acoustic"])
 
 
 def acoustic_settings(wildcards):
     """Acoustic feature settings a network's checkpoint records (what synthesis computes):
-    the config's, at the frame window, with the robust variant for the robust input."""
-    settings = config["acoustic"] | {"window_s": config["frames"]["window_s"]}
-    if input_features(wildcards.inp) == "robust":
-        settings = settings | {"variant": "robust", "f0_mode": "raw"}
-    return settings
+    its input's (``feature_settings``), at the frame window."""
+    return feature_settings(wildcards.inp) | {"window_s": config["frames"]["window_s"]}
 
 
 def training_data(wildcards):
@@ -371,6 +380,8 @@ def training_data(wildcards):
 #: Every network the workflow trains (``talkinghead.networks``): name -> input, layout, seed,
 #: whether it is causal, evaluated (Table 1), exported (the model bundle's).
 NETWORK_TABLE = networks.plan_networks(TRAIN, config["synthesize"])
+#: The exported model's network input (``synthesize.input``) and its feature variant.
+EXPORTED_VARIANT = networks.network_input(config["synthesize"]["input"]).variant
 #: The evaluated networks, ``{input}_{layout}_s{seed}``: the paper's six per seed, the
 #: phones-only baseline's layouts, the causal network.
 NETWORKS = [n for n, net in NETWORK_TABLE.items() if net.evaluated]
@@ -430,16 +441,9 @@ def network_input_delay(wildcards):
     return TRAIN["causal"]["input_delay"] if network_of(wildcards).causal else 0
 
 
-def sweep_rho(rho):
-    """A rho of the coupling sweep as its paths write it (``0.25``, ``1.0``)."""
-    from talkinghead.sweep import rho_name
-
-    return rho_name(rho)
-
-
 def sweep_training_data(wildcards):
-    """Inputs of one sweep network: the corpus's features and stats, the rho's codes, the
-    learning rate chosen for the feature set (shared with the paper's networks)."""
+    """Inputs of one sweep network: the corpus's features and stats, the coupling's codes
+    (``{rho}``: the coupling as its paths write it), the learning rate chosen for the feature set (shared with the paper's networks)."""
     features = input_features(wildcards.inp)
     out = {
         "features": expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=CLIPS),
@@ -452,23 +456,24 @@ def sweep_training_data(wildcards):
 
 
 def sweep_results(wildcards=None):
-    """Every sweep network's predictions and every rho's codes and oracle ceilings."""
-    sweep = config["coupling_sweep"]
-    rhos = [sweep_rho(r) for r in sweep["rho"]]
+    """Every sweep network's predictions (in ``talkinghead.sweep.sweep_runs``' order, which the
+    script labels them by) and every coupling's codes and oracle ceilings (in the grid's)."""
+    from talkinghead import sweep
+
+    grid, arch = SWEEP["coupling"], SWEEP["arch"]
+    folder = f"{RESULTS}/sweep/rho{{}}"
     return {
-        "predictions": expand(
-            f"{RESULTS}/sweep/rho{{rho}}/{{inp}}_{sweep['arch']}_s{{seed}}.npz",
-            rho=rhos,
-            inp=["acoustic", "phonetic"],
-            seed=sweep["seeds"],
-        ),
-        "codes": expand(f"{RESULTS}/sweep/rho{{rho}}/codes", rho=rhos),
-        "ceilings": expand(f"{RESULTS}/sweep/rho{{rho}}/ceilings.tsv", rho=rhos),
+        "predictions": [
+            f"{folder.format(sweep.coupling_name(c))}/{inp}_{arch}_s{seed}.npz"
+            for c, inp, seed in sweep.sweep_runs(grid, SWEEP["seeds"])
+        ],
+        "codes": [f"{folder.format(sweep.coupling_name(c))}/codes" for c in grid],
+        "ceilings": [f"{folder.format(sweep.coupling_name(c))}/ceilings.tsv" for c in grid],
     }
 
 
 #: ``(networks the export chooses from, its causal network (at most one))``: the Table 1
-#: acoustic networks and the first causal one, or the robust pair (``synthesize.features``).
+#: acoustic networks and the first causal one, or the robust pair (``synthesize.input``).
 EXPORTED_NETS, EXPORTED_CAUSAL = networks.exported(NETWORK_TABLE)
 
 

@@ -23,7 +23,7 @@ for group, clips in CLIP_GROUPS.items():
             runtime=5,
         params:
             clips=clips,
-            acoustic=config["acoustic"],
+            acoustic=feature_settings("acoustic"),
             window_s=config["frames"]["window_s"],
         script:
             "../scripts/acoustic_features.py"

@@ -1,4 +1,4 @@
-# Issue 16: the recording-path-robust features (acoustic.variant robust) of every clip, and of
+# Issue 16: the recording-path-robust features (input robust) of every clip, and of
 # seeded augmented renditions of the training clips (other pitches and vocal tracts, levels,
 # noise, recording paths; never the validation or test clips), for the exported model's
 # networks (train.smk's train_network with input "robust"). One job for all clips, heard in

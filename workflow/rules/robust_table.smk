@@ -53,6 +53,6 @@ rule robust_table1:
         n_shape=AAM["n_shape"],
         corpus=CORPUS["name"],
         sr=MEDIA["sample_rate"],
-        exported=config["synthesize"]["features"],
+        exported=EXPORTED_VARIANT,
     script:
         "../scripts/robust_table1.py"

@@ -1,5 +1,6 @@
 # Issue 13's coupling sweep, its own target (`snakemake --cores 2 coupling_sweep`), not in `all`:
-# the default corpus's faces rebuilt at each rho of the fixed grid from the stored ground truth
+# the default corpus's faces rebuilt at each coupling of the fixed grid (coupling_sweep.coupling;
+# the paths write it as rho<coupling>) from the stored ground truth
 # (same voices), coded from the true landmarks (the AAM's shape codes, no fitting), BBF trained
 # on both inputs for every seed; CORR(proposed) - CORR(phoneme-based) beside the oracle headroom.
 if SYNTHETIC and SWEEP:
@@ -81,7 +82,7 @@ if SYNTHETIC and SWEEP:
             mem_mb=2000,
             runtime=10,
         params:
-            grid=SWEEP["rho"],
+            grid=SWEEP["coupling"],
             seeds=SWEEP["seeds"],
             arch=SWEEP["arch"],
             split=SPLIT,

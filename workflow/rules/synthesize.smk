@@ -1,6 +1,6 @@
 # Paper 2 (the synthesis part, Fig. 1) on anyone's speech: the trained model exported as a
 # bundle the command line uses, and NAME.wav in the inputs folder turned into NAME.mp4.
-# synthesize.features: robust (networks trained on robust, augmented features) or paper.
+# synthesize.input: robust (networks trained on robust, augmented features) or acoustic.
 
 
 rule export_model:

@@ -75,6 +75,6 @@ rule train_network:
         features=lambda wc: input_features(wc.inp),
         hyper=lambda wc: hyper_features(wc.inp),
         acoustic=acoustic_settings,
-        drop_emotion=lambda wc: NETWORK_INPUTS[wc.inp]["drop_emotion"],
+        drop_emotion=drop_emotion,
     script:
         "../scripts/train_network.py"

@@ -8,7 +8,9 @@ from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     syn, p = snakemake.params.synthetic, snakemake.params
-    root = Path(snakemake.output.video[0]).parents[2]  # <root>/AudioVisualClip/<spk>/<clip>.avi
+    # the corpus root the rule's outputs are made from (corpus.root): not parsed from them,
+    # and not a param, so that the jobs' params stay those of the runs already made
+    root = snakemake.config["corpus"]["root"]
     plan = {entry.clip_id: entry for entry in simulated.plan_from_config(syn, p.split, p.speaker)}
     for clip, annotations in zip(p.clips, snakemake.output.annotations, strict=True):
         summary = simulated.generate_clip(

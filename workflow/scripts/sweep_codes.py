@@ -1,4 +1,5 @@
-"""One rho of the coupling sweep: the faces rebuilt at that rho, their codes, the oracle."""
+"""One coupling of the coupling sweep (wildcard ``rho``): the faces rebuilt at that coupling,
+their codes, the oracle."""
 
 from dataclasses import replace
 from pathlib import Path
@@ -11,10 +12,10 @@ from talkinghead.io import write_npz
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
-    syn, rho = snakemake.params.synthetic, float(snakemake.wildcards.rho)
+    syn, coupling = snakemake.params.synthetic, float(snakemake.wildcards.rho)
     planned = simulated.plan_from_config(syn, snakemake.params.split, snakemake.params.speaker)
     plans = {p.clip_id: p for p in planned}
-    couplings = replace(simulated.Couplings.from_config(syn.get("affect")), affect=rho)
+    couplings = replace(simulated.Couplings.from_config(syn.get("affect")), coupling=coupling)
     model = aam.load_model(snakemake.input.model)
 
     def encode(shapes):
@@ -32,4 +33,4 @@ with rule_log(snakemake) as log:
     shares, ceilings = oracle.oracle_budget(truths, encode, train, sets, codes=codes)
     shares.to_csv(snakemake.output.shares, sep="\t", index=False, float_format="%.4f")
     ceilings.to_csv(snakemake.output.ceilings, sep="\t", index=False, float_format="%.4f")
-    log.info("rho %g\n%s\n%s", rho, shares.to_string(index=False), ceilings.to_string(index=False))
+    log.info("rho %g\n%s\n%s", coupling, shares.to_string(index=False), ceilings.to_string(index=False))

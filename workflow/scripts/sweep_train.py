@@ -1,4 +1,5 @@
-"""One network of the coupling sweep: trained on one rho's codes, its test clips predicted."""
+"""One network of the coupling sweep: trained on one coupling's codes (wildcard ``rho``), its
+test clips predicted."""
 
 from pathlib import Path
 

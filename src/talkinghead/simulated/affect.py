@@ -5,16 +5,18 @@ its emotion category, 0 = the category's typical intensity, +1 = one standard
 deviation more intense). Over the utterance the state varies slowly and peaks on
 the pitch accents (:func:`affect_track`). The *shared* track drives the voice (F0
 level and range, loudness and vocal effort, speaking rate: :data:`AFFECT_VOICE`)
-and, through the coupling ``rho``, the face::
+and, through the *coupling* (written rho in formulas, figures and the sweep's paths), the
+face::
 
-    face affect = rho * shared + sqrt(1 - rho**2) * independent
+    face affect = coupling * shared + sqrt(1 - coupling**2) * independent
 
 where ``independent`` is drawn the same way (its own level, drift and accent-like
 peaks at random times) and never reaches the audio (:func:`mix_affect`).
-``rho = 0`` makes the face's affect independent of the voice; ``rho = 1`` makes
-them identical. The default 0.7 is the order of the voice-face correlations in
-the literature (Busso et al. 2007; Yehia, Kuratate and Vatikiotis-Bateson 2002),
-fixed in advance.
+Coupling 0 makes the face's affect independent of the voice; 1 makes them identical.
+The default (:attr:`Couplings.coupling`, the one place it is written; the config's
+``synthetic.affect.coupling`` and the ground truth's ``coupling`` are the same value) is the
+order of the voice-face correlations in the literature (Busso et al. 2007; Yehia, Kuratate
+and Vatikiotis-Bateson 2002), fixed in advance.
 
 Within-category spreads (one unit of affect; :data:`AFFECT_VOICE`, kept beside the
 emotion rules in :mod:`talkinghead.simulated.prosody`), approximate, from the literature:
@@ -35,7 +37,7 @@ emotion rules in :mod:`talkinghead.simulated.prosody`), approximate, from the li
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -53,23 +55,26 @@ ACCENT_WIDTH_S = 0.15  # Gaussian standard deviation of an accent's affect peak 
 class Couplings:
     """How the face follows the voice beyond the phones and the label.
 
-    affect: ``rho`` of :func:`mix_affect` in [0, 1]; head_prosody: correlation of
+    coupling: the coupling of :func:`mix_affect` in [0, 1]; head_prosody: correlation of
     head pitch and yaw with the F0 and energy contours in [0, 1] (Busso et al. 2007:
     canonical correlation about 0.7); prosodic_events: brow raises fall on F0 rises
     and nods on pitch accents (Cave et al. 1996; Graf et al. 2002), else the same
     numbers of events fall at random times; loudness_jaw: louder speech opens the
     jaw and lips wider (Schulman 1989); blinks_in_pauses: blinks fall preferentially
     in pauses (Nakano and Kitazawa 2010), else uniformly.
+
+    The defaults here are the only place they are written: the config's ``synthetic.affect``
+    keys are these fields by name, and a key left out takes its default (:meth:`from_config`).
     """
 
-    affect: float = 0.7
+    coupling: float = 0.7
     head_prosody: float = 0.7
     prosodic_events: bool = True
     loudness_jaw: bool = True
     blinks_in_pauses: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("affect", "head_prosody"):
+        for name in ("coupling", "head_prosody"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
                 raise InputError(f"couplings.{name}={value!r}: must lie in [0, 1]")
@@ -81,15 +86,20 @@ class Couplings:
 
     @classmethod
     def from_config(cls, affect: dict | None) -> Couplings:
-        """From the config's ``synthetic.affect`` section (missing keys: defaults)."""
+        """From the config's ``synthetic.affect`` section (missing keys: the defaults; an
+        unknown key: :class:`InputError` naming it)."""
         affect = dict(affect or {})
-        return cls(
-            affect=float(affect.get("coupling", 0.7)),
-            head_prosody=float(affect.get("head_prosody", 0.7)),
-            prosodic_events=bool(affect.get("prosodic_events", True)),
-            loudness_jaw=bool(affect.get("loudness_jaw", True)),
-            blinks_in_pauses=bool(affect.get("blinks_in_pauses", True)),
-        )
+        types = {f.name: type(getattr(cls(), f.name)) for f in fields(cls)}
+        unknown = sorted(set(affect) - set(types))
+        if unknown:
+            raise InputError(
+                f"synthetic.affect: unknown key(s) {', '.join(unknown)}; known: {', '.join(types)}"
+            )
+        return cls(**{k: types[k](v) for k, v in affect.items()})
+
+    def as_config(self) -> dict:
+        """The ``synthetic.affect`` section these couplings are (every key, in field order)."""
+        return asdict(self)
 
 
 def draw_drift(rng: np.random.Generator, duration_s: float) -> np.ndarray:
@@ -111,11 +121,11 @@ def affect_track(
     return out
 
 
-def mix_affect(shared: np.ndarray, independent: np.ndarray, rho: float) -> np.ndarray:
-    """The face's affect: ``rho * shared + sqrt(1 - rho**2) * independent``."""
-    if not 0.0 <= rho <= 1.0:
-        raise InputError(f"coupling rho={rho!r}: must lie in [0, 1]")
-    return rho * np.asarray(shared) + np.sqrt(1.0 - rho * rho) * np.asarray(independent)
+def mix_affect(shared: np.ndarray, independent: np.ndarray, coupling: float) -> np.ndarray:
+    """The face's affect: ``coupling * shared + sqrt(1 - coupling**2) * independent``."""
+    if not 0.0 <= coupling <= 1.0:
+        raise InputError(f"coupling={coupling!r}: must lie in [0, 1]")
+    return coupling * np.asarray(shared) + np.sqrt(1.0 - coupling * coupling) * np.asarray(independent)
 
 
 def pseudo_accents(rng: np.random.Generator, n: int, speech: tuple[float, float]) -> np.ndarray:

@@ -167,7 +167,7 @@ class FaceMotion:
 
     tracks: the drivers (:class:`FaceTracks`); visemes (F, 4) after all gains;
     expression (F,) the realised intensity; affect_voice / affect_unheard (F,): the
-    parts ``rho * shared`` and ``sqrt(1 - rho**2) * independent`` of the face's affect;
+    parts ``coupling * shared`` and ``sqrt(1 - coupling**2) * independent`` of the face's affect;
     brow_voice (F,): the brow raise the voice predicts (the chance of a raise on each F0
     rise times a mean raise; 0 when uncoupled); head_label (F, 6): the emotion's posture
     alone; head_voice (F, 6): the head motion the voice predicts (posture plus the
@@ -231,7 +231,7 @@ def brow_events(
     Each F0 rise carries a raise with probability :data:`BROW_ON_RISE` (log-odds moved by
     the face's affect); further raises at random times make the rises' share of all raises
     :data:`BROW_SHARE_ON_RISES` on average. Uncoupled, the same numbers of raises fall at
-    random times. The draws do not depend on the affect's values (same stream at any rho).
+    random times. The draws do not depend on the affect's values (same stream at any coupling).
     """
     logit0 = np.log(BROW_ON_RISE / (1 - BROW_ON_RISE))
     lo, hi = speech
@@ -284,16 +284,16 @@ def face_motion(
     measured loudness at ``times + mouth_lead_s``, ``loudness_db`` (F,) at ``times``,
     ``f0_hz`` (F,) the measured F0 at ``times`` (0 = unvoiced); ``stressed_centres``
     (S,) the stressed vowels (s); ``affect_shared`` (F,) the affect the voice carries,
-    ``affect_independent`` (F,) the face's own, mixed by ``couplings.affect``. ``rng`` is
+    ``affect_independent`` (F,) the face's own, mixed by ``couplings.coupling``. ``rng`` is
     the face's own stream: its draws never depend on the couplings' values, so a clip's
-    face can be rebuilt at any rho from the same voice.
+    face can be rebuilt at any coupling from the same voice.
     """
     names, starts, ends = phones
     n = times.size
     step = float(times[1] - times[0]) if n > 1 else 1 / 60
-    rho = float(couplings.affect)
-    affect_voice = mix_affect(affect_shared, np.zeros(n), rho)
-    affect_unheard = mix_affect(np.zeros(n), affect_independent, rho)
+    coupling = float(couplings.coupling)
+    affect_voice = mix_affect(affect_shared, np.zeros(n), coupling)
+    affect_unheard = mix_affect(np.zeros(n), affect_independent, coupling)
     affect = affect_voice + affect_unheard
     # utterance levels (the tracks' means over the speech) set the head-motion energy
     speech_mask = (times >= speech[0]) & (times <= speech[1])

@@ -175,7 +175,7 @@ def plan_corpus(
     comes from :func:`talkinghead.savee.split_clips` (``split_seed``, ``n_val``,
     ``n_test``). ``sentences="short"`` uses the packaged sentences of about a second
     (the first two shared by all emotions) for tiny test corpora. ``couplings``: how
-    the face follows the voice (default :class:`Couplings`: rho 0.7); every other draw
+    the face follows the voice (default :class:`Couplings`); every other draw
     of the plan is the same at any couplings.
     """
     if not isinstance(speaker, str) or not re.fullmatch(r"[A-Za-z0-9_]+", speaker):

@@ -111,7 +111,7 @@ def rebuild_landmarks(truth, tracks: motion_mod.FaceTracks | None = None, field=
 
 
 def face_at_couplings(truth, plan: ClipPlan, couplings: Couplings) -> motion_mod.FaceMotion:
-    """The clip's face at other ``couplings`` (e.g. another rho), from its stored voice
+    """The clip's face at other ``couplings`` (e.g. another coupling), from its stored voice
     (with :func:`generate_clip`'s default mouth lead, blink rate and head motion, which the
     workflow keeps)."""
     basis = face_mod.face_basis(np.asarray(truth["neutral_shape"], dtype=float))
@@ -138,7 +138,7 @@ def face_truth(motion: motion_mod.FaceMotion, couplings: Couplings) -> dict[str,
         "brow_voice": motion.brow_voice,
         "head_label": motion.head_label,
         "head_voice": motion.head_voice,
-        "coupling": np.array(couplings.affect),
+        "coupling": np.array(couplings.coupling),
         "head_prosody": np.array(couplings.head_prosody),
         "prosodic_events": np.array(couplings.prosodic_events),
         "loudness_jaw": np.array(couplings.loudness_jaw),
