@@ -10,7 +10,7 @@ held-out clips (default the validation and test clips: 12 clips, every emotion; 
 clip), rendered by :func:`talkinghead.voice_transfer.speak`.
 
 Models, with the corpus's AAM: ``paper`` (before: the paper-feature acoustic network the
-export picks with ``export.features: paper``, best per-frame CORR on the validation clips),
+export picks with ``synthesize.input: acoustic``, best per-frame CORR on the validation clips),
 ``paper-matched`` (the paper-feature network of the robust one's layout and seed,
 ``train/acoustic_FBF_s0.pt``) and ``robust`` (after: the exported bundle ``model/``, robust
 features). Offline bidirectional networks.
@@ -68,8 +68,8 @@ def read_split(path: Path) -> dict[str, str]:
 
 
 def best_paper_network(results: Path, split: dict[str, str]) -> Path:
-    """The paper-feature acoustic checkpoint ``features: paper`` exports: best per-frame CORR
-    on the validation clips (as ``workflow/scripts/export_model.py`` chooses)."""
+    """The paper-feature acoustic checkpoint ``synthesize.input: acoustic`` exports: best
+    per-frame CORR on the validation clips (as ``workflow/scripts/export_model.py`` chooses)."""
     codes = {c: ex.load_codes(results / "codes" / f"{c}.npz") for c in split}
     stats = fit_stats([y for c, y in codes.items() if split[c] == "train"])
     val = sorted(c for c in codes if split[c] == "val")

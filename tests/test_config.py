@@ -57,8 +57,8 @@ def test_media_is_its_own_section():
         ("split", "n_test", 0, "less than the minimum"),
         ("corpus", "kind", "voxceleb", "'voxceleb' is not one of"),
         ("aam", "n_shpe", 8, "Additional properties are not allowed"),
-        ("acoustic", "variant", "htk", "'htk' is not one of"),
-        ("synthesize", "features", "best", "'best' is not one of"),
+        ("synthesize", "input", "phonetic", "'phonetic' is not one of"),
+        ("synthetic", "affect", {"coupling": 1.5}, "greater than the maximum"),
         ("augment", "copies", -1, "less than the minimum"),
     ],
 )
@@ -91,11 +91,6 @@ TRAIN6 = [f"a{i}" for i in range(1, 7)]
         ({"aam__max_training_frames": 5}, TRAIN6, "aam.max_training_frames"),
         ({"synthetic__annotated_frames_per_clip": 1}, TRAIN6, "annotated_frames_per_clip"),
         ({}, ["a1"], "leave 1 training clip"),
-        (
-            {"acoustic__variant": "robust", "acoustic__f0_mode": "log_interp"},
-            TRAIN6,
-            "acoustic.variant 'robust' takes F0 in Hz: acoustic.f0_mode",
-        ),
         ({"corpus__name": ".."}, TRAIN6, "corpus.name '..': names the folder results/<name>/"),
         ({"corpus__name": "."}, TRAIN6, r"corpus.name '\.'"),
     ],
@@ -127,8 +122,9 @@ def test_cuda_without_cuda_is_named(monkeypatch):
     [
         ({"acoustic__f0_min": 500.0}, "acoustic.f0_min (500 Hz) must be below acoustic.f0_max"),
         ({"corpus__name": ".."}, "corpus.name '..': names the folder results/<name>/"),
+        ({"acoustic__variant": "robust"}, "acoustic.variant is no longer a config key"),
     ],
-    ids=["f0_min", "corpus name '..'"],
+    ids=["f0_min", "corpus name '..'", "removed acoustic.variant"],
 )
 def test_dry_run_fails_with_the_key_named(tmp_path, changes, message):
     from .conftest import run_snakemake
@@ -141,6 +137,57 @@ def test_dry_run_fails_with_the_key_named(tmp_path, changes, message):
     text = proc.stdout + proc.stderr
     assert message in text, text[-2000:]
     assert "Traceback" not in text
+
+
+REMOVED = [
+    ("acoustic", "variant", "robust", "the network input decides the feature set"),
+    ("synthesize", "features", "paper", "use synthesize.input: robust"),
+    ("coupling_sweep", "rho", [0.0, 1.0], "use coupling_sweep.coupling"),
+]
+
+
+@pytest.mark.parametrize("section, key, value, instead", REMOVED, ids=[r[1] for r in REMOVED])
+def test_a_removed_key_is_one_line_naming_what_replaced_it(section, key, value, instead):
+    """The schema lets a key of an older config through, and the check at start names it and
+    its replacement (not a schema error about additional properties)."""
+    from talkinghead.configcheck import REMOVED_KEYS, check_config, check_removed_keys
+    from talkinghead.errors import InputError
+
+    assert (section, key) in REMOVED_KEYS
+    config = merged(**{f"{section}__{key}": value})
+    validate(config, SCHEMA)
+    message = f"{section}.{key} is no longer a config key: .*{instead}"
+    with pytest.raises(InputError, match=message) as err:
+        check_removed_keys(config)
+    assert "\n" not in str(err.value)
+    with pytest.raises(InputError, match=message):
+        check_config(config, TRAIN6)
+
+
+def test_no_shipped_config_holds_a_removed_key():
+    from talkinghead.configcheck import check_removed_keys
+
+    for overlays in ((), ("tiny.yaml",), ("savee.yaml",)):
+        check_removed_keys(default_config_with(*overlays))
+
+
+def test_the_coupling_default_is_written_once():
+    """synthetic.affect's defaults live in talkinghead.simulated.affect.Couplings alone: the
+    schema sets none, the shipped configs state none, config/README.md quotes the same."""
+    from talkinghead.simulated.affect import Couplings
+
+    config = load("config.yaml")
+    assert "affect" not in config["synthetic"]
+    affect = yaml.safe_load((REPO / "config" / "schema.yaml").read_text())["properties"]
+    affect = affect["synthetic"]["properties"]["affect"]["properties"]
+    assert list(affect) == list(Couplings().as_config())
+    assert not any("default" in spec for spec in affect.values())
+    validate(config, SCHEMA)  # the validated config gains no affect defaults either
+    assert "affect" not in config["synthetic"]
+    readme = (REPO / "config" / "README.md").read_text()
+    for key, value in Couplings().as_config().items():
+        shown = str(value).lower() if isinstance(value, bool) else f"{value:g}"
+        assert f"| `affect.{key}` | {shown} |" in readme, key
 
 
 def test_patience_is_one_number_or_one_per_feature_set():

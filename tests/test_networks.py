@@ -29,7 +29,7 @@ def test_default_table_is_the_papers_networks_baselines_and_the_robust_pair():
 def test_paper_features_export_the_acoustic_networks_and_the_first_causal_one():
     train, synth = default_sections()
     train = train | {"causal": train["causal"] | {"seeds": [3, 4]}}
-    table = networks.plan_networks(train, synth | {"features": "paper"})
+    table = networks.plan_networks(train, synth | {"input": "acoustic"})
     chosen, causal = networks.exported(table)
     assert chosen == [f"acoustic_{a}_s{s}" for a in ("FBF", "BFF", "BBF") for s in (0, 1, 2)]
     assert causal == ["acoustic_UUF_s3"] and "acoustic_UUF_s4" in table
@@ -39,7 +39,7 @@ def test_paper_features_export_the_acoustic_networks_and_the_first_causal_one():
 def test_no_phonetic_input_no_phones_baseline_no_causal_when_disabled():
     train, synth = default_sections()
     train = train | {"inputs": ["acoustic"], "causal": {"enabled": False, "arch": "UUF"}}
-    table = networks.plan_networks(train, synth | {"features": "paper"})
+    table = networks.plan_networks(train, synth | {"input": "acoustic"})
     assert {net.input for net in table.values()} == {"acoustic"}
     assert not any(net.causal for net in table.values())
     assert networks.exported(table)[1] == []
@@ -58,3 +58,45 @@ def test_lookup_outside_the_table_goes_by_the_causal_layout():
     extra = networks.lookup(table, "acoustic_UUF_s7", "UUF")
     assert extra.causal and not extra.evaluated and extra.seed == 7
     assert not networks.lookup(table, "robust_BBF_s0", "UUF").causal
+
+
+def test_the_inputs_are_data_and_the_wildcard_is_made_from_them():
+    assert networks.input_pattern() == "acoustic|phonetic|phones|robust"
+    assert "inp=networks.input_pattern()" in (REPO / "Snakefile").read_text()
+    assert networks.network_input("phones").features == "phonetic"
+    assert networks.network_input("phones").drop_emotion
+    assert networks.network_input("robust").hyper_features == "acoustic"
+    assert networks.network_input("acoustic").hyper_features == "acoustic"
+    with pytest.raises(InputError, match="network input 'mfcc': expected one of acoustic"):
+        networks.network_input("mfcc")
+
+
+def test_the_input_decides_the_feature_variant():
+    acoustic = yaml.safe_load((REPO / "config" / "config.yaml").read_text())["acoustic"]
+    assert "variant" not in acoustic
+    paper = networks.feature_settings("acoustic", acoustic)
+    assert list(paper) == [*acoustic, "variant"] and paper["variant"] == "paper"
+    robust = networks.feature_settings("robust", acoustic | {"f0_mode": "log_interp"})
+    assert list(robust) == list(paper)  # same keys, same order: what checkpoints record
+    assert (robust["variant"], robust["f0_mode"]) == ("robust", "raw")
+    assert networks.network_input("robust").variant == "robust"
+    assert networks.feature_settings("phonetic", acoustic) == paper
+
+
+def test_an_input_added_as_data_is_planned_like_the_others(monkeypatch):
+    """One entry in INPUTS is all the table needs: a second baseline of the phonetic input
+    is trained in the phones-only layouts, and the exported model may read a new input."""
+    train, synth = default_sections()
+    extra = networks.NetworkInput("phonetic", drop_emotion=True, baseline_of="phonetic")
+    monkeypatch.setitem(networks.INPUTS, "nolabel", extra)
+    table = networks.plan_networks(train, synth)
+    assert [n for n in table if n.startswith("nolabel")] == [
+        f"nolabel_BBF_s{s}" for s in train["seeds"]
+    ]
+    assert networks.input_pattern().endswith("|robust|nolabel")
+    new = networks.NetworkInput("acoustic", {"variant": "robust"}, hyper="acoustic")
+    monkeypatch.setitem(networks.INPUTS, "denoised", new)
+    table = networks.plan_networks(train, synth | {"input": "denoised"})
+    assert networks.exported(table) == (["denoised_FBF_s0"], ["denoised_UUF_s0"])
+    with pytest.raises(InputError, match="network input 'nothing'"):
+        networks.plan_networks(train, synth | {"input": "nothing"})

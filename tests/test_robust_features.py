@@ -128,3 +128,47 @@ def test_a_session_carries_the_normalisation_from_clip_to_clip(speechlike):
     assert np.abs(rows[1] - _features(signals[1], **ROBUST)).max() > 0.1
     paper = acoustic.session_features(clips, FPS, window_s=1 / 30)
     np.testing.assert_array_equal(paper[1], _features(signals[1], window_s=1 / 30))
+
+
+def test_renditions_depend_only_on_seed_copy_session_and_clip():
+    """The seeding scheme the robust features' determinism rests on (talkinghead.renditions):
+    copy k of session j draws its voice from default_rng([seed, k, j]) and clip i its noise
+    and dither from default_rng([seed, k, j, i]); nothing else moves a rendition."""
+    from talkinghead import renditions
+    from talkinghead.augment import apply_rendition, draw_rendition
+
+    rng = np.random.default_rng(5)
+    clips = [(0.1 * rng.standard_normal(n).astype(np.float32), SR, np.zeros(3))
+             for n in (SR // 4, SR // 5)]  # fmt: skip
+    ranges = {"pitch_semitones": 2.0, "snr_db": [20.0, 30.0]}
+    drawn = renditions.draw_session(ranges, 3, 1, 2)
+    assert drawn == draw_rendition(np.random.default_rng([3, 1, 2]), ranges)
+    assert drawn == renditions.draw_session(ranges, 3, 1, 2)  # a rerun draws the same
+    others = [renditions.draw_session(ranges, *key) for key in ((4, 1, 2), (3, 2, 2), (3, 1, 0))]
+    assert all(o != drawn for o in others)  # seed, copy and session each move the draw
+    heard = renditions.render_session(clips, drawn, 3, 1, 2)
+    for i, ((signal, sr, times), (out, out_sr, out_times)) in enumerate(
+        zip(clips, heard, strict=True)
+    ):
+        want = apply_rendition(signal, sr, drawn, np.random.default_rng([3, 1, 2, i]))
+        np.testing.assert_array_equal(out, want)
+        assert out_sr == sr and out_times is times
+    # a clip's rendition does not depend on the clips before it in the session
+    alone = renditions.render_session(clips[:1], drawn, 3, 1, 2)
+    np.testing.assert_array_equal(alone[0][0], heard[0][0])
+    again = renditions.render_session(clips, drawn, 3, 1, 2)
+    np.testing.assert_array_equal(again[1][0], heard[1][0])
+
+
+def test_rendition_keys_and_table_follow_the_outputs():
+    from talkinghead import renditions
+
+    assert renditions.rendition_keys(2, ["a1", "n3"]) == [(1, "a1"), (1, "n3"), (2, "a1"),
+                                                         (2, "n3")]  # fmt: skip
+    assert renditions.rendition_keys(0, ["a1"]) == []
+    header = renditions.table_header().split("\t")
+    assert header == ["session", "copy", "clips", "semitones", "alpha", "via_sr", "snr_db",
+                      "peak_db"]  # fmt: skip
+    drawn = renditions.draw_session(None, 0, 1, 0)
+    row = renditions.table_row(0, 1, ["a1", "a2"], drawn).split("\t")
+    assert row[:3] == ["0", "1", "a1,a2"] and len(row) == len(header)

@@ -10,8 +10,9 @@ from talkinghead import sweep
 from talkinghead.metrics import crossed_bootstrap_ci
 
 
-def test_rho_names_match_the_grid_paths():
-    assert [sweep.rho_name(r) for r in sweep.GRID] == ["0.0", "0.25", "0.5", "0.75", "1.0"]
+def test_coupling_names_match_the_grid_paths():
+    assert [sweep.coupling_name(r) for r in sweep.GRID] == ["0.0", "0.25", "0.5", "0.75", "1.0"]
+    assert sweep.coupling_name(1) == "1.0" and sweep.coupling_name(0) == "0.0"
 
 
 def _ceilings(voice_all: float) -> pd.DataFrame:
@@ -78,3 +79,39 @@ def test_train_and_predict_outputs_the_codes_dims():
     )
     assert list(predicted) == ["n1"] and predicted["n1"].shape == (20, 3)
     assert 0 <= best <= 2
+
+
+def test_runs_are_in_the_order_of_the_workflow_paths():
+    runs = sweep.sweep_runs([0.0, 1], [0, 2])
+    assert runs == [(0.0, "acoustic", 0), (0.0, "acoustic", 2), (0.0, "phonetic", 0),
+                    (0.0, "phonetic", 2), (1.0, "acoustic", 0), (1.0, "acoustic", 2),
+                    (1.0, "phonetic", 0), (1.0, "phonetic", 2)]  # fmt: skip
+    assert all(isinstance(c, float) and isinstance(s, int) for c, _, s in runs)
+
+
+def test_the_sweep_inputs_are_labelled_by_their_values_not_their_paths(tmp_path):
+    """load_sweep takes each file's coupling, input and seed from the lists it is given:
+    files named anything at all are read as the run they were made for."""
+    pd.DataFrame({"oracle": ["voice_all"], "clips": ["test"]}).to_csv(
+        tmp_path / "oracle.tsv", sep="\t", index=False
+    )
+    folders, predictions = [], []
+    for k, coupling in enumerate((0.25, 1.0)):
+        folder = tmp_path / f"folder{k}"
+        folder.mkdir()
+        np.savez(folder / "n1.npz", codes=np.full((3, 2), coupling))
+        folders.append(folder)
+    runs = sweep.sweep_runs([0.25, 1.0], [7])
+    for k in range(len(runs)):
+        np.savez(tmp_path / f"p{k}.npz", n1=np.full((3, 2), k))
+        predictions.append(tmp_path / f"p{k}.npz")
+    codes, ceilings, predicted = sweep.load_sweep(
+        [0.25, 1.0], folders, [tmp_path / "oracle.tsv"] * 2, runs, predictions
+    )
+    assert list(codes) == [0.25, 1.0] and codes[1.0]["n1"][0, 0] == 1.0
+    assert list(ceilings) == [0.25, 1.0] and list(ceilings[0.25]["oracle"]) == ["voice_all"]
+    assert list(predicted) == runs
+    assert [predicted[r]["n1"][0, 0] for r in runs] == [0, 1, 2, 3]
+    with pytest.raises(ValueError):  # a list of runs that does not match the files
+        sweep.load_sweep([0.25, 1.0], folders, [tmp_path / "oracle.tsv"] * 2, runs[:3],
+                         predictions)  # fmt: skip

@@ -451,7 +451,7 @@ def _faces(rho: float, n_clips: int = 150) -> tuple[np.ndarray, np.ndarray, np.n
         drift = draw_drift(np.random.default_rng([plan.seed, 4]), float(times[-1]))
         shared = affect_track(times, plan.affect, drift, voice["stressed_vowel_times"])
         voice["affect_shared"] = shared.astype(np.float32)
-        motion = clip_face(plan, basis, voice, Couplings(affect=rho))
+        motion = clip_face(plan, basis, voice, Couplings(coupling=rho))
         voices.append(voice["affect_shared"].astype(float))
         faces.append(motion.tracks.affect)
         heads.append(motion.head)
@@ -559,6 +559,24 @@ def test_stored_drivers_rebuild_the_landmarks(tiny):
         np.testing.assert_allclose(again, gt["landmarks"], atol=1e-3)
 
 
+def test_couplings_from_config_take_the_defaults_and_name_an_unknown_key():
+    from talkinghead.simulated import Couplings
+
+    assert Couplings.from_config(None) == Couplings() == Couplings.from_config({})
+    given = {"coupling": 0.25, "prosodic_events": False}
+    couplings = Couplings.from_config(given)
+    assert couplings.coupling == 0.25 and not couplings.prosodic_events
+    assert couplings.head_prosody == Couplings().head_prosody
+    assert Couplings.from_config(couplings.as_config()) == couplings
+    assert list(couplings.as_config()) == [
+        "coupling", "head_prosody", "prosodic_events", "loudness_jaw", "blinks_in_pauses",
+    ]  # fmt: skip
+    with pytest.raises(InputError, match="synthetic.affect: unknown key.s. affect"):
+        Couplings.from_config({"affect": 0.5})
+    with pytest.raises(InputError, match="couplings.coupling=1.5"):
+        Couplings.from_config({"coupling": 1.5})
+
+
 def test_truth_at_the_own_couplings_is_the_stored_truth(tiny):
     from talkinghead.simulated import Couplings, truth_at_couplings
 
@@ -567,7 +585,7 @@ def test_truth_at_the_own_couplings_is_the_stored_truth(tiny):
     same = truth_at_couplings(gt, plan, plan.couplings)
     np.testing.assert_allclose(same["landmarks"], gt["landmarks"], atol=1e-3)
     np.testing.assert_array_equal(same["phone_visemes"], gt["phone_visemes"])
-    other = truth_at_couplings(gt, plan, Couplings(affect=0.0))
+    other = truth_at_couplings(gt, plan, Couplings(coupling=0.0))
     np.testing.assert_array_equal(other["affect_voice"], 0.0)
     np.testing.assert_array_equal(other["f0_hz"], gt["f0_hz"])  # the voice is untouched
     assert float(other["coupling"]) == 0.0

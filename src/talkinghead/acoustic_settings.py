@@ -22,7 +22,8 @@ field              default    meaning
 ``f0_max``         400.0      highest F0 searched, Hz
 ``f0_mode``        "raw"      "raw" (Hz, 0 unvoiced) or "log_interp"
 ``nfft``           None       FFT length (None: next power of two >= the window)
-``variant``        "paper"    "paper" or "robust" (the recording-path-robust set)
+``variant``        "paper"    "paper" or "robust" (the recording-path-robust set); the
+                              network input decides it (:data:`talkinghead.networks.INPUTS`)
 =================  =========  ==========================================================
 """
 

@@ -338,7 +338,7 @@ def table1_markdown(
 
 
 #: The feature sets of the robust Table 1 (network input -> name): the paper's acoustic
-#: features and the recording-path-robust ones (``acoustic.variant: robust``).
+#: features and the recording-path-robust ones (input ``robust``: ``talkinghead.networks.INPUTS``).
 FEATURE_SETS = {"acoustic": "paper", "robust": "robust"}
 #: A robust-minus-paper difference's :func:`verdict` in words.
 ROBUST_VERDICTS = {
@@ -408,7 +408,7 @@ def robust_table_markdown(
         f"with the recording-path-robust features (mean ± SD over {n_seeds} training seed(s) "
         f"[95 % interval over clips and seeds]; headline reading {headline}). Table 1 uses "
         f"the paper's features; the exported model uses the {exported} features "
-        "(config `synthesize.features`).",
+        "(config `synthesize.input`).",
         "",
         f"| layout | features | {' | '.join(readings)} | RMSE | seeds | clips |",
         "|---|---|---|---|---|---|---|",

@@ -71,9 +71,7 @@ def network_input(inp: str) -> NetworkInput:
     try:
         return INPUTS[inp]
     except KeyError:
-        raise InputError(
-            f"network input {inp!r}: expected one of {', '.join(INPUTS)}"
-        ) from None
+        raise InputError(f"network input {inp!r}: expected one of {', '.join(INPUTS)}") from None
 
 
 def input_pattern() -> str:

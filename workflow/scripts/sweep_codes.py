@@ -33,4 +33,5 @@ with rule_log(snakemake) as log:
     shares, ceilings = oracle.oracle_budget(truths, encode, train, sets, codes=codes)
     shares.to_csv(snakemake.output.shares, sep="\t", index=False, float_format="%.4f")
     ceilings.to_csv(snakemake.output.ceilings, sep="\t", index=False, float_format="%.4f")
-    log.info("rho %g\n%s\n%s", coupling, shares.to_string(index=False), ceilings.to_string(index=False))
+    tables = shares.to_string(index=False), ceilings.to_string(index=False)
+    log.info("rho %g\n%s\n%s", coupling, *tables)

@@ -125,7 +125,8 @@ def mix_affect(shared: np.ndarray, independent: np.ndarray, coupling: float) -> 
     """The face's affect: ``coupling * shared + sqrt(1 - coupling**2) * independent``."""
     if not 0.0 <= coupling <= 1.0:
         raise InputError(f"coupling={coupling!r}: must lie in [0, 1]")
-    return coupling * np.asarray(shared) + np.sqrt(1.0 - coupling * coupling) * np.asarray(independent)
+    own = np.sqrt(1.0 - coupling * coupling)
+    return coupling * np.asarray(shared) + own * np.asarray(independent)
 
 
 def pseudo_accents(rng: np.random.Generator, n: int, speech: tuple[float, float]) -> np.ndarray:
