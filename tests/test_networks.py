@@ -100,3 +100,12 @@ def test_an_input_added_as_data_is_planned_like_the_others(monkeypatch):
     assert networks.exported(table) == (["denoised_FBF_s0"], ["denoised_UUF_s0"])
     with pytest.raises(InputError, match="network input 'nothing'"):
         networks.plan_networks(train, synth | {"input": "nothing"})
+
+
+def test_the_schemas_input_choices_are_inputs_of_the_table():
+    schema = yaml.safe_load((REPO / "config" / "schema.yaml").read_text())["properties"]
+    train_inputs = schema["train"]["properties"]["inputs"]["items"]["enum"]
+    exported = schema["synthesize"]["properties"]["input"]["enum"]
+    for inp in train_inputs + exported:
+        assert networks.network_input(inp).baseline_of is None, inp
+    assert all(networks.network_input(i).features == i for i in train_inputs)
