@@ -380,7 +380,7 @@ def training_data(wildcards):
 #: Every network the workflow trains (``talkinghead.networks``): name -> input, layout, seed,
 #: whether it is causal, evaluated (Table 1), exported (the model bundle's).
 NETWORK_TABLE = networks.plan_networks(TRAIN, config["synthesize"])
-#: The exported model's network input (``synthesize.input``) and its feature variant.
+#: The feature variant of the exported model's network input (``synthesize.input``).
 EXPORTED_VARIANT = networks.network_input(config["synthesize"]["input"]).variant
 #: The evaluated networks, ``{input}_{layout}_s{seed}``: the paper's six per seed, the
 #: phones-only baseline's layouts, the causal network.
@@ -443,7 +443,8 @@ def network_input_delay(wildcards):
 
 def sweep_training_data(wildcards):
     """Inputs of one sweep network: the corpus's features and stats, the coupling's codes
-    (``{rho}``: the coupling as its paths write it), the learning rate chosen for the feature set (shared with the paper's networks)."""
+    (``{rho}``: the coupling as its paths write it), the learning rate chosen for the feature
+    set (shared with the paper's networks)."""
     features = input_features(wildcards.inp)
     out = {
         "features": expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=CLIPS),
