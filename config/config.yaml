@@ -142,10 +142,9 @@ synthesize:
   robust_arch: FBF
 
 # augmentation of the training clips for the robust networks (src/talkinghead/augment.py);
-# one augmented copy of each training clip: without it the exported network of the 067d3fc
-# reproduction moved the face in digital silence by 0.0090 of the inter-ocular distance
-# between recording paths (target <= 0.005), with it 0.0015 (README, "Robust features and
-# augmentation")
+# one augmented copy of each training clip: without it the exported network of the run
+# before augmentation moved the face in digital silence by 0.0090 of the inter-ocular distance
+# between recording paths (target <= 0.005), with it 0.0015 (docs/robust-features.md)
 augment:
   copies: 1
   seed: 0
