@@ -171,6 +171,7 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
             "fps": SYNTH_FPS,
             "sample_rate": SYNTH_SR,
             "seed": 0,
+            "n_shape": face.n_shape,
         }
 
     bundle = write_bundle(

@@ -271,13 +271,15 @@ def test_score_run_and_table1_outputs(tmp_path):
         noise = 0.2 + k
         pred = tmp_path / f"{name}.npz"
         np.savez(pred, **{c: codes[c] + noise * rng.standard_normal((30, 16)) for c in codes})
-        meta = {"input_stats": NormStats(np.zeros(4), np.ones(4))}
+        meta = {"input_stats": NormStats(np.zeros(4), np.ones(4)), "n_shape": 6}
         meta["code_stats"] = NormStats(np.zeros(16), np.ones(16))
         save_checkpoint(tmp_path / f"{name}.pt", build_model("BBF", 4, 6, 16), meta)
         preds.append(pred)
         nets.append(tmp_path / f"{name}.pt")
-    run = score_run(names, preds, nets, paths, SPLIT8, n_shape=8, sample_rate=44100)
-    assert run.test == ["a4", "n4"]
+    run = score_run(names, preds, nets, paths, SPLIT8, sample_rate=44100)
+    assert run.test == ["a4", "n4"] and run.n_shape == 6  # the checkpoints' split
+    shape = run.per_clip[[f"corr_time_d{d}" for d in range(1, 7)]].mean(axis=1)
+    np.testing.assert_allclose(run.per_clip["corr_time_shape"], shape)
     rows = run.per_clip.groupby("input").size().to_dict()
     assert rows == {"acoustic": 2, "phonetic": 2, "label_only": 2}
     assert run.sizes[("acoustic", "BBF")] > 0 and run.lookahead[("acoustic", "BBF")] is None
@@ -286,15 +288,50 @@ def test_score_run_and_table1_outputs(tmp_path):
     out = {k: tmp_path / "out" / f"{k}.{'png' if k in keys[7:] else 'txt'}" for k in keys}
     (tmp_path / "out").mkdir()
     markdown = write_table1(
-        run, out, bootstrap=20, headline="corr_time", corpus="demo", n_shape=8, fps=60,
-        first_seed=0,
-    )  # fmt: skip
+        run, out, bootstrap=20, headline="corr_time", corpus="demo", fps=60, first_seed=0
+    )
     assert all(p.is_file() and p.stat().st_size > 0 for p in out.values())
     table = pd.read_csv(out["table"])
     acoustic = table[table["input"] == "acoustic"].iloc[0]
     assert acoustic["corr_time"] > table[table["input"] == "phonetic"].iloc[0]["corr_time"]
     assert json.loads(out["findings"].read_text())["corpus"] == "demo"
     assert out["markdown"].read_text() == markdown and "demo" in markdown
+
+
+def test_score_run_needs_the_recorded_code_split(tmp_path):
+    """The split comes from the checkpoints: one without it (trained before issue 29), or
+    two that disagree, or one that does not fit the codes, is refused by name."""
+    import torch
+
+    from talkinghead.models import build_model
+    from talkinghead.table1 import score_run
+    from talkinghead.training import save_checkpoint
+
+    rng = np.random.default_rng(3)
+    codes, paths = write_codes(tmp_path / "codes", list(SPLIT8), rng)
+    names = ["acoustic_BBF_s0", "phonetic_BBF_s0"]
+    preds = []
+    for name in names:
+        preds.append(tmp_path / f"{name}.npz")
+        np.savez(preds[-1], **codes)
+
+    def checkpoint(name, n_shape, n_out=16):
+        meta = {"input_stats": NormStats(np.zeros(4), np.ones(4)), "n_shape": n_shape}
+        meta["code_stats"] = NormStats(np.zeros(n_out), np.ones(n_out))
+        save_checkpoint(tmp_path / f"{name}.pt", build_model("FBF", 4, 6, n_out), meta)
+        return tmp_path / f"{name}.pt"
+
+    agree = [checkpoint("a", 5), checkpoint("b", 5)]
+    assert score_run(names, preds, agree, paths, SPLIT8, sample_rate=44100).n_shape == 5
+    with pytest.raises(InputError, match="b2.pt: predicts 7 shape .* other checkpoints' split"):
+        score_run(names, preds, [agree[0], checkpoint("b2", 7)], paths, SPLIT8, 44100)
+    with pytest.raises(InputError, match="c.pt: predicts 5 shape \\+ 7 appearance .* 16 wide"):
+        score_run(names[:1], preds[:1], [checkpoint("c", 5, 12)], paths, SPLIT8, 44100)
+    payload = torch.load(agree[0], weights_only=True)
+    del payload["meta"]["n_shape"]
+    torch.save(payload, tmp_path / "old.pt")
+    with pytest.raises(InputError, match="old.pt: .*shape/appearance split.*train it again"):
+        score_run(names[:1], preds[:1], [tmp_path / "old.pt"], paths, SPLIT8, 44100)
 
 
 def test_train_network_trains_records_and_predicts_held_out_clips(tmp_path):
@@ -312,10 +349,17 @@ def test_train_network_trains_records_and_predicts_held_out_clips(tmp_path):
     kwargs = dict(inp="phones", arch="UUF", seed=0, width=5, features="phonetic")
     kwargs |= dict(hyper="acoustic", fps=60, corpus="demo", input_delay=1, drop_emotion=True)
     net = ex.train_network(
-        feats, code_paths, SPLIT8, tmp_path / "stats.npz", settings, **kwargs, log=lines.append
-    )
+        feats, code_paths, SPLIT8, tmp_path / "stats.npz", settings, **kwargs, n_shape=6,
+        n_appearance=10, log=lines.append,
+    )  # fmt: skip
     assert sorted(net.predicted) == ["a3", "a4", "n3", "n4"]
-    assert net.predicted["a4"].shape == (12, 16)
+    assert net.predicted["a4"].shape == (12, 16) and net.model.n_out == 16  # the codes' width
+    assert net.meta["n_shape"] == 6  # the AAM's split, for the checkpoint
+    with pytest.raises(InputError, match="codes are 16 wide but the AAM has 8 shape \\+ 6"):
+        ex.train_network(
+            feats, code_paths, SPLIT8, tmp_path / "stats.npz", settings, **kwargs, n_shape=8,
+            n_appearance=6,
+        )  # fmt: skip
     assert net.meta["input_stats"].mean.shape == (3,) and net.meta["drop_emotion"] is True
     assert net.meta["lr"] == 0.01 and net.meta["fps"] == 60.0 and net.meta["corpus"] == "demo"
     assert net.model.input_delay == 1 and net.result.history[-1]["epoch"] == 2

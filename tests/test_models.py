@@ -23,7 +23,7 @@ INPUT_DIMS = {"acoustic": 40, "phoneme": 148}
 @pytest.mark.parametrize("kind,arch", sorted(PAPER_WIDTHS))
 def test_paper_networks_match_formula_and_paper_size(kind, arch):
     width = PAPER_WIDTHS[(kind, arch)]
-    model = build_model(arch, INPUT_DIMS[kind], width)
+    model = build_model(arch, INPUT_DIMS[kind], width, 16)
     n = count_parameters(model)
     assert n == expected_parameters(arch, INPUT_DIMS[kind], width, 16)
     paper_size = 600_000 if kind == "acoustic" else 2_450_000
@@ -32,8 +32,8 @@ def test_paper_networks_match_formula_and_paper_size(kind, arch):
 
 
 def test_measured_counts():
-    assert count_parameters(build_model("BBF", 40, 262)) == 599_472
-    assert count_parameters(build_model("BBF", 148, 516)) == 2_452_048
+    assert count_parameters(build_model("BBF", 40, 262, 16)) == 599_472
+    assert count_parameters(build_model("BBF", 148, 516, 16)) == 2_452_048
 
 
 @pytest.mark.parametrize("arch", ["F", "UF", "UUF", "FUF", "BUF", "BBBF", "FFFF", "ubf"])
@@ -44,7 +44,7 @@ def test_formula_for_other_layouts(arch):
 
 
 def test_layer_structure_of_fbf():
-    model = build_model("FBF", 40, 312)
+    model = build_model("FBF", 40, 312, 16)
     first, middle, last = model.layers
     assert isinstance(first, nn.Linear) and first.out_features == 312
     assert isinstance(middle, BidirectionalLSTM)
@@ -60,7 +60,7 @@ def test_layer_structure_of_fbf():
 )
 def test_bad_layouts_are_refused(arch, width, message):
     with pytest.raises(InputError, match=message):
-        build_model(arch, 5, width)
+        build_model(arch, 5, width, 3)
 
 
 def test_parse_arch_upper_cases():
@@ -156,6 +156,7 @@ def test_input_delay_reads_rows_late_offline_and_streamed(tmp_path):
     meta = {
         "input_stats": NormStats(np.zeros(5), np.ones(5)),
         "code_stats": NormStats(np.zeros(3), np.ones(3)),
+        "n_shape": 1,
     }
     save_checkpoint(tmp_path / "d.pt", delayed, meta)
     assert load_checkpoint(tmp_path / "d.pt")[0].input_delay == 2
@@ -195,17 +196,17 @@ def test_seeded_build_is_repeatable_and_leaves_global_rng():
     torch.manual_seed(123)
     expected_next = torch.rand(1)
     torch.manual_seed(123)
-    a = build_model("FBF", 5, 8, seed=7)
-    b = build_model("FBF", 5, 8, seed=7)
+    a = build_model("FBF", 5, 8, 3, seed=7)
+    b = build_model("FBF", 5, 8, 3, seed=7)
     assert torch.rand(1).item() == expected_next.item()
     for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
         assert torch.equal(pa, pb)
-    c = build_model("FBF", 5, 8, seed=8)
+    c = build_model("FBF", 5, 8, 3, seed=8)
     assert not torch.equal(next(a.parameters()), next(c.parameters()))
 
 
 def test_bad_input_shapes():
-    model = build_model("FBF", 5, 8)
+    model = build_model("FBF", 5, 8, 3)
     with pytest.raises(InputError):
         model(torch.zeros(2, 3, 4))
     with pytest.raises(InputError):

@@ -139,6 +139,7 @@ def test_phoneme_network_is_refused(built, tmp_path):
         "input_stats": NormStats(np.zeros(148), np.ones(148)),
         "code_stats": NormStats(np.zeros(16), np.ones(16)),
         "fps": FPS,
+        "n_shape": 8,
     }
     folder = write_bundle(tmp_path / "phon", (net, meta), built["face"])
     with pytest.raises(InputError, match="148 inputs"):
@@ -244,10 +245,10 @@ def test_other_rates_and_channels_are_resampled(bundle, arctic):
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
-    from talkinghead.outputs import code_names, read_codes, write_codes, write_landmarks
+    from talkinghead.outputs import read_codes, write_codes, write_landmarks
 
     codes = np.random.default_rng(0).standard_normal((7, 16)).astype(np.float32)
-    path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, code_names())
+    path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, 8)
     got, times = read_codes(path)
     np.testing.assert_allclose(got, codes, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(times, (np.arange(7) + 0.5) / 25.0, atol=1e-6)
@@ -261,7 +262,7 @@ def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
         table = np.loadtxt(lm, delimiter=",", skiprows=1)
         np.testing.assert_allclose(table[:, 2:].reshape(7, 68, 2), shapes, atol=1e-3)
     with pytest.raises(InputError, match=r"\.csv or \.npz"):
-        write_codes(tmp_path / "c.txt", codes, 25.0)
+        write_codes(tmp_path / "c.txt", codes, 25.0, 8)
 
 
 def test_parse_size():

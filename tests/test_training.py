@@ -11,6 +11,8 @@ from talkinghead.models import build_model
 from talkinghead.training import (
     NormStats,
     TrainConfig,
+    code_split,
+    code_width,
     collate,
     fit_stats,
     load_checkpoint,
@@ -175,12 +177,12 @@ def test_select_learning_rate_prefers_the_working_rate(data):
     tx, ty, vx, vy, *_ = data
     config = TrainConfig(max_epochs=8, patience=8)
     selection = select_learning_rate(
-        "FBF", 4, 12, tx, ty, vx, vy, candidates=[1e30, 1e-7, 0.01], config=config, n_out=3
+        "FBF", 4, 12, tx, ty, vx, vy, candidates=[1e30, 1e-7, 0.01], config=config
     )
     assert selection.best_lr == 0.01
     assert list(selection.results) == [1e30, 1e-7, 0.01]
     assert selection.results[1e30].diverged
-    assert selection.model.n_in == 4
+    assert (selection.model.n_in, selection.model.n_out) == (4, 3)  # the codes' width
     best = selection.results[0.01].best_val_loss
     assert best == min(r.best_val_loss for r in selection.results.values())
     rows = selection.history_rows()
@@ -223,11 +225,13 @@ def test_checkpoint_round_trip(tmp_path, data):
         "code_stats": y_stats,
         "features": {"kind": "acoustic", "fps": 60.0},
         "lr": 0.01,
+        "n_shape": 2,
     }
     path = tmp_path / "sub" / "net.pt"
     save_checkpoint(path, model, meta)
     loaded, got = load_checkpoint(path)
     assert (got["arch"], got["n_in"], got["width"], got["n_out"]) == ("FBF", 4, 8, 3)
+    assert code_split(got, "net.pt") == (2, 1)
     assert got["features"] == {"kind": "acoustic", "fps": 60.0}
     np.testing.assert_array_equal(got["input_stats"].mean, x_stats.mean)
     np.testing.assert_array_equal(got["code_stats"].std, y_stats.std)
@@ -253,7 +257,7 @@ def test_bad_checkpoints_give_input_error(tmp_path, data):
 
     model = build_model("FBF", 4, 8, 3)
     good = tmp_path / "good.pt"
-    save_checkpoint(good, model, {"input_stats": x_stats, "code_stats": y_stats})
+    save_checkpoint(good, model, {"input_stats": x_stats, "code_stats": y_stats, "n_shape": 1})
     truncated = tmp_path / "truncated.pt"
     truncated.write_bytes(good.read_bytes()[:200])
     with pytest.raises(InputError, match="corrupt"):
@@ -281,6 +285,41 @@ def test_bad_checkpoints_give_input_error(tmp_path, data):
 
     with pytest.raises(InputError, match="lacks"):
         save_checkpoint(tmp_path / "x.pt", model, {"input_stats": x_stats})
+
+
+def test_checkpoint_records_the_code_split(tmp_path, data):
+    """The code's shape/appearance split travels in the checkpoint's meta: required when
+    saving, checked against the network's width, and an old checkpoint without it loads but
+    refuses to say its split."""
+    *_, x_stats, y_stats = data
+    model = build_model("FBF", 4, 8, 3)
+    meta = {"input_stats": x_stats, "code_stats": y_stats}
+    with pytest.raises(InputError, match=r"lacks \['n_shape'\]"):
+        save_checkpoint(tmp_path / "x.pt", model, meta)
+    for bad in (0, 3, 2.5, True):
+        with pytest.raises(InputError, match="n_shape"):
+            save_checkpoint(tmp_path / "x.pt", model, meta | {"n_shape": bad})
+    assert not (tmp_path / "x.pt").exists()
+    save_checkpoint(tmp_path / "net.pt", model, meta | {"n_shape": 1})
+    assert code_split(load_checkpoint(tmp_path / "net.pt")[1], "net.pt") == (1, 2)
+    payload = torch.load(tmp_path / "net.pt", weights_only=True)
+    payload["meta"]["n_shape"] = 5  # more shape components than the network has outputs
+    torch.save(payload, tmp_path / "tampered.pt")
+    with pytest.raises(InputError, match="tampered.pt: n_shape=5 does not split 3-dim"):
+        load_checkpoint(tmp_path / "tampered.pt")
+    del payload["meta"]["n_shape"]  # a checkpoint trained before issue 29
+    torch.save(payload, tmp_path / "old.pt")
+    old_meta = load_checkpoint(tmp_path / "old.pt")[1]
+    with pytest.raises(InputError, match="old.pt: .*shape/appearance split.*train it again"):
+        code_split(old_meta, "old.pt")
+
+
+def test_code_width_is_the_codes_second_dimension():
+    assert code_width([np.zeros((5, 16)), np.zeros((2, 16))]) == 16
+    assert code_width([np.zeros((5, 6))]) == 6
+    for bad in ([], [np.zeros((5, 16)), np.zeros((5, 12))], [np.zeros(5)]):
+        with pytest.raises(InputError, match="one width"):
+            code_width(bad)
 
 
 def test_history_tsv_and_plot(tmp_path, data):

@@ -7,10 +7,13 @@ loaded -- holding
 ``model.json`` ``{"format": "talkinghead-model-bundle", "version": 2, "network": "network.pt",
                "causal": "causal.pt" | null, "aam": "aam.npz", "sha256": {file: hex digest},
                "sample_rate": Hz, "fps": frames/s, "corpus": ..., "network_name": ...,
-               "corr": ..., "acoustic": {...}}``; sample rate and frame rate are the training
-               corpus's; ``acoustic`` (bundles written since issue 17; optional) the
-               networks' :class:`~talkinghead.acoustic_settings.AcousticSettings`
-               (:meth:`~talkinghead.acoustic_settings.AcousticSettings.as_dict`)
+               "corr": ..., "acoustic": {...}, "n_shape": S, "n_appearance": A}``; sample rate
+               and frame rate are the training corpus's; ``acoustic`` (bundles written since
+               issue 17; optional) the networks' :class:`~talkinghead.acoustic_settings.
+               AcousticSettings` (:meth:`~talkinghead.acoustic_settings.AcousticSettings.
+               as_dict`); ``n_shape`` and ``n_appearance`` (since issue 29; optional) the
+               code's split: its first S dims are the AAM's shape components, the next A its
+               appearance components, as the networks' checkpoints record it
 ``network.pt`` the acoustic network (a :func:`talkinghead.training.save_checkpoint` file,
                read with ``torch.load(weights_only=True)``)
 ``causal.pt``  the causal acoustic network (layout of U/F layers), optional
@@ -22,7 +25,10 @@ loaded -- holding
 
 :func:`load_bundle` validates every manifest field by type and range (the header with
 :func:`talkinghead.io.check_header`) and checks each file's SHA-256 before reading it, so a
-damaged or swapped file is one error naming it.
+damaged or swapped file is one error naming it. The code's split recorded in the manifest and
+in each checkpoint's meta must be the AAM's; a bundle written before the split was recorded
+(no ``n_shape`` in model.json, checkpoints without it) takes its own AAM's split, which is
+exact, not a guess: the AAM file is the bundle's (checked by its SHA-256).
 """
 
 from __future__ import annotations
@@ -46,7 +52,7 @@ from talkinghead.errors import InputError
 from talkinghead.io import atomic_output, check_header, file_header, write_text_atomic
 from talkinghead.models import SequenceRegressor
 from talkinghead.networks import parse_network
-from talkinghead.training import load_checkpoint, save_checkpoint
+from talkinghead.training import SPLIT_KEY, code_split, load_checkpoint, save_checkpoint
 
 BUNDLE_FORMAT = "talkinghead-model-bundle"
 BUNDLE_VERSION = 2
@@ -76,6 +82,17 @@ class Bundle:
     causal: SequenceRegressor | None = None  # the causal network, if the bundle has one
     causal_meta: dict | None = None
     controls: dict | None = None  # controls.npz (talkinghead.controls.load_control_data)
+
+    @property
+    def n_shape(self) -> int:
+        """Shape components of the code (its first ``n_shape`` dims; the rest appearance):
+        model.json's record, checked against the AAM's by :func:`load_bundle`."""
+        return int(self.manifest.get("n_shape", self.aam.n_shape))
+
+    @property
+    def n_appearance(self) -> int:
+        """Appearance components of the code (its last ``n_appearance`` dims)."""
+        return int(self.manifest.get("n_appearance", self.aam.n_appearance))
 
     @property
     def fps(self) -> float:
@@ -205,6 +222,23 @@ def _check_roles(folder: Path, manifest: dict, metas: dict[str, tuple]) -> None:
             )
 
 
+def _check_split(folder: Path, manifest: dict, face: aam_module.FaceModel, metas: dict) -> None:
+    """The code's split recorded by model.json and by each checkpoint (where they record it)
+    against the AAM's (``face``)."""
+    split = (face.n_shape, face.n_appearance)
+    recorded = {"model.json": (manifest.get("n_shape"), manifest.get("n_appearance"))}
+    for key, (model, meta) in metas.items():
+        if SPLIT_KEY in meta:
+            recorded[manifest[key]] = (meta[SPLIT_KEY], model.n_out - meta[SPLIT_KEY])
+    for where, value in recorded.items():
+        if value[0] is not None and tuple(value) != split:
+            raise InputError(
+                f"model {folder}: {where} records codes of {value[0]} shape + {value[1]} "
+                f"appearance components, but its AAM has {split[0]} + {split[1]}; export the "
+                "model again"
+            )
+
+
 def file_sha256(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's bytes (read in 1 MiB pieces)."""
     digest = hashlib.sha256()
@@ -260,6 +294,12 @@ def _check_manifest(manifest, where: Path) -> dict:
         v is None or (_is_number(v) and -1 <= v <= 1) for v in scores.values()
     ):
         bad("validation_corr", "a dict of network name -> null or a correlation in [-1, 1]")
+    for key in ("n_shape", "n_appearance"):
+        value = manifest.get(key, 1)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            bad(key, "a whole number of components >= 1")
+    if ("n_shape" in manifest) != ("n_appearance" in manifest):
+        raise InputError(f"model {where}: 'n_shape' and 'n_appearance' come together")
     if "acoustic" in manifest:
         if not isinstance(manifest["acoustic"], dict):
             bad("acoustic", "a dict of acoustic settings")
@@ -324,6 +364,7 @@ def load_bundle(path: str | os.PathLike | None = None) -> Bundle:
             f"model {folder}: the AAM has {face.n_code}-dim codes, the network predicts "
             f"{network.n_out}"
         )
+    _check_split(folder, manifest, face, metas)
     controls = None
     if manifest.get("controls"):
         from talkinghead.controls import load_control_data
@@ -366,6 +407,7 @@ def write_bundle(
         info["has_controls"] = True
     info.setdefault("fps", float(network[1].get("fps") or 60.0))
     info.setdefault("sample_rate", recorded_sample_rate(network[1]))
+    info.update(n_shape=face.n_shape, n_appearance=face.n_appearance)
     info.setdefault("acoustic", feature_settings(network[1]).as_dict())
     write_bundle_manifest(folder, causal is not None, **info)
     return folder
@@ -384,9 +426,13 @@ def export_bundle(
 ) -> Path:
     """The workflow's export: copy a network checkpoint, the AAM model file and (optionally)
     the causal checkpoint into ``folder`` (each all or nothing), then write ``model.json``
-    with the corpus's ``sample_rate`` and ``fps``, the network's acoustic settings and
-    ``info``; the bundle is loaded back as a check. Returns the manifest's path."""
+    with the corpus's ``sample_rate`` and ``fps``, the network's acoustic settings, the code's
+    split its checkpoint records (:func:`talkinghead.training.code_split`; a checkpoint
+    without it raises :class:`InputError`) and ``info``; the bundle is loaded back as a check.
+    Returns the manifest's path."""
     folder = Path(folder)
+    meta = load_checkpoint(network)[1]
+    n_shape, n_appearance = code_split(meta, f"checkpoint {network}")
     sources = {"network": network, "aam": aam, **({"causal": causal} if causal else {})}
     if controls:
         sources["controls"] = controls
@@ -395,7 +441,8 @@ def export_bundle(
         name = BUNDLE_FILES.get(key, CONTROLS_FILE)
         with atomic_output(folder / name, "model file") as tmp:
             shutil.copyfile(source, tmp)
-    info.setdefault("acoustic", feature_settings(load_checkpoint(network)[1]).as_dict())
+    info.setdefault("acoustic", feature_settings(meta).as_dict())
+    info.update(n_shape=n_shape, n_appearance=n_appearance)
     path = write_bundle_manifest(
         folder, causal is not None, sample_rate=sample_rate, fps=fps, **info
     )
@@ -409,9 +456,12 @@ def write_bundle_manifest(
     """Write ``model.json`` for a folder holding ``network.pt``, ``aam.npz`` (and, with
     ``has_causal``, ``causal.pt``; with ``has_controls``, ``controls.npz``, named by a
     ``"controls"`` key only then), with each file's SHA-256; ``info`` adds manifest keys and
-    must give ``sample_rate`` and ``fps``. The manifest is validated before it is written.
-    Returns its path."""
+    must give ``sample_rate``, ``fps``, ``n_shape`` and ``n_appearance``. The manifest is
+    validated before it is written. Returns its path."""
     folder = Path(folder)
+    missing = [k for k in ("sample_rate", "fps", "n_shape", "n_appearance") if k not in info]
+    if missing:
+        raise InputError(f"model {folder}: the manifest needs {', '.join(missing)}")
     files = {k: v for k, v in BUNDLE_FILES.items() if has_causal or k != "causal"}
     extra = {"controls": CONTROLS_FILE} if has_controls else {}
     files.update(extra)

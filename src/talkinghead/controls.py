@@ -2,8 +2,8 @@
 blinks and an emotion override -- one place, shared by ``synthesize``, ``stream`` and ``serve``.
 
 Where they act. Every control acts on the **codes** the acoustic network predicts (AAM units:
-8 shape weights, then 8 appearance weights, each in standard deviations of its component;
-:mod:`talkinghead.aam`), after the network and any resampling in time, before anything is
+the AAM's S shape weights, then its appearance weights, each in standard deviations of its
+component; :mod:`talkinghead.aam`), after the network and any resampling in time, before anything is
 decoded or written (:meth:`Controller.process`). The video, the ``--codes`` and
 ``--landmarks`` tables and the live page are all decoded from these controlled codes, so they
 agree. With every control neutral (:meth:`Controls.is_neutral`) the codes are returned
@@ -11,7 +11,7 @@ untouched (the same array), so the output is the network's, byte for byte; the w
 stimuli and Table 1 never pass controls.
 
 For a code ``c``, the neutral code ``n`` (:class:`ControlData`) and the shape basis ``B``
-(``(68*2, 8)``: the AAM's orthonormal shape components times the square roots of their
+(``(68*2, S)``: the AAM's orthonormal shape components times the square roots of their
 eigenvalues), in this order:
 
 1. the deviation ``d = c - n``; its shape part becomes a landmark displacement ``X = B d_s``

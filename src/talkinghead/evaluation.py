@@ -3,7 +3,7 @@
 Scores compare predicted facial codes with the codes fitted to the real frames (the paper's
 ground truth), both standardised with the training clips' code statistics. Two readings of the
 paper's CORR (its equation is missing) are first-class columns: ``corr_frame`` (per frame,
-the correlation across the 16 code dims, mean over frames and clips) and ``corr_time`` (per code
+the correlation across the code dims, mean over frames and clips) and ``corr_time`` (per code
 dimension, the correlation over the frames of a clip, mean over dims and clips); ``rmse`` is in
 standardised code units. See :mod:`talkinghead.metrics`.
 
@@ -53,8 +53,9 @@ SCORES = (*READINGS, "rmse")
 LABEL_ONLY_ARCH = "mean code"
 
 
-def code_groups(n_shape: int, n_dims: int = 16) -> dict[str, slice]:
-    """The shape and appearance halves of a code: ``{"shape": 0..n_shape, "appearance": ..}``."""
+def code_groups(n_shape: int, n_dims: int) -> dict[str, slice]:
+    """The shape and appearance parts of an ``n_dims``-wide code: ``{"shape": 0..n_shape,
+    "appearance": n_shape..n_dims}``."""
     if not 0 < n_shape < n_dims:
         raise InputError(f"code_groups: n_shape={n_shape} must lie in 1..{n_dims - 1}")
     return {"shape": slice(0, n_shape), "appearance": slice(n_shape, n_dims)}
@@ -544,10 +545,18 @@ def plot_per_dimension(breakdown: pd.DataFrame, n_shape: int):
 
 
 def plot_trajectories(
-    series: Mapping[str, np.ndarray], fps: float, dims: Sequence[int] = (0, 1, 8), title: str = ""
+    series: Mapping[str, np.ndarray],
+    fps: float,
+    n_shape: int,
+    dims: Sequence[int] | None = None,
+    title: str = "",
 ):
-    """Code trajectories over time, one panel per code dimension; ``series``: label -> (F, 16)."""
+    """Code trajectories over time, one panel per code dimension (``dims``; default the first
+    two shape and the first appearance dimension); ``series``: label -> (F, D) codes whose
+    first ``n_shape`` dims are shape components."""
     from matplotlib.figure import Figure
+
+    dims = (0, 1, n_shape) if dims is None else dims
 
     fig = Figure(figsize=(7.0, 1.8 * len(dims) + 0.6), layout="constrained")
     axes = fig.subplots(len(dims), 1, sharex=True, squeeze=False)[:, 0]
@@ -555,8 +564,8 @@ def plot_trajectories(
         for label, codes in series.items():
             t = frame_times(len(codes), fps)
             ax.plot(t, codes[:, d], label=label, lw=1.5 if label == "fitted (truth)" else 1)
-        kind = "shape" if d < 8 else "appearance"
-        ax.set_ylabel(f"{kind} {d % 8 + 1}")
+        kind, number = ("shape", d + 1) if d < n_shape else ("appearance", d - n_shape + 1)
+        ax.set_ylabel(f"{kind} {number}")
     axes[-1].set_xlabel("time (s)")
     axes[0].legend(fontsize="x-small", ncol=len(series))
     if title:

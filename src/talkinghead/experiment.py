@@ -1,8 +1,9 @@
 """The paper's experiment over stored features and codes (4.1-4.3): data, training, predictions.
 
 The workflow stores one ``.npy`` of input features (frames x dims) and one ``.npz`` of facial
-codes (key ``codes``, frames x 16) per clip. This module pairs them by clip and split,
-standardises with training statistics, trains one network, and predicts the held-out clips.
+codes (key ``codes``, frames x D: the AAM's shape, then its appearance components) per clip.
+This module pairs them by clip and split, standardises with training statistics, trains one
+network, and predicts the held-out clips.
 A clip excluded from an input (an empty feature file: no phone labels) is left out by name.
 """
 
@@ -29,7 +30,7 @@ class SplitData:
 
     clips: list[str]
     inputs: list[np.ndarray]  # (frames, n_in) each
-    codes: list[np.ndarray]  # (frames, 16) each
+    codes: list[np.ndarray]  # (frames, D) each
 
 
 def clip_of(path: str | os.PathLike) -> str:
@@ -37,7 +38,7 @@ def clip_of(path: str | os.PathLike) -> str:
 
 
 def load_codes(path: str | os.PathLike) -> np.ndarray:
-    """The ``(frames, 16)`` facial codes stored for a clip."""
+    """The ``(frames, D)`` facial codes stored for a clip."""
     with np.load(path) as data:
         return np.asarray(data["codes"], dtype=np.float64)
 
@@ -133,7 +134,7 @@ def chosen_learning_rate(settings: dict, inp: str, lr_table: str | None) -> floa
 
 
 def predict_clips(model, parts: Sequence[SplitData], x_stats: NormStats, y_stats: NormStats):
-    """Predicted codes in original units for every clip of ``parts``: clip -> (frames, 16)."""
+    """Predicted codes in original units for every clip of ``parts``: clip -> (frames, D)."""
     from talkinghead.training import predict_codes
 
     clips = [c for part in parts for c in part.clips]
@@ -294,7 +295,7 @@ def robust_sessions(
 class TrainedNetwork:
     """A network trained by :func:`train_network`: the model, its checkpoint's record, the
     training result (history, best epoch) and its predictions of the validation and test
-    clips (clip -> ``(frames, 16)`` codes in original units)."""
+    clips (clip -> ``(frames, D)`` codes in original units)."""
 
     model: object
     meta: dict
@@ -317,6 +318,8 @@ def train_network(
     hyper: str,
     fps: float,
     corpus: str,
+    n_shape: int,
+    n_appearance: int,
     sample_rate: int | None = None,
     input_delay: int = 0,
     drop_emotion: bool = False,
@@ -329,12 +332,22 @@ def train_network(
     (feature set ``features``; ``drop_emotion``: without the emotion one-hot), seed
     ``seed``, at the learning rate chosen for feature set ``hyper`` (``lr_table``, else the
     paper's; ``settings``: the ``train`` config section); then predict the held-out clips.
+    The network's output width is the codes'; the AAM's ``n_shape`` shape and
+    ``n_appearance`` appearance components (the codes' first ``n_shape`` dims, then the rest)
+    must add up to it. ``n_shape``,
     ``acoustic``, ``fps``, ``corpus`` and ``sample_rate`` (the corpus's audio rate, which the
     features were computed at) go into the checkpoint's record."""
     from talkinghead.models import build_model, count_parameters
-    from talkinghead.training import train
+    from talkinghead.training import check_code_split, code_width, train
 
     data = load_split_data(feature_paths, code_paths, split)
+    n_out = code_width(data["train"].codes + data["val"].codes + data["test"].codes)
+    if n_shape + n_appearance != n_out:
+        raise InputError(
+            f"train_network {inp} {arch}: the codes are {n_out} wide but the AAM has {n_shape} "
+            f"shape + {n_appearance} appearance components; encode the clips again"
+        )
+    n_shape = check_code_split(n_shape, n_out, f"train_network {inp} {arch}")
     x_stats, y_stats = load_stats(stats_path), code_stats(data["train"])
     if drop_emotion:
         data, x_stats = without_emotion(data, x_stats)
@@ -346,7 +359,7 @@ def train_network(
         arch,
         train_x[0].shape[1],
         width,
-        16,
+        n_out,
         settings["dropout"],
         seed=int(seed),
         input_delay=input_delay,
@@ -369,6 +382,7 @@ def train_network(
         "features": acoustic,
         "fps": float(fps),
         "corpus": corpus,
+        "n_shape": n_shape,
         **({"sample_rate": int(sample_rate)} if sample_rate else {}),
     }
     predicted = predict_clips(model, [data["val"], data["test"]], x_stats, y_stats)

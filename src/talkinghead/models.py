@@ -7,7 +7,8 @@ A network is a stack of layers named by a layout string, one letter a layer:
   backward halves concatenated (a 262-wide B layer has 131 cells each way);
 - ``U``: unidirectional (causal) LSTM layer, width = hidden size; for streaming.
 
-The last layer must be ``F`` (the output, a real vector: the 16-dim facial code).
+The last layer must be ``F`` (the output, a real vector: the facial code, ``n_out`` wide: the
+AAM's shape plus appearance components, taken from the codes the network is trained on).
 Dropout is applied to the output of every layer but the last, which for the
 paper's three-layer layouts FBF, BFF and BBF is "the first and second layers".
 All hidden layers have the same width (paper 4.2).
@@ -92,7 +93,7 @@ def _check_sizes(layout: str, n_in: int, width: int, n_out: int) -> None:
         )
 
 
-def expected_parameters(arch: str, n_in: int, width: int, n_out: int = 16) -> int:
+def expected_parameters(arch: str, n_in: int, width: int, n_out: int) -> int:
     """Closed-form number of trainable parameters of ``build_model(arch, n_in, width, n_out)``.
 
     F (a -> b): a*b + b. U (a -> h): 4h(a + h) + 8h (PyTorch keeps two bias
@@ -189,7 +190,7 @@ class SequenceRegressor(nn.Module):
         arch: str,
         n_in: int,
         width: int,
-        n_out: int = 16,
+        n_out: int,
         dropout: float = 0.5,
         input_delay: int = 0,
     ):
@@ -335,7 +336,7 @@ def build_model(
     arch: str,
     n_in: int,
     width: int,
-    n_out: int = 16,
+    n_out: int,
     dropout: float = 0.5,
     seed: int | None = None,
     input_delay: int = 0,

@@ -5,7 +5,8 @@ Offline synthesis (:func:`talkinghead.synthesize.synthesize`) and the streaming 
 checked writable before any work (:func:`check_outputs`) and written all or nothing, together
 (:func:`all_or_nothing`, on :func:`talkinghead.io.atomic_output`).
 
-Tables (``.csv`` or ``.npz``): codes (:func:`write_codes`: ``frame,time,p1..p8,a1..a8``) and
+Tables (``.csv`` or ``.npz``): codes (:func:`write_codes`: ``frame,time,p1..pS,a1..aA``, the
+AAM's S shape and A appearance components) and
 68-point landmarks (:func:`write_landmarks`), time-stamped at the frame centres
 (:func:`talkinghead.frames.frame_times`).
 """
@@ -28,11 +29,11 @@ from talkinghead.frames import frame_times
 from talkinghead.io import atomic_output, check_writable
 
 
-def code_names(face: aam_module.FaceModel | None = None, n_shape: int = 8, n_app: int = 8):
-    """Column names of a code: ``p1..p8`` (shape), ``a1..a8`` (appearance)."""
-    if face is not None:
-        n_shape, n_app = face.n_shape, face.n_appearance
-    return [f"p{i}" for i in range(1, n_shape + 1)] + [f"a{i}" for i in range(1, n_app + 1)]
+def code_names(n_shape: int, n_appearance: int) -> list[str]:
+    """Column names of a code of ``n_shape`` shape and ``n_appearance`` appearance components
+    (the AAM's split): ``p1..p<n_shape>``, then ``a1..a<n_appearance>``."""
+    shape = [f"p{i}" for i in range(1, n_shape + 1)]
+    return shape + [f"a{i}" for i in range(1, n_appearance + 1)]
 
 
 def _check_table_path(path: Path, what: str) -> str:
@@ -46,16 +47,21 @@ def write_codes(
     path: str | os.PathLike,
     codes: np.ndarray,
     fps: float,
-    names: list[str] | None = None,
+    n_shape: int,
 ) -> Path:
-    """Write the code sequence with time stamps. CSV: header ``frame,time,p1..p8,a1..a8``, one
-    row a frame; NPZ: ``codes`` (F, 16) float32, ``times`` (F,) s, ``fps``, ``names``."""
+    """Write the code sequence ``codes`` (F, D) with time stamps; its first ``n_shape`` dims
+    are the AAM's shape components, the rest its appearance components. CSV: header
+    ``frame,time,p1..,a1..`` (:func:`code_names`), one row a frame; NPZ: ``codes`` (F, D)
+    float32, ``times`` (F,) s, ``fps``, ``names``."""
     path = Path(path)
     suffix = _check_table_path(path, "codes")
     codes = np.asarray(codes, np.float32)
-    names = names or code_names(
-        n_shape=codes.shape[1] // 2, n_app=codes.shape[1] - codes.shape[1] // 2
-    )
+    if codes.ndim != 2 or not 0 < n_shape < codes.shape[1]:
+        raise InputError(
+            f"codes file {path}: codes {codes.shape} do not split at n_shape={n_shape} into "
+            "shape and appearance components"
+        )
+    names = code_names(n_shape, codes.shape[1] - n_shape)
     times = frame_times(len(codes), fps)
     with atomic_output(path, "codes file") as tmp:
         if suffix == ".npz":
@@ -215,7 +221,8 @@ def write_outputs(
     or MJPEG; :func:`talkinghead.video.write_video`), ``"codes"`` (:func:`write_codes`),
     ``"landmarks"`` (:func:`write_landmarks`, decoded from the codes at ``frame_size``), and
     each ``extra`` name's file by its writer (called with the temporary path). ``codes``: the
-    codes ``(F, 16)``, or a function giving them once ``frames`` is exhausted (a stream).
+    codes ``(F, D)`` (the ``face``'s shape, then appearance components), or a function giving
+    them once ``frames`` is exhausted (a stream).
     ``frames`` must be consumed exactly once for ``"video"``; without a video it is drained.
     Returns the seconds spent: ``{"video": ..., "tables": ...}``."""
     spent = {}
@@ -231,7 +238,7 @@ def write_outputs(
         t1 = time.perf_counter()
         table = codes() if callable(codes) else codes
         if "codes" in tmp:
-            write_codes(tmp["codes"], table, fps, code_names(face))
+            write_codes(tmp["codes"], table, fps, face.n_shape)
         if "landmarks" in tmp:
             shapes = aam_module.decode_landmarks(face, table, frame_size=frame_size)
             write_landmarks(tmp["landmarks"], shapes, fps, frame_size)

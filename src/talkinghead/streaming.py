@@ -72,7 +72,7 @@ class StreamFrame:
 
     index: int  # frame number (0-based) at the network's frame rate
     time: float  # frame centre in seconds from the start of the stream
-    code: np.ndarray  # (16,) float32, AAM units
+    code: np.ndarray  # (D,) float32, AAM units
     image: np.ndarray | None  # (H, W, 3) uint8 when the streamer renders, else None
     available_s: float  # seconds of audio the streamer had received when it emitted the frame
     # (40,) float32 raw acoustic features the code was computed from: the frame's own row, or

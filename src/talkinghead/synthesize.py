@@ -87,7 +87,7 @@ def speech_codes(
     progress=None,
     timings: dict | None = None,
 ) -> np.ndarray:
-    """Codes ``(F, 16)`` float32 at the network's frame rate for mono ``signal`` at ``sr``
+    """Codes ``(F, D)`` float32 at the network's frame rate for mono ``signal`` at ``sr``
     (resampled to the bundle's rate if needed); F = frames whose start lies inside the signal.
     ``progress(rows_done)`` is called as the features are computed; ``timings`` gets the
     seconds of ``"features"`` and ``"network"``."""
@@ -114,7 +114,7 @@ def speech_codes(
 class SynthesisResult:
     """What :func:`synthesize` made: the codes at the output rate and where things went."""
 
-    codes: np.ndarray  # (F, 16) at fps
+    codes: np.ndarray  # (F, D) at fps
     fps: float
     frame_size: tuple[int, int]  # (H, W)
     duration_s: float  # of the input audio

@@ -21,6 +21,7 @@ import pandas as pd
 
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
+from talkinghead.errors import InputError
 from talkinghead.io import write_text_atomic
 from talkinghead.networks import parse_network
 
@@ -37,6 +38,7 @@ class RunScores:
     codes: dict[str, np.ndarray]
     test: list[str]
     predicted: dict[str, dict[str, np.ndarray]]
+    n_shape: int  # the code's split: shape components 0..n_shape, then appearance
     sizes: dict[tuple[str, str], int] = field(default_factory=dict)
     lookahead: dict[tuple[str, str], float | None] = field(default_factory=dict)
 
@@ -52,7 +54,6 @@ def score_run(
     checkpoints: Sequence[str | os.PathLike],
     code_paths: Sequence[str | os.PathLike],
     split: Mapping[str, str],
-    n_shape: int,
     sample_rate: int,
     realistic: str | os.PathLike | None = None,
     ceiling: str | os.PathLike | None = None,
@@ -61,28 +62,46 @@ def score_run(
     ``.pt``) on the test clips against the fitted codes (``code_paths``), standardised with
     the training clips' code statistics; add the realistic phoneme-based baseline (the
     phonetic networks on ``realistic``'s inputs), the label-only baseline and the AAM ceiling
-    (``ceiling``: codes from the true landmarks)."""
+    (``ceiling``: codes from the true landmarks). The code's shape/appearance split (the
+    shape and appearance readings) is the one the checkpoints record; they must agree with
+    each other and with the codes' width."""
     from talkinghead.models import count_parameters
-    from talkinghead.training import fit_stats, load_checkpoint, predict_codes
+    from talkinghead.training import (
+        code_split,
+        code_width,
+        fit_stats,
+        load_checkpoint,
+        predict_codes,
+    )
 
+    if not networks:
+        raise InputError("score_run: no networks to score")
     codes = {ex.clip_of(f): ex.load_codes(f) for f in code_paths}
     train = sorted(c for c in codes if split[c] == "train")
     stats = fit_stats([codes[c] for c in train])
     test = sorted(c for c in codes if split[c] == "test")
+    width = code_width(list(codes.values()))
 
     def scored(predicted, inp, arch, seed, truth=codes):
         clips = [c for c in test if c in predicted]
-        table = ev.score_clips(predicted, truth, clips, stats.mean, stats.std, n_shape)
+        table = ev.score_clips(predicted, truth, clips, stats.mean, stats.std, run.n_shape)
         return table.assign(network=f"{inp}_{arch}_s{seed}", input=inp, arch=arch, seed=seed)
 
     inputs = _npz(realistic) if realistic else {}
-    run = RunScores(pd.DataFrame(), codes, test, {})
+    run = RunScores(pd.DataFrame(), codes, test, {}, n_shape=0)
     tables = []
     for name, pred, net in zip(networks, predictions, checkpoints, strict=True):
         inp, arch, seed = parse_network(name)
+        model, meta = load_checkpoint(net)
+        n_shape, n_appearance = code_split(meta, f"checkpoint {net}")
+        what = f"checkpoint {net}: predicts {n_shape} shape + {n_appearance} appearance components"
+        if n_shape + n_appearance != width:
+            raise InputError(f"{what}, but the codes are {width} wide")
+        if run.n_shape not in (0, n_shape):
+            raise InputError(f"{what}, but the other checkpoints' split at {run.n_shape}")
+        run.n_shape = n_shape
         run.predicted[name] = _npz(pred)
         tables.append(scored(run.predicted[name], inp, arch, seed))
-        model, meta = load_checkpoint(net)
         run.sizes[(inp, arch)] = count_parameters(model)
         run.lookahead[(inp, arch)] = ev.streaming_lookahead_ms(model, meta, sample_rate)
         if inp == "phonetic" and inputs:
@@ -108,7 +127,6 @@ def write_table1(
     bootstrap: int,
     headline: str,
     corpus: str,
-    n_shape: int,
     fps: float,
     first_seed: int,
 ) -> str:
@@ -136,7 +154,7 @@ def write_table1(
     shown = by_emotion[~by_emotion["arch"].isin(HIDDEN_IN_BREAKDOWNS)]
     ev.plot_per_emotion(shown).savefig(out["emotions"], dpi=110)
     shown = by_dim[~by_dim["arch"].isin(HIDDEN_IN_BREAKDOWNS)]
-    ev.plot_per_dimension(shown, n_shape).savefig(out["dimensions"], dpi=110)
+    ev.plot_per_dimension(shown, run.n_shape).savefig(out["dimensions"], dpi=110)
     ceiling = table.loc[table["input"] == "ceiling", headline]
     six = table[
         table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(ev.PAPER_LAYOUTS)
@@ -150,7 +168,7 @@ def write_table1(
         _, arch, seed = parse_network(name)
         if arch == "BBF" and seed == first_seed and clip in predicted:
             series[name] = predicted[clip]
-    ev.plot_trajectories(series, fps, title=f"test clip {clip}").savefig(
+    ev.plot_trajectories(series, fps, run.n_shape, title=f"test clip {clip}").savefig(
         out["trajectories"], dpi=110
     )
     return markdown

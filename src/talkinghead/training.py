@@ -184,6 +184,31 @@ def _check_pairs(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], where: str)
             raise InputError(f"{where}: clip {i} holds NaN or infinite values")
 
 
+def code_width(codes: Sequence[np.ndarray]) -> int:
+    """The width ``D`` shared by the ``(frames, D)`` code arrays ``codes`` (one a clip): the
+    output width of a network trained on them. :class:`InputError` if there are none or
+    their widths differ."""
+    widths = sorted({int(np.shape(c)[1]) if np.ndim(c) == 2 else -1 for c in codes})
+    if not widths or widths[0] < 1 or len(widths) > 1:
+        found = widths or "no codes"
+        raise InputError(f"codes: expected (frames, D) arrays of one width D >= 1, got {found}")
+    return widths[0]
+
+
+def check_code_split(n_shape, n_code: int, where: str) -> int:
+    """``n_shape`` as an int if it splits a ``n_code``-wide code into shape components
+    ``0..n_shape`` and at least one appearance component after them, else
+    :class:`InputError` naming ``where``."""
+    if isinstance(n_shape, bool) or not isinstance(n_shape, int | np.integer):
+        raise InputError(f"{where}: n_shape is {n_shape!r}, expected a whole number")
+    if not 0 < int(n_shape) < int(n_code):
+        raise InputError(
+            f"{where}: n_shape={n_shape} does not split {n_code}-dim codes into shape and "
+            f"appearance components (it must lie in 1..{int(n_code) - 1})"
+        )
+    return int(n_shape)
+
+
 def bucket_batches(lengths: Sequence[int], batch_size: int) -> list[np.ndarray]:
     """Indices sorted by length (stable) and cut into batches of ``batch_size``."""
     order = np.argsort(np.asarray(lengths), kind="stable")
@@ -395,13 +420,13 @@ def select_learning_rate(
     val_y: Sequence[np.ndarray],
     candidates: Sequence[float] = DEFAULT_LR_CANDIDATES,
     config: TrainConfig | None = None,
-    n_out: int = 16,
     dropout: float = 0.5,
     log: Callable[[str], None] | None = None,
 ) -> LRSelection:
     """Train one network per candidate learning rate; keep the lowest best val loss.
 
-    Every candidate starts from the same initial weights (``config.seed``).
+    Every candidate starts from the same initial weights (``config.seed``); the network's
+    output width is the codes' (``train_y``'s second dimension).
     Runs are ranked by their best validation loss; a run that diverged
     (non-finite loss) competes with the best weights it had before, which is
     the untrained network if it diverged at once. Ties go to the earlier
@@ -412,6 +437,7 @@ def select_learning_rate(
         raise InputError("select_learning_rate: no candidate learning rates given")
     results: dict[float, TrainResult] = {}
     best: tuple[float, float, SequenceRegressor] | None = None
+    n_out = code_width(train_y)
     for lr in candidates:
         model = build_model(arch, n_in, width, n_out, dropout, seed=config.seed)
         run_config = dataclasses.replace(config, lr=float(lr))
@@ -475,21 +501,25 @@ def predict_codes(
 # --------------------------------------------------------------------------- checkpoints
 
 REQUIRED_META = ("input_stats", "code_stats")
+#: The meta key of the code's split (issue 29): the network's first ``n_shape`` outputs are the
+#: AAM's shape components, the other ``n_out - n_shape`` its appearance components.
+SPLIT_KEY = "n_shape"
 
 
 def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dict) -> None:
     """Write weights + everything needed to use them, atomically.
 
-    ``meta`` must hold ``input_stats`` and ``code_stats`` (NormStats or their
-    dicts) and may hold anything plain (e.g. ``features``: the feature
-    config, ``input_kind``, ``lr``, ``best_epoch``). The network's arch, n_in,
-    width, n_out and dropout are taken from the model; ``numerics`` (unless meta has it) is
-    this process's numeric paths (:func:`talkinghead.numerics.record`), the pin the weights
-    were computed under.
+    ``meta`` must hold ``input_stats`` and ``code_stats`` (NormStats or their dicts) and
+    ``n_shape`` (the code's split, :data:`SPLIT_KEY`) and may hold anything plain (e.g.
+    ``features``: the feature config, ``input_kind``, ``lr``, ``best_epoch``). The network's
+    arch, n_in, width, n_out and dropout are taken from the model; ``numerics`` (unless meta
+    has it) is this process's numeric paths (:func:`talkinghead.numerics.record`), the pin the
+    weights were computed under.
     """
-    missing = [k for k in REQUIRED_META if k not in meta]
+    missing = [k for k in (*REQUIRED_META, SPLIT_KEY) if k not in meta]
     if missing:
         raise InputError(f"save_checkpoint {path}: meta lacks {missing}")
+    check_code_split(meta[SPLIT_KEY], model.n_out, f"save_checkpoint {path}")
     stored_meta = plain_value(dict(meta), "checkpoint meta value")
     for key in REQUIRED_META:
         NormStats.from_dict(stored_meta[key])  # validates
@@ -508,8 +538,10 @@ def save_checkpoint(path: str | os.PathLike, model: SequenceRegressor, meta: dic
 def load_checkpoint(path: str | os.PathLike) -> tuple[SequenceRegressor, dict]:
     """Read a checkpoint -> (model on CPU in eval mode, meta).
 
-    In the returned meta, ``input_stats`` and ``code_stats`` are NormStats.
-    A missing, corrupt or incompatible file raises InputError.
+    In the returned meta, ``input_stats`` and ``code_stats`` are NormStats; ``n_shape`` (the
+    code's split) is checked against the network's width when present (checkpoints written
+    before issue 29 lack it: :func:`code_split` then raises). A missing, corrupt or
+    incompatible file raises InputError.
     """
     path = Path(path)
     if not path.is_file():
@@ -541,8 +573,25 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[SequenceRegressor, dict]:
         raise InputError(f"checkpoint {path}: incompatible contents ({exc})") from exc
     if len(meta["input_stats"].mean) != model.n_in or len(meta["code_stats"].mean) != model.n_out:
         raise InputError(f"checkpoint {path}: normalisation statistics do not fit the network")
+    if SPLIT_KEY in meta:
+        check_code_split(meta[SPLIT_KEY], model.n_out, where)
     model.eval()
     return model, meta
+
+
+def code_split(meta: dict, where: str) -> tuple[int, int]:
+    """``(n_shape, n_appearance)``: the split of the codes a checkpoint's network predicts,
+    from its meta (:func:`load_checkpoint`'s; ``n_shape`` and ``n_out``). A checkpoint
+    written before the split was recorded (issue 29) raises :class:`InputError` naming
+    ``where``: train it again."""
+    if SPLIT_KEY not in meta:
+        raise InputError(
+            f"{where}: its metadata does not record the code's shape/appearance split "
+            f"({SPLIT_KEY!r}; checkpoints trained before issue 29); train it again"
+        )
+    n_out = int(meta["n_out"])
+    n_shape = check_code_split(meta[SPLIT_KEY], n_out, where)
+    return n_shape, n_out - n_shape
 
 
 # --------------------------------------------------------------------------- history

@@ -109,7 +109,6 @@ rule evaluate:
         seeds=SEEDS,
         bootstrap=config["evaluate"]["bootstrap"],
         headline=config["evaluate"]["headline"],
-        n_shape=AAM["n_shape"],
         corpus=CORPUS["name"],
         fps=MEDIA["fps"],
         sr=MEDIA["sample_rate"],

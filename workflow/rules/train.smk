@@ -39,6 +39,7 @@ rule select_lr:
 rule train_network:
     input:
         unpack(training_data),
+        aam=f"{RESULTS}/aam/model.npz",  # the code's shape/appearance split, for the checkpoint
         lr=lambda wc: (
             f"{RESULTS}/train/lr_{hyper_features(wc.inp)}.tsv"
             if TRAIN["select_lr"]

@@ -12,7 +12,6 @@ with rule_log(snakemake) as log:
         inputs.networks,
         inputs.codes,
         p.split,
-        p.n_shape,
         p.sr,
         realistic=inputs.realistic or None,
         ceiling=inputs.ceiling or None,
@@ -23,7 +22,6 @@ with rule_log(snakemake) as log:
         bootstrap=p.bootstrap,
         headline=p.headline,
         corpus=p.corpus,
-        n_shape=p.n_shape,
         fps=p.fps,
         first_seed=p.seeds[0],
     )

@@ -2,14 +2,15 @@
 
 import numpy as np
 
+from talkinghead import aam, savee
 from talkinghead import experiment as ex
-from talkinghead import savee
 from talkinghead.runlog import rule_log
 from talkinghead.training import plot_history, save_checkpoint, write_history_tsv
 
 with rule_log(snakemake) as log:
     wc, p = snakemake.wildcards, snakemake.params
     sample_rate, _ = savee.corpus_rates(savee.read_manifest(snakemake.input.manifest))
+    face = aam.load_model(snakemake.input.aam)  # the code's split: shape, then appearance
     net = ex.train_network(
         snakemake.input.features,
         snakemake.input.codes,
@@ -24,6 +25,8 @@ with rule_log(snakemake) as log:
         hyper=p.hyper,  # the feature set whose learning rate it takes
         fps=snakemake.config["media"]["fps"],
         corpus=snakemake.config["corpus"]["name"],
+        n_shape=face.n_shape,
+        n_appearance=face.n_appearance,
         sample_rate=sample_rate,
         input_delay=p.input_delay,
         drop_emotion=p.drop_emotion,
