@@ -98,6 +98,7 @@ def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Pat
         "code_stats": NormStats(np.zeros(16), np.full(16, 0.5)),
         "features": settings,
         "fps": FPS,
+        "n_shape": face.n_shape,
     }
     bbf = build_model("BBF", 40, 262, 16, seed=0)
     uuf = build_model("UUF", 40, 262, 16, seed=1, input_delay=CAUSAL_INPUT_DELAY)

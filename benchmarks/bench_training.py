@@ -172,7 +172,7 @@ def main() -> None:
         if wanted and (kind, arch) not in wanted:
             continue
         (tx, ty), (vx, vy) = data[kind]
-        model = build_model(arch, INPUT_DIMS[kind], width, seed=0)
+        model = build_model(arch, INPUT_DIMS[kind], width, ty[0].shape[1], seed=0)
         cpu_marks: list[float] = []  # this process's CPU clock at the end of each epoch
         result = train(model, tx, ty, vx, vy, config, log=lambda _, m=cpu_marks: mark_cpu(m))
         wall = [row["seconds"] for row in result.history[1:]]

@@ -49,7 +49,7 @@ def networks(train_cfg: dict) -> list[tuple[str, str, int, int]]:
 
 def cpu_per_epoch(inp: str, arch: str, width: int, delay: int, epochs: int) -> float:
     (tx, ty), (vx, vy) = make_clips(108, INPUT_DIMS[inp], 0), make_clips(6, INPUT_DIMS[inp], 1)
-    model = build_model(arch, INPUT_DIMS[inp], width, seed=0, input_delay=delay)
+    model = build_model(arch, INPUT_DIMS[inp], width, ty[0].shape[1], seed=0, input_delay=delay)
     marks: list[float] = []
     config = TrainConfig(lr=1e-3, max_epochs=epochs, patience=epochs + 1)
     train(model, tx, ty, vx, vy, config, log=lambda _: marks.append(time.process_time()))

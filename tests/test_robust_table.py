@@ -74,7 +74,7 @@ def test_robust_minus_paper_is_paired_with_verdicts_in_words():
 
 def test_write_robust_table1_labels_every_file(tmp_path):
     per_clip = fake_per_clip(np.random.default_rng(2), LEVELS)
-    run = RunScores(per_clip, {}, [], {})
+    run = RunScores(per_clip, {}, [], {}, n_shape=8)
     out = {k: tmp_path / f"{k}.txt" for k in ("per_clip", "table", "differences", "markdown")}
     markdown = write_robust_table1(
         run, out, bootstrap=20, headline="corr_time", corpus="demo", exported="robust"

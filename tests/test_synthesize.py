@@ -344,10 +344,45 @@ def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
         ("aam", 7, "'aam' is 7"),
         ("sha256", None, "'sha256' is None"),
         ("sha256", {"network.pt": "00"}, "no valid SHA-256 for network.pt"),
+        ("n_shape", 0, "'n_shape' is 0"),
+        ("n_appearance", "8", "'n_appearance' is '8'"),
     ]:
         (folder / "model.json").write_text(json.dumps({**manifest, key: value}))
         with pytest.raises(InputError, match=message):
             load_bundle(folder)
+
+
+def test_bundle_records_the_code_split(built, tmp_path):
+    """model.json and the checkpoints record the code's split; each must be the AAM's. A
+    bundle from before the split was recorded takes its own AAM's; an export from a
+    checkpoint that does not record it is refused before any file is copied."""
+    import torch
+
+    from talkinghead.bundle import export_bundle, load_bundle
+
+    bundle = load_bundle(built["bundle"])
+    manifest = bundle.manifest
+    assert (manifest["n_shape"], manifest["n_appearance"]) == (8, 8)
+    assert (bundle.n_shape, bundle.n_appearance) == (8, 8) == (built["face"].n_shape, 8)
+    assert bundle.network_meta["n_shape"] == bundle.causal_meta["n_shape"] == 8
+    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    (folder / "model.json").write_text(json.dumps({**manifest, "n_shape": 6, "n_appearance": 10}))
+    with pytest.raises(InputError, match="model.json records codes of 6 shape \\+ 10 appearance"):
+        load_bundle(folder)
+    old = {k: v for k, v in manifest.items() if k not in ("n_shape", "n_appearance")}
+    (folder / "model.json").write_text(json.dumps({**old, "n_shape": 8}))
+    with pytest.raises(InputError, match="'n_shape' and 'n_appearance' come together"):
+        load_bundle(folder)
+    (folder / "model.json").write_text(json.dumps(old))  # written before issue 29
+    assert (load_bundle(folder).n_shape, load_bundle(folder).n_appearance) == (8, 8)
+    payload = torch.load(folder / "network.pt", weights_only=True)
+    del payload["meta"]["n_shape"]
+    torch.save(payload, tmp_path / "old.pt")
+    with pytest.raises(InputError, match="old.pt: .*shape/appearance split.*train it again"):
+        export_bundle(
+            tmp_path / "model", tmp_path / "old.pt", folder / "aam.npz", sample_rate=SR, fps=FPS
+        )
+    assert not (tmp_path / "model").exists()
 
 
 def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch, speechlike):
