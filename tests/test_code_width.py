@@ -24,7 +24,9 @@ def test_six_shape_and_ten_appearance_components_end_to_end(tmp_path):
 
     config = yaml.safe_load((REPO / "config" / "tiny.yaml").read_text())
     config["aam"].update(n_shape=6, n_appearance=10)
-    config["evaluate"]["realistic"] = False  # fewer jobs: no aligner baseline
+    # fewer jobs: no aligner baseline, no learning-rate probe, no phones-only baseline
+    config["evaluate"]["realistic"] = False
+    config["train"].update(select_lr=False, phones_only=[])
     cfg = tmp_path / "c610.yaml"
     cfg.write_text(yaml.safe_dump(config))
     work = tmp_path / "work"
@@ -39,7 +41,7 @@ def test_six_shape_and_ten_appearance_components_end_to_end(tmp_path):
     with np.load(results / "codes/a1.npz") as fit:
         assert fit["codes"].shape[1] == 16
     checkpoints = sorted((results / "train").glob("*.pt"))
-    assert len(checkpoints) >= 7  # the paper's six, the phones-only and the causal networks
+    assert len(checkpoints) >= 7  # the paper's six and the causal network
     for path in checkpoints:
         model, meta = load_checkpoint(path)
         assert model.n_out == 16 and code_split(meta, path.name) == (6, 10), path.name
