@@ -6,9 +6,8 @@ checked writable before any work (:func:`check_outputs`) and written all or noth
 (:func:`all_or_nothing`, on :func:`talkinghead.io.atomic_output`).
 
 Tables (``.csv`` or ``.npz``): codes (:func:`write_codes`: ``frame,time,p1..pS,a1..aA``, the
-AAM's S shape and A appearance components) and
-68-point landmarks (:func:`write_landmarks`), time-stamped at the frame centres
-(:func:`talkinghead.frames.frame_times`).
+AAM's S shape and A appearance components) and 68-point landmarks (:func:`write_landmarks`),
+time-stamped at the frame centres (:func:`talkinghead.frames.frame_times`).
 """
 
 from __future__ import annotations
