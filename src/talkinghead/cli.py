@@ -89,9 +89,10 @@ code d frame periods sooner: 50 ms of look-ahead in the low-latency mode.
 
 OUTPUT_TABLES = """\
 tables: --codes/--landmarks write .csv (one row a frame: frame, time in s, values) or .npz
-(codes: 'codes' (F,16), 'times', 'fps', 'names'; landmarks: 'landmarks' (F,68,2) x,y pixels in
-the output frame, 'times', 'fps', 'frame_size' (H,W)). Code columns: p1..p8 shape, a1..a8
-appearance parameters (AAM units: standard deviations of each component).
+(codes: 'codes' (F,D), 'times', 'fps', 'names'; landmarks: 'landmarks' (F,68,2) x,y pixels in
+the output frame, 'times', 'fps', 'frame_size' (H,W)). Code columns: p1..pS shape, a1..aA
+appearance parameters, as many as the model's AAM has (8 + 8 by default; AAM units: standard
+deviations of each component).
 """
 
 
@@ -121,7 +122,7 @@ def _common_outputs(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--codes",
         metavar="FILE",
-        help="also write the 16-dim code of every frame with time stamps (.csv or .npz)",
+        help="also write the code of every frame with time stamps (.csv or .npz)",
     )
     p.add_argument(
         "--landmarks",
