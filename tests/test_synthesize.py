@@ -139,6 +139,7 @@ def test_phoneme_network_is_refused(built, tmp_path):
         "input_stats": NormStats(np.zeros(148), np.ones(148)),
         "code_stats": NormStats(np.zeros(16), np.ones(16)),
         "fps": FPS,
+        "n_shape": 8,
     }
     folder = write_bundle(tmp_path / "phon", (net, meta), built["face"])
     with pytest.raises(InputError, match="148 inputs"):
@@ -244,10 +245,10 @@ def test_other_rates_and_channels_are_resampled(bundle, arctic):
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
-    from talkinghead.outputs import code_names, read_codes, write_codes, write_landmarks
+    from talkinghead.outputs import read_codes, write_codes, write_landmarks
 
     codes = np.random.default_rng(0).standard_normal((7, 16)).astype(np.float32)
-    path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, code_names())
+    path = write_codes(tmp_path / f"c{suffix}", codes, 25.0, 8)
     got, times = read_codes(path)
     np.testing.assert_allclose(got, codes, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(times, (np.arange(7) + 0.5) / 25.0, atol=1e-6)
@@ -261,7 +262,7 @@ def test_code_and_landmark_tables_round_trip(tmp_path, suffix):
         table = np.loadtxt(lm, delimiter=",", skiprows=1)
         np.testing.assert_allclose(table[:, 2:].reshape(7, 68, 2), shapes, atol=1e-3)
     with pytest.raises(InputError, match=r"\.csv or \.npz"):
-        write_codes(tmp_path / "c.txt", codes, 25.0)
+        write_codes(tmp_path / "c.txt", codes, 25.0, 8)
 
 
 def test_parse_size():
@@ -343,10 +344,45 @@ def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
         ("aam", 7, "'aam' is 7"),
         ("sha256", None, "'sha256' is None"),
         ("sha256", {"network.pt": "00"}, "no valid SHA-256 for network.pt"),
+        ("n_shape", 0, "'n_shape' is 0"),
+        ("n_appearance", "8", "'n_appearance' is '8'"),
     ]:
         (folder / "model.json").write_text(json.dumps({**manifest, key: value}))
         with pytest.raises(InputError, match=message):
             load_bundle(folder)
+
+
+def test_bundle_records_the_code_split(built, tmp_path):
+    """model.json and the checkpoints record the code's split; each must be the AAM's. A
+    bundle from before the split was recorded takes its own AAM's; an export from a
+    checkpoint that does not record it is refused before any file is copied."""
+    import torch
+
+    from talkinghead.bundle import export_bundle, load_bundle
+
+    bundle = load_bundle(built["bundle"])
+    manifest = bundle.manifest
+    assert (manifest["n_shape"], manifest["n_appearance"]) == (8, 8)
+    assert (bundle.n_shape, bundle.n_appearance) == (8, 8) == (built["face"].n_shape, 8)
+    assert bundle.network_meta["n_shape"] == bundle.causal_meta["n_shape"] == 8
+    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    (folder / "model.json").write_text(json.dumps({**manifest, "n_shape": 6, "n_appearance": 10}))
+    with pytest.raises(InputError, match="model.json records codes of 6 shape \\+ 10 appearance"):
+        load_bundle(folder)
+    old = {k: v for k, v in manifest.items() if k not in ("n_shape", "n_appearance")}
+    (folder / "model.json").write_text(json.dumps({**old, "n_shape": 8}))
+    with pytest.raises(InputError, match="'n_shape' and 'n_appearance' come together"):
+        load_bundle(folder)
+    (folder / "model.json").write_text(json.dumps(old))  # written before issue 29
+    assert (load_bundle(folder).n_shape, load_bundle(folder).n_appearance) == (8, 8)
+    payload = torch.load(folder / "network.pt", weights_only=True)
+    del payload["meta"]["n_shape"]
+    torch.save(payload, tmp_path / "old.pt")
+    with pytest.raises(InputError, match="old.pt: .*shape/appearance split.*train it again"):
+        export_bundle(
+            tmp_path / "model", tmp_path / "old.pt", folder / "aam.npz", sample_rate=SR, fps=FPS
+        )
+    assert not (tmp_path / "model").exists()
 
 
 def test_outputs_all_or_nothing(bundle, tmp_path, monkeypatch, speechlike):
