@@ -3,17 +3,17 @@
 Every function takes two lists of (frames, dims) arrays, one entry a clip:
 predictions and ground truth, with the same frame count per clip. Pass codes
 standardised with the *training* statistics (or give ``mean``/``std`` and the
-functions standardise both lists first), since a correlation across the 16
+functions standardise both lists first), since a correlation across the K
 code dimensions depends on how each dimension is scaled.
 
 CORR (paper 4.3; its equation survives only as an image, read here as)::
 
     CORR = 1/N sum_n 1/D_n sum_d corr(v_hat_dn, v_dn)
 
-with N clips, D_n frames in clip n and v_dn the 16-dim code of frame d, and
+with N clips, D_n frames in clip n and v_dn the K-dim code of frame d (K = 16 for the paper's 8 + 8), and
 corr the *normalised correlation* of the two vectors of one frame:
 :func:`corr_frame`. ``centred=True`` (default) takes Pearson's correlation
-(each vector minus its own mean over the 16 dims); ``centred=False`` the
+(each vector minus its own mean over the K dims); ``centred=False`` the
 cosine similarity (uncentred normalised correlation).
 
 The paper says CORR lies between 0 and 1; Pearson's correlation and the

@@ -1,6 +1,7 @@
-# Paper 3.2: the active appearance model (menpofit HolisticAAM, 8 shape + 8 appearance
-# components) built on the annotated training frames, streamed from the clips' videos in
-# batches; every frame encoded to a 16-dim code, read from its video as it is fitted.
+# Paper 3.2: the active appearance model (menpofit HolisticAAM, aam.n_shape shape +
+# aam.n_appearance appearance components, 8 + 8 by default) built on the annotated training
+# frames, streamed from the clips' videos in batches; every frame encoded to a code of
+# n_shape + n_appearance dims, read from its video as it is fitted.
 
 
 rule build_aam:

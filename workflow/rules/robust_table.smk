@@ -50,7 +50,6 @@ rule robust_table1:
         networks=ROBUST_TABLE_NETS,
         bootstrap=config["evaluate"]["bootstrap"],
         headline=config["evaluate"]["headline"],
-        n_shape=AAM["n_shape"],
         corpus=CORPUS["name"],
         sr=MEDIA["sample_rate"],
         exported=EXPORTED_VARIANT,
