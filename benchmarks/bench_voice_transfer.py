@@ -49,9 +49,8 @@ import pandas as pd  # noqa: E402
 import torch  # noqa: E402
 import yaml  # noqa: E402
 
-from talkinghead import aam, acoustic, objective, savee  # noqa: E402
+from talkinghead import aam, acoustic, dataset, objective, savee  # noqa: E402
 from talkinghead import evaluation as ev  # noqa: E402
-from talkinghead import experiment as ex  # noqa: E402
 from talkinghead import voice_transfer as vt  # noqa: E402
 from talkinghead.bundle import export_bundle, load_bundle  # noqa: E402
 from talkinghead.simulated import plan_from_config  # noqa: E402
@@ -70,7 +69,7 @@ def read_split(path: Path) -> dict[str, str]:
 def best_paper_network(results: Path, split: dict[str, str]) -> Path:
     """The paper-feature acoustic checkpoint ``synthesize.input: acoustic`` exports: best
     per-frame CORR on the validation clips (as ``workflow/scripts/export_model.py`` chooses)."""
-    codes = {c: ex.load_codes(results / "codes" / f"{c}.npz") for c in split}
+    codes = {c: dataset.load_codes(results / "codes" / f"{c}.npz") for c in split}
     stats = fit_stats([y for c, y in codes.items() if split[c] == "train"])
     val = sorted(c for c in codes if split[c] == "val")
     scores = {}
@@ -120,7 +119,9 @@ def main(argv: list[str] | None = None) -> int:
             sys.exit(f"{p.clip_id}: the config's split differs from {args.results}/split.tsv")
     emotions = {p.clip_id: p.emotion_code for p in plans}
     codes_dir = args.results / "codes"
-    train = {c: ex.load_codes(codes_dir / f"{c}.npz") for c, s in split.items() if s == "train"}
+    train = {
+        c: dataset.load_codes(codes_dir / f"{c}.npz") for c, s in split.items() if s == "train"
+    }
     classifier = objective.train_emotion_classifier(
         train, {c: savee.parse_clip_id(c).emotion for c in train}
     )
@@ -152,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         n = {c: max(1, acoustic.n_frames_for(a.size, sr, fps)) for c, a in audio.items()}
         loud = {c: loudness(a, sr, n[c], fps) for c, a in audio.items()}
         if voice == vt.TRAINING_VOICE:
-            true = {c: ex.load_codes(codes_dir / f"{c}.npz")[: n[c]] for c in audio}
+            true = {c: dataset.load_codes(codes_dir / f"{c}.npz")[: n[c]] for c in audio}
             marks = {c: aam.decode_landmarks(after.aam, y) for c, y in true.items()}
             short = {c: loud[c][: len(y)] for c, y in true.items()}
             score = vt.transfer_scores(true, marks, short, emotions, classifier, fps)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from talkinghead import alignment as AL
+from talkinghead import phonetic
 from talkinghead.errors import InputError
 
 needs_festival = pytest.mark.skipif(shutil.which("festival") is None, reason="needs festival")
@@ -145,7 +146,6 @@ def test_transcript_words_and_phone_mapping():
 
 
 def test_aligned_phones_renamed_into_the_corpus_phone_set():
-    from talkinghead import experiment as ex
 
     labels = [(0.0, 0.1, "sil"), (0.1, 0.2, "ah"), (0.2, 0.3, "zz"), (0.3, 0.5, "t")]
     phones = ["ax", "pau", "t"]
@@ -153,7 +153,9 @@ def test_aligned_phones_renamed_into_the_corpus_phone_set():
     assert [p for _, _, p in mapped] == ["pau", "ax", "pau", "t"] and unmapped == ["zz"]
     with pytest.raises(InputError, match="fallback"):
         AL.to_phone_set(labels, phones, "sil")
-    x, _ = ex.realistic_phonetic_inputs(labels, np.array([0.05, 0.15, 0.4]), phones, "h", "pau")
+    x, _ = phonetic.realistic_phonetic_inputs(
+        labels, np.array([0.05, 0.15, 0.4]), phones, "h", "pau"
+    )
     assert x.shape == (3, 3 * 3 + 3 + 7)
     assert x[:, 3 * 3 + 3 + 3].tolist() == [1, 1, 1]  # "h" is the fourth emotion code
     assert x[1, 3 + phones.index("ax")] == 1  # current phone of the second frame

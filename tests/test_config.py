@@ -192,7 +192,7 @@ def test_the_coupling_default_is_written_once():
 
 def test_patience_is_one_number_or_one_per_feature_set():
     from talkinghead.errors import InputError
-    from talkinghead.experiment import train_config
+    from talkinghead.training import train_config
 
     settings = load("config.yaml")["train"]
     assert train_config(settings, "phonetic", 0.001, 0, 1).patience == 6

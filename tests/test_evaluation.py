@@ -4,6 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from talkinghead import aam, dataset, renditions, training
 from talkinghead import evaluation as ev
 from talkinghead import experiment as ex
 from talkinghead.errors import InputError
@@ -130,12 +131,12 @@ def test_breakdowns_per_emotion_and_dimension():
 
 
 def test_phones_only_input_drops_the_emotion_one_hot():
-    part = ex.SplitData(["a1"], [np.arange(20.0).reshape(2, 10)], [np.zeros((2, 16))])
+    part = dataset.SplitData(["a1"], [np.arange(20.0).reshape(2, 10)], [np.zeros((2, 16))])
     stats = NormStats(np.arange(10.0), np.ones(10))
-    cut, cut_stats = ex.without_emotion({"train": part}, stats)
+    cut, cut_stats = dataset.without_emotion({"train": part}, stats)
     assert cut["train"].inputs[0].shape == (2, 3) and list(cut_stats.mean) == [0.0, 1.0, 2.0]
     with pytest.raises(InputError, match="no emotion one-hot"):
-        ex.without_emotion({"train": part}, NormStats(np.zeros(7), np.ones(7)))
+        dataset.without_emotion({"train": part}, NormStats(np.zeros(7), np.ones(7)))
 
 
 def test_score_clips_perfect_and_noise():
@@ -153,13 +154,13 @@ def test_landmark_errors_are_relative_to_interocular_distance():
     truth = np.zeros((2, 68, 2))
     truth[:, 45, 0] = 40.0  # outer eye corners 40 px apart
     fitted = truth + np.array([3.0, 4.0])  # every point 5 px off
-    np.testing.assert_allclose(ex.landmark_errors(fitted, truth), 5 / 40)
+    np.testing.assert_allclose(aam.landmark_errors(fitted, truth), 5 / 40)
     with pytest.raises(InputError):
-        ex.landmark_errors(fitted[:, :10], truth)
+        aam.landmark_errors(fitted[:, :10], truth)
 
 
 def test_failure_table_lists_every_failed_frame():
-    table = ex.failure_table(
+    table = aam.failure_table(
         {"a1": ["ok", "failed: no face detected", "reinitialised"], "n1": ["failed: fit"]}
     )
     assert list(zip(table["clip"], table["frame"], strict=True)) == [("a1", 1), ("n1", 0)]
@@ -174,12 +175,12 @@ def test_split_data_pairs_by_clip_and_skips_excluded(tmp_path):
         np.savez(tmp_path / f"{clip}.npz", codes=np.full((10 + i, 16), i, float))
         feats.append(str(tmp_path / f"{clip}.npy"))
         codes.append(str(tmp_path / f"{clip}.npz"))
-    data = ex.load_split_data(feats, codes, split)
+    data = dataset.load_split_data(feats, codes, split)
     assert data["train"].clips == ["a1"] and data["val"].clips == ["a2"]
     assert data["test"].inputs[0].shape == (12, 3)
     np.save(tmp_path / "a1.npy", np.zeros((3, 3)))
     with pytest.raises(InputError, match="3 feature frames but 10 code frames"):
-        ex.load_split_data(feats, codes, split)
+        dataset.load_split_data(feats, codes, split)
 
 
 def test_annotated_training_frames_use_training_clips_only(tmp_path):
@@ -196,14 +197,14 @@ def test_annotated_training_frames_use_training_clips_only(tmp_path):
     shapes = np.arange(5 * 68 * 2, dtype=np.float32).reshape(5, 68, 2)
     np.savez(tmp_path / "ann.npz", clips=np.array(["a2", "a1", "a1", "t1", "a2"]),
              frames=np.array([3, 2, 0, 1, 1]), shapes=shapes)  # fmt: skip
-    frames, got = ex.annotated_training_frames(tmp_path / "ann.npz", paths, 10, seed=0)
+    frames, got = dataset.annotated_training_frames(tmp_path / "ann.npz", paths, 10, seed=0)
     frames = list(frames)  # decoded from the clips' videos, clip by clip, in frame order
     assert len(frames) == 4  # the t1 annotation is not a training clip's
     np.testing.assert_array_equal(got, shapes[[2, 1, 4, 0]])
     a1, a2 = load_images(paths[0]), load_images(paths[1])
     for frame, truth in zip(frames, [a1[0], a1[2], a2[1], a2[3]], strict=True):
         np.testing.assert_array_equal(frame, truth)
-    few, shapes_few = ex.annotated_training_frames(tmp_path / "ann.npz", paths, 2, seed=0)
+    few, shapes_few = dataset.annotated_training_frames(tmp_path / "ann.npz", paths, 2, seed=0)
     assert len(list(few)) == len(shapes_few) == 2
 
 
@@ -211,13 +212,13 @@ def test_lr_candidates_and_selection_table():
     from types import SimpleNamespace
 
     settings = {"lr_candidates": [0.01, 0.001], "learning_rate": {"acoustic": 0.1}}
-    assert ex.lr_candidates(settings, "acoustic") == [0.1, 0.01, 0.001]
+    assert training.lr_candidates(settings, "acoustic") == [0.1, 0.01, 0.001]
     settings["lr_candidates"] = [0.1, 0.01]
-    assert ex.lr_candidates(settings, "acoustic") == [0.1, 0.01]
+    assert training.lr_candidates(settings, "acoustic") == [0.1, 0.01]
     result = SimpleNamespace(
         best_val_loss=0.5, best_epoch=3, diverged=False, history=[{"train_loss": 0.4}]
     )
-    table = ex.lr_selection_table({0.1: result, 0.01: result}, best_lr=0.01, paper_lr=0.1)
+    table = training.lr_selection_table({0.1: result, 0.01: result}, best_lr=0.01, paper_lr=0.1)
     assert table["lr"].tolist() == [0.1, 0.01]
     assert table["paper"].tolist() == [True, False] and table["chosen"].tolist() == [False, True]
     assert table["final_train_loss"].tolist() == [0.4, 0.4]
@@ -250,11 +251,11 @@ def test_validation_scores_pick_the_network_best_on_validation(tmp_path):
 
 def test_robust_sessions_seeded_training_order_then_val_and_test():
     train = [f"a{i}" for i in range(1, 8)]
-    sessions = ex.robust_sessions(train, ["v1"], ["t1", "t2"], seed=3, size=3)
+    sessions = renditions.robust_sessions(train, ["v1"], ["t1", "t2"], seed=3, size=3)
     order = list(train)
     np.random.default_rng(3).shuffle(order)  # the order the workflow has always used
     assert sessions == [order[:3], order[3:6], order[6:], ["v1"], ["t1", "t2"]]
-    assert ex.robust_sessions([], ["v1"], [], seed=0, size=2) == [["v1"]]
+    assert renditions.robust_sessions([], ["v1"], [], seed=0, size=2) == [["v1"]]
 
 
 def test_score_run_and_table1_outputs(tmp_path):
@@ -370,9 +371,9 @@ def test_aam_accuracy_table_rows():
     status = np.array(["ok", "reinitialised", "failed: diverged", "reinitialised"])
     fits = {"a1": {"codes": np.zeros((4, 16)), "status": status}}
     fits["n1"] = {"codes": np.zeros((2, 16)), "status": np.array(["ok", "ok"])}
-    table = ex.aam_accuracy_table(fits, 1, ("a1", 3.5))
+    table = aam.aam_accuracy_table(fits, 1, ("a1", 3.5))
     assert table["value"].tolist() == [6, 1, 2, 3.5]
     assert table["metric"].iloc[3] == "reconstruction RMSE, clip a1 (grey levels)"
-    full = ex.aam_accuracy_table(fits, 1, ("a1", 3.5), np.arange(101) / 100.0, 0.9)
+    full = aam.aam_accuracy_table(fits, 1, ("a1", 3.5), np.arange(101) / 100.0, 0.9)
     assert full["value"].tolist()[4:] == [0.5, 0.95, 0.9]
     assert full["metric"].iloc[4].startswith("landmark error median")

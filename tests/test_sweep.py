@@ -62,7 +62,7 @@ def test_scores_use_the_training_statistics():
 
 
 def test_train_and_predict_outputs_the_codes_dims():
-    from talkinghead.experiment import SplitData
+    from talkinghead.dataset import SplitData
     from talkinghead.training import fit_stats
 
     rng = np.random.default_rng(2)

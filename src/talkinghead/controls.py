@@ -343,7 +343,7 @@ def corpus_control_data(code_paths, split: dict[str, str]) -> dict:
     workflow's per-clip code files (``<clip>.npz``), ``split`` clip -> train/val/test; each
     clip's emotion from its SAVEE-style name (``n3`` -> ``neutral``, ``sa12`` -> ``sadness``).
     For the export step (``export_bundle(..., controls=...)``)."""
-    from talkinghead.experiment import clip_of, load_codes
+    from talkinghead.dataset import clip_of, load_codes
     from talkinghead.savee import EMOTIONS, parse_clip_id
 
     codes, emotions = [], []

@@ -10,7 +10,8 @@ CORR (paper 4.3; its equation survives only as an image, read here as)::
 
     CORR = 1/N sum_n 1/D_n sum_d corr(v_hat_dn, v_dn)
 
-with N clips, D_n frames in clip n and v_dn the K-dim code of frame d (K = 16 for the paper's 8 + 8), and
+with N clips, D_n frames in clip n and v_dn the K-dim code of frame d (K = 16 for the
+paper's 8 + 8), and
 corr the *normalised correlation* of the two vectors of one frame:
 :func:`corr_frame`. ``centred=True`` (default) takes Pearson's correlation
 (each vector minus its own mean over the K dims); ``centred=False`` the

@@ -276,3 +276,26 @@ def phonetic_features(
     out[rows, 3 * n_ph + position] = 1.0
     out[:, 3 * n_ph + 3 + int(emotion_index)] = 1.0
     return out
+
+
+def realistic_phonetic_inputs(
+    labels: list[tuple[float, float, str]],
+    frame_times: np.ndarray,
+    phones: list[str],
+    emotion: str,
+    edge_phone: str | None,
+) -> tuple[np.ndarray, list[str]]:
+    """The phoneme network's input as a user without hand labels gets it: ``labels`` from the
+    forced aligner (renamed into ``phones``; a phone with no counterpart becomes
+    ``edge_phone``, else the first phone) and ``emotion`` (a code, e.g. ``"a"``) from a
+    classifier. Returns ``(frames, 3I + 3 + J)`` features and the unmatched aligned phones."""
+    from talkinghead.alignment import to_phone_set
+    from talkinghead.savee import EMOTION_CODES
+
+    fallback = edge_phone if edge_phone in phones else phones[0]
+    mapped, unmapped = to_phone_set(labels, phones, fallback)
+    edge = edge_phone if edge_phone in phones else None
+    x = phonetic_features(
+        mapped, frame_times, phones, EMOTION_CODES.index(emotion), edge_phone=edge
+    )
+    return x, unmapped

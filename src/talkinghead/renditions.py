@@ -1,7 +1,7 @@
 """The robust input's training audio: the augmented renditions of the training clips and the
 seeding scheme that makes them repeatable (issue 16).
 
-The clips are heard in sessions (:func:`talkinghead.experiment.robust_sessions`: a seeded
+The clips are heard in sessions (:func:`talkinghead.renditions.robust_sessions`: a seeded
 order of the training clips, a few a session, then the validation and the test clips, never
 augmented). Copy ``k`` (1, 2, ...) of session ``j`` is one voice and recording path,
 drawn from ``numpy.random.default_rng([seed, k, j])`` (:func:`draw_session`); clip ``i`` of
@@ -57,3 +57,15 @@ def table_header() -> str:
 def table_row(session: int, copy: int, clips: Sequence[str], drawn: Mapping) -> str:
     """One row of ``renditions.tsv`` (:func:`table_header`)."""
     return "\t".join([str(session), str(copy), ",".join(clips), *map(str, drawn.values())])
+
+
+def robust_sessions(
+    train: Sequence[str], val: Sequence[str], test: Sequence[str], seed: int, size: int
+) -> list[list[str]]:
+    """Clips heard one after the other as sessions by the robust features: the training clips
+    in a seeded order, ``size`` a session, then the validation clips and the test clips one
+    session each (empty sessions left out)."""
+    order = list(train)
+    np.random.default_rng(seed).shuffle(order)
+    sessions = [order[i : i + size] for i in range(0, len(order), size)]
+    return [s for s in [*sessions, list(val), list(test)] if s]

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from talkinghead import dataset, training
 from talkinghead.errors import InputError
 from talkinghead.metrics import crossed_bootstrap_ci, per_clip_scores
 
@@ -59,13 +60,12 @@ def load_sweep(
     from their paths): ``(codes, ceilings, predictions)``: ``codes[coupling][clip]`` ``(F, D)``
     true codes (a folder of ``<clip>.npz`` per coupling), ``ceilings[coupling]`` the oracle
     table, ``predictions[run][clip]`` ``(F, D)`` for each run of :func:`sweep_runs`."""
-    from talkinghead import experiment as ex
 
     codes, ceilings = {}, {}
     pairs = zip(couplings, code_folders, ceiling_tables, strict=True)
     for coupling, folder, table in pairs:
         files = sorted(Path(folder).glob("*.npz"))
-        codes[float(coupling)] = {ex.clip_of(p): ex.load_codes(p) for p in files}
+        codes[float(coupling)] = {dataset.clip_of(p): dataset.load_codes(p) for p in files}
         ceilings[float(coupling)] = pd.read_csv(table, sep="\t")
     predictions = {}
     for run, path in zip(runs, prediction_paths, strict=True):
@@ -78,7 +78,7 @@ def train_and_predict(
     data: Mapping, x_stats, settings: Mapping, arch: str, width: int, seed: int, lr: float,
     threads: int = 1, log=None, inp: str = "acoustic",
 ) -> tuple[dict[str, np.ndarray], int]:  # fmt: skip
-    """Train one network on ``data`` (:func:`talkinghead.experiment.load_split_data`) and
+    """Train one network on ``data`` (:func:`talkinghead.dataset.load_split_data`) and
     predict its test clips: ``({clip: (F, D) codes}, best epoch)``. ``settings`` is the
     workflow's ``train`` section (``inp``: the feature set whose patience it takes); outputs
     as many dims as the codes have."""
@@ -86,12 +86,12 @@ def train_and_predict(
     from talkinghead.models import build_model
     from talkinghead.training import train
 
-    y_stats = ex.code_stats(data["train"])
-    train_x, train_y = ex.standardised(data["train"], x_stats, y_stats)
-    val_x, val_y = ex.standardised(data["val"], x_stats, y_stats)
+    y_stats = dataset.code_stats(data["train"])
+    train_x, train_y = dataset.standardised(data["train"], x_stats, y_stats)
+    val_x, val_y = dataset.standardised(data["val"], x_stats, y_stats)
     n_out = train_y[0].shape[1]
     model = build_model(arch, train_x[0].shape[1], width, n_out, settings["dropout"], seed=seed)
-    config = ex.train_config(settings, inp, lr, seed, threads)
+    config = training.train_config(settings, inp, lr, seed, threads)
     result = train(model, train_x, train_y, val_x, val_y, config, log=log)
     return ex.predict_clips(model, [data["test"]], x_stats, y_stats), int(result.best_epoch)
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from talkinghead import dataset
 from talkinghead import evaluation as ev
-from talkinghead import experiment as ex
 from talkinghead.errors import InputError
 from talkinghead.io import write_text_atomic
 from talkinghead.networks import parse_network
@@ -76,7 +76,7 @@ def score_run(
 
     if not networks:
         raise InputError("score_run: no networks to score")
-    codes = {ex.clip_of(f): ex.load_codes(f) for f in code_paths}
+    codes = {dataset.clip_of(f): dataset.load_codes(f) for f in code_paths}
     train = sorted(c for c in codes if split[c] == "train")
     stats = fit_stats([codes[c] for c in train])
     test = sorted(c for c in codes if split[c] == "test")

@@ -638,3 +638,64 @@ def plot_history(history: Sequence[dict] | dict, title: str | None = None):
         ax.set_title(title)
     ax.legend(fontsize="small")
     return fig
+
+
+def patience_of(settings: dict, inp: str) -> int:
+    """Early-stopping patience (epochs) of feature set ``inp``'s networks: ``train.patience``,
+    one number for every input or one per feature set (``{acoustic: 10, phonetic: 6}``)."""
+    patience = settings["patience"]
+    if isinstance(patience, dict):
+        if inp not in patience:
+            raise InputError(f"train.patience: no entry for input {inp!r} (has {sorted(patience)})")
+        patience = patience[inp]
+    return int(patience)
+
+
+def train_config(settings: dict, inp: str, lr: float, seed: int, threads: int) -> TrainConfig:
+    """A :class:`TrainConfig` from the workflow's ``train`` section for feature set ``inp``'s
+    networks (its patience, :func:`patience_of`)."""
+    return TrainConfig(
+        lr=float(lr),
+        max_epochs=int(settings["max_epochs"]),
+        patience=patience_of(settings, inp),
+        batch_size=int(settings["batch_size"]),
+        seed=int(seed),
+        threads=int(threads),
+        device=settings["device"],
+    )
+
+
+def chosen_learning_rate(settings: dict, inp: str, lr_table: str | None) -> float:
+    """The rate chosen on the validation split (``lr_<inp>.tsv``), else the paper's."""
+    if lr_table:
+        import pandas as pd
+
+        table = pd.read_csv(lr_table, sep="\t")
+        return float(table.loc[table["chosen"].astype(bool), "lr"].iloc[0])
+    return float(settings["learning_rate"][inp])
+
+
+def lr_candidates(settings: dict, inp: str) -> list[float]:
+    """Learning rates probed for input ``inp``: ``lr_candidates`` and the paper's rate,
+    highest first."""
+    return sorted({*settings["lr_candidates"], settings["learning_rate"][inp]}, reverse=True)
+
+
+def lr_selection_table(results: dict, best_lr: float, paper_lr: float):
+    """One row per probed rate (``results``: rate -> training result): ``lr, paper,
+    best_val_loss, best_epoch, diverged, final_train_loss, chosen`` (``lr_<inp>.tsv``)."""
+    import pandas as pd
+
+    rows = [
+        {
+            "lr": lr,
+            "paper": lr == paper_lr,
+            "best_val_loss": r.best_val_loss,
+            "best_epoch": r.best_epoch,
+            "diverged": r.diverged,
+            "final_train_loss": r.history[-1]["train_loss"],
+            "chosen": lr == best_lr,
+        }
+        for lr, r in results.items()
+    ]
+    return pd.DataFrame(rows)

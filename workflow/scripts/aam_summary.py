@@ -2,34 +2,33 @@
 
 import numpy as np
 
-from talkinghead import aam
+from talkinghead import aam, dataset
 from talkinghead import evaluation as ev
-from talkinghead import experiment as ex
 from talkinghead.frames import iter_images, load_images
 from talkinghead.metrics import corr_time
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
-    fits = {ex.clip_of(p): dict(np.load(p)) for p in snakemake.input.codes}
-    failures = ex.failure_table({c: list(f["status"]) for c, f in fits.items()})
+    fits = {dataset.clip_of(p): dict(np.load(p)) for p in snakemake.input.codes}
+    failures = aam.failure_table({c: list(f["status"]) for c, f in fits.items()})
     failures.to_csv(snakemake.output.failures, sep="\t", index=False)
-    example = ex.clip_of(snakemake.input.example[0])
+    example = dataset.clip_of(snakemake.input.example[0])
     original = load_images(snakemake.input.example[0])
     decoded = aam.decode(model, fits[example]["codes"], placement=fits[example]["poses"])
     recon = float(np.sqrt(np.mean((decoded.astype(float) - original.astype(float)) ** 2)))
     errors = corr = None
     if snakemake.output.true_codes:
-        truth = {ex.clip_of(p): np.load(p)["landmarks"] for p in snakemake.input.truth}
-        errors = np.concatenate([ex.landmark_errors(fits[c]["landmarks"], truth[c]) for c in fits])
+        truth = {dataset.clip_of(p): np.load(p)["landmarks"] for p in snakemake.input.truth}
+        errors = np.concatenate([aam.landmark_errors(fits[c]["landmarks"], truth[c]) for c in fits])
         true_codes = {}
         for path in snakemake.input.truth_frames:
-            clip = ex.clip_of(path)
+            clip = dataset.clip_of(path)
             true_codes[clip] = aam.codes_from_landmarks(model, truth[clip], iter_images(path))
         np.savez(snakemake.output.true_codes, **true_codes)
         clips = sorted(true_codes)
         corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])
-    table = ex.aam_accuracy_table(fits, len(failures), (example, recon), errors, corr)
+    table = aam.aam_accuracy_table(fits, len(failures), (example, recon), errors, corr)
     table.to_csv(snakemake.output.accuracy, sep="\t", index=False)
     fig = ev.plot_frame_strip(
         {"original": original, "AAM encode+decode": decoded},

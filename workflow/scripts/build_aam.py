@@ -3,13 +3,12 @@ decoded from the clips' videos as the build streams through them."""
 
 import pandas as pd
 
-from talkinghead import aam
-from talkinghead import experiment as ex
+from talkinghead import aam, dataset
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     settings = snakemake.params.aam
-    frames, shapes = ex.annotated_training_frames(
+    frames, shapes = dataset.annotated_training_frames(
         snakemake.input.annotations,
         snakemake.input.frames,
         settings["max_training_frames"],

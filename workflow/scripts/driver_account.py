@@ -3,13 +3,12 @@ codes on the test clips, beside the linear oracles' (issue 27)."""
 
 import numpy as np
 
-from talkinghead import aam, oracle
-from talkinghead import experiment as ex
+from talkinghead import aam, dataset, oracle
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
-    truths = {ex.clip_of(p): dict(np.load(p)) for p in snakemake.input.truth}
+    truths = {dataset.clip_of(p): dict(np.load(p)) for p in snakemake.input.truth}
     train, sets = oracle.budget_clips(list(truths), snakemake.params.split)
     test = sets["test"]
 

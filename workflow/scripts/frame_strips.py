@@ -2,16 +2,15 @@
 
 import numpy as np
 
-from talkinghead import aam
+from talkinghead import aam, dataset
 from talkinghead import evaluation as ev
-from talkinghead import experiment as ex
 from talkinghead.frames import load_images
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
     path = snakemake.input.frames[0]
-    clip = ex.clip_of(path)
+    clip = dataset.clip_of(path)
     original = load_images(path)
     rows = {"original": original}
     for label, name in (("proposed (BBF)", "proposed"), ("phoneme-based (BBF)", "phoneme")):

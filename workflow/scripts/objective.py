@@ -2,15 +2,14 @@
 
 import numpy as np
 
-from talkinghead import aam, objective, savee
-from talkinghead import experiment as ex
+from talkinghead import aam, dataset, objective, savee
 from talkinghead.acoustic import FEATURE_NAMES
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     split = snakemake.params.split
     model = aam.load_model(snakemake.input.model)
-    fitted = {ex.clip_of(p): ex.load_codes(p) for p in snakemake.input.codes}
+    fitted = {dataset.clip_of(p): dataset.load_codes(p) for p in snakemake.input.codes}
     emotions = {c: savee.parse_clip_id(c).emotion for c in fitted}
     train = {c: y for c, y in fitted.items() if split[c] == "train"}
     test = sorted(c for c in fitted if split[c] == "test")
@@ -22,7 +21,7 @@ with rule_log(snakemake) as log:
         m: {c: aam.decode_landmarks(model, y) for c, y in v.items()} for m, v in codes.items()
     }
     energy_col = FEATURE_NAMES.index("e")
-    energy = {ex.clip_of(p): np.load(p)[:, energy_col] for p in snakemake.input.features}
+    energy = {dataset.clip_of(p): np.load(p)[:, energy_col] for p in snakemake.input.features}
     classifier = objective.train_emotion_classifier(train, emotions)
     table = objective.objective_table(
         codes, landmarks, energy, emotions, classifier=classifier, fps=snakemake.params.fps

@@ -8,23 +8,22 @@ forced aligner run on the test clips' transcripts.
 import numpy as np
 import pandas as pd
 
-from talkinghead import experiment as ex
-from talkinghead import objective, phonetic, savee
+from talkinghead import dataset, objective, phonetic, savee
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     split = snakemake.params.split
-    acoustic = {ex.clip_of(p): np.load(p) for p in snakemake.input.acoustic}
+    acoustic = {dataset.clip_of(p): np.load(p) for p in snakemake.input.acoustic}
     emotions = {c: savee.parse_clip_id(c).emotion for c in acoustic}
     train = {c: x for c, x in acoustic.items() if split[c] == "train"}
     classifier = objective.train_emotion_classifier(train, emotions)
     test = {c: x for c, x in acoustic.items() if split[c] == "test"}
     predicted = objective.predict_emotions(classifier, test)
     phones = phonetic.read_phone_set(snakemake.input.phones)
-    frames = {ex.clip_of(p): p for p in snakemake.input.frames}
+    frames = {dataset.clip_of(p): p for p in snakemake.input.frames}
     inputs, rows = {}, []
     for path in snakemake.input.labels:
-        clip = ex.clip_of(path)
+        clip = dataset.clip_of(path)
         labels = phonetic.read_labels(path)
         row = {"clip": clip, "emotion": emotions[clip], "predicted_emotion": predicted[clip]}
         if not labels:
@@ -33,7 +32,7 @@ with rule_log(snakemake) as log:
             continue
         with np.load(frames[clip]) as data:
             times = data["frame_times"]
-        inputs[clip], unmatched = ex.realistic_phonetic_inputs(
+        inputs[clip], unmatched = phonetic.realistic_phonetic_inputs(
             labels, times, phones, predicted[clip], snakemake.params.edge_phone
         )
         rows.append(

@@ -3,8 +3,7 @@ the real frames (PSNR, SSIM, the seam along the hull), and three frames side by 
 
 import numpy as np
 
-from talkinghead import aam
-from talkinghead import experiment as ex
+from talkinghead import aam, dataset
 from talkinghead import frames as frame_store
 from talkinghead import render_quality as rq
 from talkinghead.runlog import rule_log
@@ -13,7 +12,7 @@ from talkinghead.runlog import rule_log
 def fitted_clips(log):
     """``(clip, real frames, codes, poses)`` of each test clip's successful fits."""
     for code_path, frame_path in zip(snakemake.input.codes, snakemake.input.frames, strict=True):
-        clip = ex.clip_of(code_path)
+        clip = dataset.clip_of(code_path)
         with np.load(code_path) as fit:
             ok = np.array([not s.startswith("failed") for s in fit["status"]])
             codes, poses = fit["codes"][ok], fit["poses"][ok]

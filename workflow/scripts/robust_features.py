@@ -7,7 +7,6 @@ validation and the test clips one session each, never augmented."""
 
 import numpy as np
 
-from talkinghead import experiment as ex
 from talkinghead import renditions
 from talkinghead.acoustic import session_features
 from talkinghead.frames import load_paired
@@ -23,7 +22,7 @@ with rule_log(snakemake) as log:
     # (copy, clip) -> output path: the rule's augmented outputs, in rendition_keys' order
     keys = renditions.rendition_keys(n_copies, p.train_clips)
     copies = dict(zip(keys, snakemake.output.augmented, strict=True))
-    sessions = ex.robust_sessions(p.train_clips, p.val_clips, p.test_clips, seed, size)
+    sessions = renditions.robust_sessions(p.train_clips, p.val_clips, p.test_clips, seed, size)
     rows = [renditions.table_header()]
     n_aug = 0
     for j, session in enumerate(sessions):

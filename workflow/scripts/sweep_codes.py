@@ -6,8 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from talkinghead import aam, oracle, simulated
-from talkinghead import experiment as ex
+from talkinghead import aam, dataset, oracle, simulated
 from talkinghead.io import write_npz
 from talkinghead.runlog import rule_log
 
@@ -23,7 +22,7 @@ with rule_log(snakemake) as log:
 
     truths = {}
     for path in snakemake.input.truth:
-        clip = ex.clip_of(path)
+        clip = dataset.clip_of(path)
         truths[clip] = simulated.truth_at_couplings(dict(np.load(path)), plans[clip], couplings)
     codes = oracle.true_codes(truths, encode)
     out = Path(snakemake.output.codes)

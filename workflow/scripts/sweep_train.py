@@ -5,17 +5,19 @@ from pathlib import Path
 
 import numpy as np
 
-from talkinghead import experiment as ex
+from talkinghead import dataset, training
 from talkinghead.runlog import rule_log
 from talkinghead.sweep import train_and_predict
 
 with rule_log(snakemake) as log:
     wc, settings = snakemake.wildcards, snakemake.params.train
-    codes = [str(Path(snakemake.input.codes) / f"{ex.clip_of(p)}.npz")
+    codes = [str(Path(snakemake.input.codes) / f"{dataset.clip_of(p)}.npz")
              for p in snakemake.input.features]  # fmt: skip
-    data = ex.load_split_data(snakemake.input.features, codes, snakemake.params.split)
-    x_stats = ex.load_stats(snakemake.input.stats)
-    lr = ex.chosen_learning_rate(settings, snakemake.params.features, snakemake.input.get("lr"))
+    data = dataset.load_split_data(snakemake.input.features, codes, snakemake.params.split)
+    x_stats = dataset.load_stats(snakemake.input.stats)
+    lr = training.chosen_learning_rate(
+        settings, snakemake.params.features, snakemake.input.get("lr")
+    )
     predicted, best = train_and_predict(
         data, x_stats, settings, wc.arch, snakemake.params.width, int(wc.seed), lr,
         snakemake.threads, log.info, inp=snakemake.params.features,

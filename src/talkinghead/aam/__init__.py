@@ -65,11 +65,13 @@ Modules, each importing only those above it (as menpofit splits its AAM):
 - :mod:`~talkinghead.aam.build` (:func:`build_aam`) and :mod:`~talkinghead.aam.encoding`
   (:func:`encode_clip`, :func:`codes_from_landmarks`);
 - :mod:`~talkinghead.aam.decoding` (:func:`decode`, :func:`iter_decode`; on the model only);
-- :mod:`~talkinghead.aam.figures` (:func:`plot_modes`).
+- :mod:`~talkinghead.aam.figures` (:func:`plot_modes`) and :mod:`~talkinghead.aam.accuracy`
+  (:func:`failure_table`, :func:`landmark_errors`, :func:`aam_accuracy_table`).
 """
 
 from __future__ import annotations
 
+from talkinghead.aam.accuracy import aam_accuracy_table, failure_table, landmark_errors
 from talkinghead.aam.build import build_aam
 from talkinghead.aam.decoding import (
     FEATHER,
@@ -121,6 +123,7 @@ __all__ = [
     "RENDERERS",
     "FaceModel",
     "FitResult",
+    "aam_accuracy_table",
     "apply_similarity",
     "build_aam",
     "codes_from_landmarks",
@@ -129,11 +132,13 @@ __all__ = [
     "delaunay",
     "encode_clip",
     "face_hull_mask",
+    "failure_table",
     "fit_frame",
     "fit_frame_stock",
     "fitter_levels",
     "invert_similarity",
     "iter_decode",
+    "landmark_errors",
     "load_model",
     "menpofit_arrays",
     "plot_modes",
