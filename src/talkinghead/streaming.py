@@ -419,3 +419,18 @@ def latency_summary(
         realtime_factor=float(streamer.received_s / max(busy, 1e-9)),
         **stats,
     )
+
+
+def streaming_lookahead_ms(model, meta: dict, sr: int) -> float | None:
+    """Algorithmic latency of a causal network in the low-latency streaming mode (ms): the
+    features' look-ahead less its input delay; None for a network that needs the whole
+    utterance (a B layer)."""
+    if not model.causal:
+        return None
+    from talkinghead.synthesize import feature_settings
+
+    fps = float(meta.get("fps") or 60.0)
+    seconds = algorithmic_latency_s(
+        int(sr), fps, feature_settings(meta), low_latency=True, input_delay=model.input_delay
+    )
+    return round(1000.0 * seconds, 1)

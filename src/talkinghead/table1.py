@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from talkinghead import dataset
+from talkinghead import dataset, figures
 from talkinghead import evaluation as ev
 from talkinghead.errors import InputError
 from talkinghead.io import write_text_atomic
@@ -66,6 +66,7 @@ def score_run(
     shape and appearance readings) is the one the checkpoints record; they must agree with
     each other and with the codes' width."""
     from talkinghead.models import count_parameters
+    from talkinghead.streaming import streaming_lookahead_ms
     from talkinghead.training import (
         code_split,
         code_width,
@@ -103,7 +104,7 @@ def score_run(
         run.predicted[name] = _npz(pred)
         tables.append(scored(run.predicted[name], inp, arch, seed))
         run.sizes[(inp, arch)] = count_parameters(model)
-        run.lookahead[(inp, arch)] = ev.streaming_lookahead_ms(model, meta, sample_rate)
+        run.lookahead[(inp, arch)] = streaming_lookahead_ms(model, meta, sample_rate)
         if inp == "phonetic" and inputs:
             clips = sorted(inputs)
             out = predict_codes(
@@ -152,14 +153,14 @@ def write_table1(
     by_dim = ev.breakdown_by_dimension(per_clip)
     by_dim.to_csv(out["by_dimension"], index=False)
     shown = by_emotion[~by_emotion["arch"].isin(HIDDEN_IN_BREAKDOWNS)]
-    ev.plot_per_emotion(shown).savefig(out["emotions"], dpi=110)
+    figures.plot_per_emotion(shown).savefig(out["emotions"], dpi=110)
     shown = by_dim[~by_dim["arch"].isin(HIDDEN_IN_BREAKDOWNS)]
-    ev.plot_per_dimension(shown, run.n_shape).savefig(out["dimensions"], dpi=110)
+    figures.plot_per_dimension(shown, run.n_shape).savefig(out["dimensions"], dpi=110)
     ceiling = table.loc[table["input"] == "ceiling", headline]
     six = table[
         table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(ev.PAPER_LAYOUTS)
     ]
-    ev.plot_corr_bars(six, headline, ceiling.iloc[0] if len(ceiling) else None).savefig(
+    figures.plot_corr_bars(six, headline, ceiling.iloc[0] if len(ceiling) else None).savefig(
         out["bars"], dpi=110
     )
     clip = run.test[0]
@@ -168,7 +169,7 @@ def write_table1(
         _, arch, seed = parse_network(name)
         if arch == "BBF" and seed == first_seed and clip in predicted:
             series[name] = predicted[clip]
-    ev.plot_trajectories(series, fps, run.n_shape, title=f"test clip {clip}").savefig(
+    figures.plot_trajectories(series, fps, run.n_shape, title=f"test clip {clip}").savefig(
         out["trajectories"], dpi=110
     )
     return markdown

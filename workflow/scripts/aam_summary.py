@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from talkinghead import aam, dataset
-from talkinghead import evaluation as ev
+from talkinghead import aam, dataset, figures
 from talkinghead.frames import iter_images, load_images
 from talkinghead.metrics import corr_time
 from talkinghead.runlog import rule_log
@@ -30,7 +29,7 @@ with rule_log(snakemake) as log:
         corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])
     table = aam.aam_accuracy_table(fits, len(failures), (example, recon), errors, corr)
     table.to_csv(snakemake.output.accuracy, sep="\t", index=False)
-    fig = ev.plot_frame_strip(
+    fig = figures.plot_frame_strip(
         {"original": original, "AAM encode+decode": decoded},
         step=20,
         title=f"clip {example}: frames and their facial codes decoded",

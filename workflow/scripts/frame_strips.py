@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from talkinghead import aam, dataset
-from talkinghead import evaluation as ev
+from talkinghead import aam, dataset, figures
 from talkinghead.frames import load_images
 from talkinghead.runlog import rule_log
 
@@ -18,5 +17,5 @@ with rule_log(snakemake) as log:
             rows[label] = aam.decode(model, data[clip])
     for out, step in ((snakemake.output.fig4, 20), (snakemake.output.fig5, 5)):
         title = f"test clip {clip}: every {step}th frame"
-        ev.plot_frame_strip(rows, step=step, title=title).savefig(out, dpi=110)
+        figures.plot_frame_strip(rows, step=step, title=title).savefig(out, dpi=110)
     log.info("strips of clip %s", clip)
