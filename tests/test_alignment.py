@@ -159,6 +159,18 @@ def test_aligned_phones_renamed_into_the_corpus_phone_set():
     assert x.shape == (3, 3 * 3 + 3 + 7)
     assert x[:, 3 * 3 + 3 + 3].tolist() == [1, 1, 1]  # "h" is the fourth emotion code
     assert x[1, 3 + phones.index("ax")] == 1  # current phone of the second frame
+    times = {"h1": np.array([0.05, 0.15, 0.4]), "a2": np.array([0.05])}
+    inputs, rows = phonetic.realistic_test_inputs(
+        {"h1": labels, "a2": []}, times, phones, {"h1": "h", "a2": "n"}, "pau"
+    )
+    np.testing.assert_array_equal(inputs["h1"], x)
+    assert list(inputs) == ["h1"]  # a clip the aligner gave no labels is left out, and says so
+    assert rows == [
+        {"clip": "h1", "emotion": "h", "predicted_emotion": "h", "n_phones": 4}
+        | {"unmatched_phones": "zz", "included": True},
+        {"clip": "a2", "emotion": "a", "predicted_emotion": "n", "n_phones": 0}
+        | {"unmatched_phones": "", "included": False},
+    ]
 
 
 @needs_festival

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -299,3 +299,37 @@ def realistic_phonetic_inputs(
         mapped, frame_times, phones, EMOTION_CODES.index(emotion), edge_phone=edge
     )
     return x, unmapped
+
+
+def realistic_test_inputs(
+    labels: Mapping[str, list[tuple[float, float, str]]],
+    frame_times: Mapping[str, np.ndarray],
+    phones: list[str],
+    predicted: Mapping[str, str],
+    edge_phone: str | None,
+):
+    """:func:`realistic_phonetic_inputs` of every clip of ``labels`` (clip -> aligned labels,
+    in order; ``frame_times`` and ``predicted``, the classified emotion code, by clip).
+
+    Returns ``(inputs, rows)``: clip -> features of the clips the aligner labelled, and one row
+    per clip (``clip``, ``emotion`` (true), ``predicted_emotion``, ``n_phones``,
+    ``unmatched_phones``, ``included``); a clip with no labels is left out of ``inputs`` and
+    says so in its row."""
+    from talkinghead.savee import parse_clip_id
+
+    inputs, rows = {}, []
+    for clip, clip_labels in labels.items():
+        row = {
+            "clip": clip,
+            "emotion": parse_clip_id(clip).emotion,
+            "predicted_emotion": predicted[clip],
+            "n_phones": len(clip_labels),
+        }
+        if not clip_labels:
+            rows.append(row | {"unmatched_phones": "", "included": False})
+            continue
+        inputs[clip], unmatched = realistic_phonetic_inputs(
+            clip_labels, frame_times[clip], phones, predicted[clip], edge_phone
+        )
+        rows.append(row | {"unmatched_phones": " ".join(unmatched), "included": True})
+    return inputs, rows

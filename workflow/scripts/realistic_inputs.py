@@ -20,25 +20,19 @@ with rule_log(snakemake) as log:
     test = {c: x for c, x in acoustic.items() if split[c] == "test"}
     predicted = objective.predict_emotions(classifier, test)
     phones = phonetic.read_phone_set(snakemake.input.phones)
-    frames = {dataset.clip_of(p): p for p in snakemake.input.frames}
-    inputs, rows = {}, []
-    for path in snakemake.input.labels:
-        clip = dataset.clip_of(path)
-        labels = phonetic.read_labels(path)
-        row = {"clip": clip, "emotion": emotions[clip], "predicted_emotion": predicted[clip]}
-        if not labels:
-            log.warning("%s: the aligner gave no labels; left out of the realistic rows", clip)
-            rows.append(row | {"n_phones": 0, "unmatched_phones": "", "included": False})
-            continue
-        with np.load(frames[clip]) as data:
-            times = data["frame_times"]
-        inputs[clip], unmatched = phonetic.realistic_phonetic_inputs(
-            labels, times, phones, predicted[clip], snakemake.params.edge_phone
-        )
-        rows.append(
-            row
-            | {"n_phones": len(labels), "unmatched_phones": " ".join(unmatched), "included": True}
-        )
+    labels = {dataset.clip_of(p): phonetic.read_labels(p) for p in snakemake.input.labels}
+    times = {}
+    for path in snakemake.input.frames:
+        with np.load(path) as data:
+            times[dataset.clip_of(path)] = data["frame_times"]
+    inputs, rows = phonetic.realistic_test_inputs(
+        labels, times, phones, predicted, snakemake.params.edge_phone
+    )
+    for row in rows:
+        if not row["included"]:
+            log.warning(
+                "%s: the aligner gave no labels; left out of the realistic rows", row["clip"]
+            )
     np.savez(snakemake.output.inputs, **inputs)
     table = pd.DataFrame(rows)
     table.to_csv(snakemake.output.table, sep="\t", index=False)
