@@ -39,10 +39,9 @@ def test_lag_of_shifted_signal():
     ref = _delayed(long, 200, 0)
     for delay in (3, -2, 0):
         sig = _delayed(long, 200, delay)
-        res = ob.lip_sync_offset(sig, ref, fps=60.0, max_lag=8)
-        assert res["lag_frames"] == delay
-        assert res["lag_ms"] == pytest.approx(1000 * delay / 60)
-        assert res["peak_corr"] == pytest.approx(1.0)
+        lag, peak = ob.peak_lag(*ob.lagged_correlation(ref, sig, 8))
+        assert lag == delay
+        assert peak == pytest.approx(1.0)
     lags, corr = ob.lagged_correlation(ref, _delayed(long, 200, 3), 8)
     assert list(lags) == list(range(-8, 9))
     assert np.argmax(corr) == 8 + 3
@@ -52,7 +51,7 @@ def test_lag_of_shifted_signal():
 def test_lag_degenerate_inputs():
     lags, corr = ob.lagged_correlation(np.ones(50), np.arange(50.0), 3)
     assert np.all(np.isnan(corr))
-    assert np.isnan(ob.lip_sync_offset(np.arange(50.0), np.ones(50))["lag_frames"])
+    assert np.isnan(ob.peak_lag(*ob.lagged_correlation(np.ones(50), np.arange(50.0), 10))[0])
     with pytest.raises(InputError, match="lengths differ"):
         ob.lagged_correlation(np.zeros(10), np.zeros(11), 2)
 
@@ -143,7 +142,7 @@ def test_classifier_uses_spread_features():
     assert np.mean([pred[c] == test_lab[c] for c in test]) >= 0.9
 
 
-def test_emotion_confusion_and_stand_in():
+def test_emotion_confusion_and_classifier():
     cm = ob.emotion_confusion(["a", "a", "h", "n"], ["a", "h", "h", "a"])
     assert cm.sum() == 4 and np.trace(cm) == 2
     i = {c: k for k, c in enumerate(EMOTION_CODES)}
@@ -155,9 +154,11 @@ def test_emotion_confusion_and_stand_in():
     clf = ob.train_emotion_classifier(train, lab)
     test, tlab = _class_clips(rng, 3, ("a", "h"))
     swapped = {c: test[c.replace("a", "H").replace("h", "a").replace("H", "h")] for c in test}
-    res = ob.emotion_stand_in(clf, {"good": test, "swapped": swapped}, tlab)
-    assert res["good"]["accuracy"] == 1.0 and res["swapped"]["accuracy"] == 0.0
-    assert res["swapped"]["confusion"][i["a"]][i["h"]] == 3
+    for clips, right in ((test, 3), (swapped, 0)):
+        pred = ob.predict_emotions(clf, clips)
+        cm = ob.emotion_confusion([tlab[c] for c in sorted(pred)], [pred[c] for c in sorted(pred)])
+        assert np.trace(cm) == 2 * right and cm.sum() == 6
+    assert cm[i["a"], i["h"]] == 3
 
 
 def _three_methods(rng, clips_lab, frames=150):

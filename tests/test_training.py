@@ -16,7 +16,7 @@ from talkinghead.training import (
     collate,
     fit_stats,
     load_checkpoint,
-    masked_mse,
+    masked_sse,
     plot_history,
     predict,
     predict_codes,
@@ -25,6 +25,12 @@ from talkinghead.training import (
     train,
     write_history_tsv,
 )
+
+
+def masked_mse(pred, target, lengths):
+    """Mean squared error over real frames and all dims: the training loss (its sum of squares,
+    :func:`masked_sse`, over the frames and dims it covers)."""
+    return masked_sse(pred, target, lengths) / (lengths.sum() * pred.shape[-1])
 
 
 def synthetic_clips(n_clips, seed, n_in=4, n_out=3, lag=2, lead=0):

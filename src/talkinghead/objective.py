@@ -157,28 +157,6 @@ def emotion_confusion(
     return cm
 
 
-def emotion_stand_in(
-    classifier: EmotionClassifier,
-    codes: Mapping[str, Mapping[str, np.ndarray]],
-    emotions: Mapping[str, str],
-) -> dict[str, dict]:
-    """Per method (``method -> clip -> codes``): accuracy, n and confusion (list of lists)."""
-    out = {}
-    for method, by_clip in codes.items():
-        pred = predict_emotions(classifier, by_clip)
-        clips = sorted(pred)
-        cm = emotion_confusion([emotions[c] for c in clips], [pred[c] for c in clips])
-        n = int(cm.sum())
-        out[method] = {
-            "accuracy": float(np.trace(cm) / n) if n else float("nan"),
-            "n": n,
-            "labels": list(EMOTION_CODES),
-            "confusion": cm.tolist(),
-            "predicted": pred,
-        }
-    return out
-
-
 # --------------------------------------------------------------------------- lip sync
 
 
@@ -222,19 +200,6 @@ def peak_lag(lags: np.ndarray, corr: np.ndarray) -> tuple[float, float]:
     order = np.argsort(np.abs(lags), kind="stable")
     best = order[np.nanargmax(corr[order])]
     return float(lags[best]), float(corr[best])
-
-
-def lip_sync_offset(
-    mouth: np.ndarray, reference: np.ndarray, fps: float = 60.0, max_lag: int = 10
-) -> dict[str, float]:
-    """Lag of ``mouth`` (``(frames,)`` opening) behind ``reference`` (mouth or energy).
-
-    Returns ``lag_frames``, ``lag_ms`` (positive: the mouth is late) and the peak
-    correlation ``peak_corr``.
-    """
-    lags, corr = lagged_correlation(reference, mouth, max_lag)
-    lag, peak = peak_lag(lags, corr)
-    return {"lag_frames": lag, "lag_ms": 1000.0 * lag / fps, "peak_corr": peak}
 
 
 def mouth_loudness_correlation(mouth: np.ndarray, loudness: np.ndarray) -> float:

@@ -253,11 +253,6 @@ def masked_sse(pred: torch.Tensor, target: torch.Tensor, lengths: torch.Tensor) 
     return ((pred - target) ** 2 * mask.unsqueeze(-1).to(pred.dtype)).sum()
 
 
-def masked_mse(pred: torch.Tensor, target: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-    """Mean squared error over real frames and all dims (the training loss)."""
-    return masked_sse(pred, target, lengths) / (lengths.sum() * pred.shape[-1])
-
-
 def evaluate_loss(
     model: SequenceRegressor,
     batches: Sequence[tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
