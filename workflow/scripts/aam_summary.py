@@ -4,7 +4,6 @@ import numpy as np
 
 from talkinghead import aam, dataset, figures
 from talkinghead.frames import iter_images, load_images
-from talkinghead.metrics import corr_time
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
@@ -15,18 +14,16 @@ with rule_log(snakemake) as log:
     example = dataset.clip_of(snakemake.input.example[0])
     original = load_images(snakemake.input.example[0])
     decoded = aam.decode(model, fits[example]["codes"], placement=fits[example]["poses"])
-    recon = float(np.sqrt(np.mean((decoded.astype(float) - original.astype(float)) ** 2)))
+    recon = aam.reconstruction_rmse(decoded, original)
     errors = corr = None
     if snakemake.output.true_codes:
         truth = {dataset.clip_of(p): np.load(p)["landmarks"] for p in snakemake.input.truth}
-        errors = np.concatenate([aam.landmark_errors(fits[c]["landmarks"], truth[c]) for c in fits])
         true_codes = {}
         for path in snakemake.input.truth_frames:
             clip = dataset.clip_of(path)
             true_codes[clip] = aam.codes_from_landmarks(model, truth[clip], iter_images(path))
         np.savez(snakemake.output.true_codes, **true_codes)
-        clips = sorted(true_codes)
-        corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])
+        errors, corr = aam.fit_accuracy(fits, truth, true_codes)
     table = aam.aam_accuracy_table(fits, len(failures), (example, recon), errors, corr)
     table.to_csv(snakemake.output.accuracy, sep="\t", index=False)
     fig = figures.plot_frame_strip(

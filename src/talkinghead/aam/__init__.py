@@ -66,12 +66,19 @@ Modules, each importing only those above it (as menpofit splits its AAM):
   (:func:`encode_clip`, :func:`codes_from_landmarks`);
 - :mod:`~talkinghead.aam.decoding` (:func:`decode`, :func:`iter_decode`; on the model only);
 - :mod:`~talkinghead.aam.figures` (:func:`plot_modes`) and :mod:`~talkinghead.aam.accuracy`
-  (:func:`failure_table`, :func:`landmark_errors`, :func:`aam_accuracy_table`).
+  (:func:`failure_table`, :func:`landmark_errors`, :func:`fit_accuracy`,
+  :func:`reconstruction_rmse`, :func:`aam_accuracy_table`).
 """
 
 from __future__ import annotations
 
-from talkinghead.aam.accuracy import aam_accuracy_table, failure_table, landmark_errors
+from talkinghead.aam.accuracy import (
+    aam_accuracy_table,
+    failure_table,
+    fit_accuracy,
+    landmark_errors,
+    reconstruction_rmse,
+)
 from talkinghead.aam.build import build_aam
 from talkinghead.aam.decoding import (
     FEATHER,
@@ -133,6 +140,7 @@ __all__ = [
     "encode_clip",
     "face_hull_mask",
     "failure_table",
+    "fit_accuracy",
     "fit_frame",
     "fit_frame_stock",
     "fitter_levels",
@@ -143,6 +151,7 @@ __all__ = [
     "menpofit_arrays",
     "plot_modes",
     "pose_of_landmarks",
+    "reconstruction_rmse",
     "sample_texture",
     "save_model",
     "shape_code_from_landmarks",

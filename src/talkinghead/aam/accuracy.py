@@ -74,3 +74,26 @@ def aam_accuracy_table(
             }
         )
     return pd.DataFrame(rows)
+
+
+def reconstruction_rmse(decoded: np.ndarray, original: np.ndarray) -> float:
+    """Root mean square difference (grey levels, 0..255) of decoded and original frames
+    ``(F, H, W, 3)``, over every pixel and channel."""
+    decoded, original = np.asarray(decoded, float), np.asarray(original, float)
+    if decoded.shape != original.shape:
+        raise InputError(f"reconstruction_rmse: shapes {decoded.shape} and {original.shape}")
+    return float(np.sqrt(np.mean((decoded - original) ** 2)))
+
+
+def fit_accuracy(
+    fits: dict[str, dict], truth: dict[str, np.ndarray], true_codes: dict[str, np.ndarray]
+) -> tuple[np.ndarray, float]:
+    """The fits against known landmarks: every frame's :func:`landmark_errors` (clips in the
+    order of ``fits``) and :func:`talkinghead.metrics.corr_time` of the fitted codes against the
+    codes from the true landmarks (``true_codes``, clips in sorted order)."""
+    from talkinghead.metrics import corr_time
+
+    errors = np.concatenate([landmark_errors(fits[c]["landmarks"], truth[c]) for c in fits])
+    clips = sorted(true_codes)
+    corr = corr_time([fits[c]["codes"] for c in clips], [true_codes[c] for c in clips])
+    return errors, corr
