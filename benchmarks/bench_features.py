@@ -20,7 +20,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from talkinghead import acoustic, phonetic  # noqa: E402
+from talkinghead import acoustic, phonetic, pitch  # noqa: E402
+from talkinghead.frames import frame_count, frame_times  # noqa: E402
 
 SR = 44100
 FPS = 60
@@ -71,7 +72,7 @@ def random_labels(rng: np.random.Generator, phones: list[str], duration: float) 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--source", choices=["synthetic", "festival"], default="synthetic")
-    ap.add_argument("--f0-method", choices=list(acoustic.F0_METHODS), default="swipe")
+    ap.add_argument("--f0-method", choices=list(pitch.F0_METHODS), default="swipe")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     clips = (
@@ -86,7 +87,7 @@ def main() -> None:
     t_mfcc = t_f0 = t_ph = 0.0
     n_frames = 0
     for k, (x, lab) in enumerate(zip(clips, labels, strict=True)):
-        times = acoustic.frame_times_for(acoustic.n_frames_for(len(x), SR, FPS), FPS)
+        times = frame_times(frame_count(len(x), SR, FPS, rounding="ceil"), FPS)
         n_frames += len(times)
         t0 = time.perf_counter()
         base = acoustic.mfcc_energy(x, SR, times)
@@ -101,7 +102,7 @@ def main() -> None:
 
     # sanity: the full 40-dim call costs what its parts cost
     t0 = time.perf_counter()
-    feats = acoustic.acoustic_features(clips[0], SR, acoustic.frame_times_for(234, FPS))
+    feats = acoustic.acoustic_features(clips[0], SR, frame_times(234, FPS))
     t_one = time.perf_counter() - t0
     assert feats.shape == (234, 40) and np.all(np.isfinite(feats))
 

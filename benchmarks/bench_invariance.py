@@ -42,9 +42,10 @@ import torch  # noqa: E402
 warnings.simplefilter("ignore")
 torch.set_num_threads(1)
 
-from talkinghead import aam, acoustic, augment  # noqa: E402
+from talkinghead import aam, augment  # noqa: E402
 from talkinghead.audio import ffmpeg_exe, load_audio, resample  # noqa: E402
 from talkinghead.bundle import load_bundle  # noqa: E402
+from talkinghead.frames import frame_times  # noqa: E402
 from talkinghead.landmarks import interocular_distance  # noqa: E402
 from talkinghead.synthesize import load_speech, speech_codes  # noqa: E402
 
@@ -101,7 +102,7 @@ def write_paths(signal: np.ndarray, folder: Path) -> dict[str, Path]:
 
 
 def silent_frames(n: int, fps: float, silences) -> np.ndarray:
-    t = acoustic.frame_times_for(n, fps)
+    t = frame_times(n, fps)
     keep = np.zeros(n, bool)
     for a, b in silences:
         keep |= (t >= a + EDGE_S) & (t <= b - EDGE_S)

@@ -73,6 +73,7 @@ torch.set_num_threads(1)
 from talkinghead import aam, acoustic  # noqa: E402
 from talkinghead.audio import load_audio, resample, write_wav  # noqa: E402
 from talkinghead.bundle import load_bundle, write_bundle  # noqa: E402
+from talkinghead.frames import frame_count, frame_times  # noqa: E402
 from talkinghead.models import build_model, count_parameters  # noqa: E402
 from talkinghead.simulated.warped_photos import warped_photos  # noqa: E402
 from talkinghead.synthesize import synthesize  # noqa: E402
@@ -90,8 +91,8 @@ def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Pat
     settings = dict(SETTINGS, variant=variant)
     frames, shapes = warped_photos(30, frame_size=(256, 320), seed=0)
     face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
-    n = acoustic.n_frames_for(signal.size, SR, FPS)
-    feats = acoustic.acoustic_features(signal, SR, acoustic.frame_times_for(n, FPS), **settings)
+    n = frame_count(signal.size, SR, FPS, rounding="ceil")
+    feats = acoustic.acoustic_features(signal, SR, frame_times(n, FPS), **settings)
     meta = {
         "input": "acoustic",
         "input_stats": NormStats(feats.mean(0).astype(float), feats.std(0).astype(float) + 1e-3),
@@ -395,7 +396,8 @@ def main() -> None:
         bundle = load_bundle(bundle_dir)
         wav = folder / "utterance.wav"
         write_wav(wav, signal, SR)
-        print(f"utterance: {duration:.2f} s, {acoustic.n_frames_for(signal.size, SR, FPS)} frames")
+        n_frames = frame_count(signal.size, SR, FPS, rounding="ceil")
+        print(f"utterance: {duration:.2f} s, {n_frames} frames")
         synthesize(wav, bundle, video=folder / "warm.mp4", progress=False)  # warm caches
         report(
             f"4 s utterance -> MP4 with sound at {FPS:g} fps (the network's rate, the default)",

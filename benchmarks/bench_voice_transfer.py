@@ -53,6 +53,7 @@ from talkinghead import aam, acoustic, dataset, objective, savee  # noqa: E402
 from talkinghead import evaluation as ev  # noqa: E402
 from talkinghead import voice_transfer as vt  # noqa: E402
 from talkinghead.bundle import export_bundle, load_bundle  # noqa: E402
+from talkinghead.frames import frame_count, frame_times  # noqa: E402
 from talkinghead.simulated import plan_from_config  # noqa: E402
 from talkinghead.synthesize import speech_codes  # noqa: E402
 from talkinghead.training import fit_stats  # noqa: E402
@@ -84,7 +85,7 @@ def best_paper_network(results: Path, split: dict[str, str]) -> Path:
 
 def loudness(signal: np.ndarray, sr: int, n_frames: int, fps: float) -> np.ndarray:
     """The paper features' log energy per frame ``(n_frames,)`` (what evaluate.smk uses)."""
-    times = acoustic.frame_times_for(n_frames, fps)
+    times = frame_times(n_frames, fps)
     rows = acoustic.acoustic_features(signal, sr, times, include_f0=False)
     return rows[:, acoustic.FEATURE_NAMES.index("e")].astype(np.float64)
 
@@ -150,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"SKIP {voice}: {why}")
             continue
         audio = {p.clip_id: vt.speak(p, voice, fps=fps, sr=sr) for p in plans}
-        n = {c: max(1, acoustic.n_frames_for(a.size, sr, fps)) for c, a in audio.items()}
+        n = {c: max(1, frame_count(a.size, sr, fps, rounding="ceil")) for c, a in audio.items()}
         loud = {c: loudness(a, sr, n[c], fps) for c, a in audio.items()}
         if voice == vt.TRAINING_VOICE:
             true = {c: dataset.load_codes(codes_dir / f"{c}.npz")[: n[c]] for c in audio}

@@ -135,6 +135,7 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
         return _SYNTH_CACHE["info"]
     from talkinghead import aam, acoustic
     from talkinghead.bundle import write_bundle
+    from talkinghead.frames import frame_count, frame_times
     from talkinghead.models import build_model
     from talkinghead.simulated.warped_photos import warped_photos
     from talkinghead.training import TrainConfig, fit_stats, train
@@ -147,9 +148,9 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
     xs, ys = [], []
     for _ in range(16):
         signal = _speechlike(rng, 2.0)
-        n = acoustic.n_frames_for(signal.size, SYNTH_SR, SYNTH_FPS)
+        n = frame_count(signal.size, SYNTH_SR, SYNTH_FPS, rounding="ceil")
         feats = acoustic.acoustic_features(
-            signal, SYNTH_SR, acoustic.frame_times_for(n, SYNTH_FPS), **SYNTH_SETTINGS
+            signal, SYNTH_SR, frame_times(n, SYNTH_FPS), **SYNTH_SETTINGS
         )
         xs.append(feats)
         ys.append(_loudness_codes(feats, closed, opened))

@@ -5,7 +5,9 @@ import pytest
 import soundfile as sf
 
 from talkinghead import acoustic as A
+from talkinghead import pitch
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count, frame_times
 
 
 def harmonic(sr, f0_of_t, dur, amp=0.3, seed=None):
@@ -25,7 +27,7 @@ def noise(sr, dur, seed=0, amp=0.1):
 @pytest.mark.parametrize("sr", [8000, 16000, 44100, 48000])
 def test_shape_dtype_and_row_count(sr):
     x = harmonic(sr, lambda t: 150.0, 0.7) + noise(sr, 0.7, amp=0.01)
-    times = A.frame_times_for(A.n_frames_for(x.size, sr, 60), 60)
+    times = frame_times(frame_count(x.size, sr, 60, rounding="ceil"), 60)
     feats = A.acoustic_features(x, sr, times)
     assert feats.shape == (len(times), 40) == (42, 40)
     assert feats.dtype == np.float32
@@ -45,7 +47,7 @@ def test_feature_names_layout():
 def test_columns_are_laid_out_as_documented():
     sr = 16000
     x = harmonic(sr, lambda t: 120 + 80 * t, 1.0) * np.hanning(sr)
-    times = A.frame_times_for(60, 60)
+    times = frame_times(60, 60)
     feats = A.acoustic_features(x, sr, times).astype(np.float64)
     base = A.mfcc_energy(x, sr, times)
     d1 = A.deltas(base, 2)
@@ -111,7 +113,7 @@ def test_filterbank_is_htks(sr, nfft):
 def test_gain_moves_energy_only():
     sr = 16000
     x = noise(sr, 1.0, amp=0.05) + harmonic(sr, lambda t: 140.0, 1.0, amp=0.1)
-    times = A.frame_times_for(50, 60)
+    times = frame_times(50, 60)
     a = A.mfcc_energy(x, sr, times)
     b = A.mfcc_energy(2 * x, sr, times)
     np.testing.assert_allclose(b[:, :12], a[:, :12], atol=1e-8)  # log gain lives in c0 only
@@ -123,7 +125,7 @@ def test_energy_tracks_rms():
     t = np.arange(2 * sr) / sr
     envelope = 0.02 + 0.3 * (0.5 + 0.5 * np.sin(2 * np.pi * 0.7 * t)) ** 2
     x = envelope * np.random.default_rng(3).standard_normal(t.size)
-    times = A.frame_times_for(118, 60)[1:]
+    times = frame_times(118, 60)[1:]
     e = A.mfcc_energy(x, sr, times)[:, 12]
     n = A.window_length(sr)
     rms = np.array(
@@ -142,7 +144,7 @@ def test_f0_glide_recovered_within_2_percent_and_zero_on_silence(sr, method):
     contour = lambda t: 110.0 + 150.0 * t  # noqa: E731  110 -> 260 Hz over 1 s
     x = harmonic(sr, contour, 1.0)
     x[int(0.6 * sr) : int(0.75 * sr)] = 0.0
-    times = A.frame_times_for(60, 60)
+    times = frame_times(60, 60)
     z = A.f0(x, sr, times, method=method)
     voiced = (times > 0.05) & (times < 0.93) & ((times < 0.56) | (times > 0.79))
     rel = np.abs(z[voiced] - contour(times[voiced])) / contour(times[voiced])
@@ -157,7 +159,7 @@ def test_f0_step_is_aligned_to_frame_times():
     sr = 44100
     step = lambda t: np.where(t < 0.5, 130.0, 210.0)  # noqa: E731
     x = harmonic(sr, step, 1.0)
-    times = A.frame_times_for(60, 60)
+    times = frame_times(60, 60)
     z = A.f0(x, sr, times)
     rel = np.abs(z - step(times)) / step(times)
     assert rel.max() < 0.02
@@ -167,7 +169,7 @@ def test_f0_log_interp_mode():
     sr = 16000
     x = harmonic(sr, lambda t: 100.0 + 100 * t, 1.0)
     x[int(0.4 * sr) : int(0.6 * sr)] = 0.0
-    times = A.frame_times_for(60, 60)
+    times = frame_times(60, 60)
     raw = A.f0(x, sr, times)
     lg = A.f0(x, sr, times, mode="log_interp")
     v = raw > 0
@@ -176,7 +178,7 @@ def test_f0_log_interp_mode():
     gap = np.nonzero(~v[5:-5])[0] + 5
     before, after = np.log(raw[gap[0] - 1]), np.log(raw[gap[-1] + 1])
     assert np.all((lg[gap] > before) & (lg[gap] < after))  # interpolated, rising
-    assert np.all(A.log_interp(np.zeros(5), 60.0) == np.log(60.0))
+    assert np.all(pitch.log_interp(np.zeros(5), 60.0) == np.log(60.0))
     with pytest.raises(InputError):
         A.f0(x, sr, times, mode="lf0")
     with pytest.raises(InputError):
@@ -185,7 +187,7 @@ def test_f0_log_interp_mode():
 
 def test_silence_quiet_and_clipped_audio_are_finite():
     sr = 44100
-    times = A.frame_times_for(30, 60)
+    times = frame_times(30, 60)
     silence = np.zeros(sr // 2)
     f_sil = A.acoustic_features(silence, sr, times)
     assert np.all(np.isfinite(f_sil)) and np.all(f_sil[:, 39] == 0)
@@ -201,13 +203,13 @@ def test_silence_quiet_and_clipped_audio_are_finite():
 def test_bad_inputs_raise_input_error():
     sr = 16000
     with pytest.raises(InputError, match="shorter than one"):
-        A.acoustic_features(np.zeros(160), sr, A.frame_times_for(1))
+        A.acoustic_features(np.zeros(160), sr, frame_times(1, 60))
     with pytest.raises(InputError, match="NaN"):
-        A.acoustic_features(np.full(sr, np.nan), sr, A.frame_times_for(5))
+        A.acoustic_features(np.full(sr, np.nan), sr, frame_times(5, 60))
     with pytest.raises(InputError):
         A.acoustic_features(np.zeros(sr), sr, np.array([[0.1]]))
     stereo = np.stack([noise(sr, 0.5), noise(sr, 0.5, seed=1)], axis=1)
-    times = A.frame_times_for(10)
+    times = frame_times(10, 60)
     np.testing.assert_allclose(
         A.acoustic_features(stereo, sr, times),
         A.acoustic_features(stereo.mean(1), sr, times),
@@ -223,7 +225,7 @@ def test_from_file_stereo_rates_and_tiny_file(tmp_path):
     sf.write(tmp_path / "st.wav", stereo, sr, subtype="FLOAT")
     feats = A.acoustic_features_from_file(tmp_path / "st.wav", fps=60)
     assert feats.shape == (48, 40)
-    mono = A.acoustic_features(0.75 * left, sr, A.frame_times_for(48, 60))
+    mono = A.acoustic_features(0.75 * left, sr, frame_times(48, 60))
     np.testing.assert_allclose(feats, mono, rtol=1e-4, atol=1e-3)
     sf.write(tmp_path / "r8k.wav", harmonic(8000, lambda t: 180.0, 0.5), 8000)
     assert A.acoustic_features_from_file(tmp_path / "r8k.wav", fps=25).shape == (13, 40)
@@ -240,7 +242,7 @@ def test_chunk_with_context_reproduces_offline_values():
         1 + np.sin(5 * np.arange(2 * sr) / sr)
     )
     x += noise(sr, 2.0, amp=0.02)
-    times = A.frame_times_for(A.n_frames_for(x.size, sr, fps), fps)
+    times = frame_times(frame_count(x.size, sr, fps, rounding="ceil"), fps)
     offline = A.acoustic_features(x, sr, times)[:, :39]
     ctx = A.lookahead_frames(2)
     assert ctx == 4
@@ -254,12 +256,6 @@ def test_chunk_with_context_reproduces_offline_values():
     # with one frame less context the Δ² columns differ: the look-ahead is really needed
     short = A.acoustic_features(x[s0:s1], sr, times[lo_f : hi_f - 1] - s0 / sr)[:, :39]
     assert not np.allclose(short[ctx : last - lo_f], offline[first:last], atol=1e-3)
-
-
-def test_frame_times_convention():
-    np.testing.assert_allclose(A.frame_times_for(3, 60), [0.5 / 60, 1.5 / 60, 2.5 / 60])
-    assert A.n_frames_for(44100, 44100, 60) == 60
-    assert A.n_frames_for(44101, 44100, 60) == 61
 
 
 def test_acoustic_settings_are_one_record():
@@ -284,7 +280,7 @@ def test_acoustic_settings_are_one_record():
     assert AcousticSettings.from_config({"f0_hop": 0.01}, strict=False) == s
     sr = 16000
     x = np.random.default_rng(0).standard_normal(sr).astype(np.float32) * 0.1
-    t = A.frame_times_for(A.n_frames_for(x.size, sr, 60.0), 60.0)
+    t = frame_times(frame_count(x.size, sr, 60.0, rounding="ceil"), 60.0)
     by_keywords = A.acoustic_features(
         x, sr, t, f0_method="rapt", f0_mode="log_interp", window_s=0.025
     )
@@ -314,7 +310,7 @@ def test_the_corpus_measures_f0_through_the_one_f0_path():
     glide = 120.0 + 60.0 * t
     x = (0.3 * np.sin(2 * np.pi * np.cumsum(glide) / sr)).astype(np.float32)
     x[: sr // 4] = 0.0
-    times = A.frame_times_for(A.n_frames_for(n, sr, 60.0), 60.0)
+    times = frame_times(frame_count(n, sr, 60.0, rounding="ceil"), 60.0)
     x16 = resample(x, sr, 16000).astype(np.float64) * 32768.0
     track = pysptk.swipe(x16, fs=16000, hopsize=80, min=60.0, max=400.0, threshold=0.3, otype="f0")
     expected = track[np.clip(np.round(times * 16000 / 80).astype(int), 0, track.size - 1)]

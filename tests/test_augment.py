@@ -7,6 +7,7 @@ import pytest
 
 from talkinghead import acoustic, augment
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count, frame_times
 
 SR = 16000
 ROBUST = {"window_s": 1 / 30, "variant": "robust"}
@@ -26,8 +27,8 @@ def _voice(f0: float = 140.0, seconds: float = 1.5, sr: int = SR) -> np.ndarray:
 
 
 def _f0(signal, sr=SR):
-    n = acoustic.n_frames_for(signal.size, sr, 60.0)
-    return acoustic.f0(signal, sr, acoustic.frame_times_for(n, 60.0))
+    n = frame_count(signal.size, sr, 60.0, rounding="ceil")
+    return acoustic.f0(signal, sr, frame_times(n, 60.0))
 
 
 @pytest.mark.parametrize("semitones", [-3.0, 2.0])
@@ -62,8 +63,8 @@ def test_band_limiting_leaves_the_in_band_robust_features():
     x = augment.resample_path(_voice(sr=sr), sr, sr)  # (the same resampler on both sides)
     x = x + 0.01 * rng.standard_normal(x.size).astype(np.float32)  # energy up to 22 kHz
     y = augment.resample_path(x, sr, 16000)  # an 8 kHz low-pass, above the 7.6 kHz band
-    n = acoustic.n_frames_for(x.size, sr, 60.0)
-    t = acoustic.frame_times_for(n, 60.0)
+    n = frame_count(x.size, sr, 60.0, rounding="ceil")
+    t = frame_times(n, 60.0)
     local = dict(ROBUST, normalise=False)  # HTK units (cepstra of speech: std about 5)
     a, b = (acoustic.acoustic_features(s, sr, t, **local) for s in (x, y))
     assert np.abs(a[:, :13] - b[:, :13]).max() < 0.3
@@ -76,8 +77,8 @@ def test_dither_on_digital_silence_changes_no_robust_feature():
     silence = np.zeros(SR, np.float32)
     dithered = augment.dither(silence, np.random.default_rng(0))
     assert np.abs(dithered).max() > 0  # the dither is there
-    n = acoustic.n_frames_for(SR, SR, 60.0)
-    t = acoustic.frame_times_for(n, 60.0)
+    n = frame_count(SR, SR, 60.0, rounding="ceil")
+    t = frame_times(n, 60.0)
     np.testing.assert_array_equal(
         acoustic.acoustic_features(dithered, SR, t, **ROBUST),
         acoustic.acoustic_features(silence, SR, t, **ROBUST),

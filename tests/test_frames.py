@@ -13,6 +13,44 @@ from .conftest import write_tiny_clip
 def test_frame_times_are_frame_centres():
     t = frames.frame_times(3, 60)
     np.testing.assert_allclose(t, [0.5 / 60, 1.5 / 60, 2.5 / 60])
+    np.testing.assert_allclose(frames.frame_times(2, 60, start=3), [3.5 / 60, 4.5 / 60])
+    assert frames.frame_times(0, 60).shape == (0,)
+
+
+@pytest.mark.parametrize("n_frames, fps", [(-1, 60), (3, 0), (3, -60.0), (3, float("nan"))])
+def test_frame_times_refuses_a_bad_clock(n_frames, fps):
+    with pytest.raises(InputError, match="frame_times: need n_frames >= 0 and fps > 0"):
+        frames.frame_times(n_frames, fps)
+
+
+@pytest.mark.parametrize(
+    "n_samples, rounding, expected",
+    [
+        (44100, "floor", 60),  # exactly one second: both roundings agree
+        (44100, "ceil", 60),
+        (44101, "floor", 60),  # one sample into frame 60: not a whole interval ...
+        (44101, "ceil", 61),  # ... but frame 60 starts inside the audio
+        (44099, "floor", 59),
+        (44099, "ceil", 60),
+        (0, "floor", 0),
+        (0, "ceil", 0),
+    ],
+)
+def test_frame_count_rounding(n_samples, rounding, expected):
+    assert frames.frame_count(n_samples, 44100, 60, rounding=rounding) == expected
+
+
+def test_frame_count_exact_multiples_survive_float_error():
+    # 16 kHz at 60 fps: 266.67 samples a frame, 3 frames in 800 samples exactly
+    for n in range(1, 400):
+        samples = n * 800
+        assert frames.frame_count(samples, 16000, 60.0, rounding="floor") == 3 * n
+        assert frames.frame_count(samples, 16000, 60.0, rounding="ceil") == 3 * n
+
+
+def test_frame_count_names_its_rounding():
+    with pytest.raises(ValueError, match="rounding must be one of"):
+        frames.frame_count(100, 16000, 60.0, rounding="nearest")
 
 
 def test_audio_frames_are_centred_windows():

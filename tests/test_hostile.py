@@ -248,10 +248,11 @@ OUTPUT_CASES = [
 @pytest.mark.parametrize("name, make", OUTPUT_CASES, ids=[c[0] for c in OUTPUT_CASES])
 @pytest.mark.parametrize("command", ["synthesize", "stream"])
 def test_outputs(capsys, tmp_path, built, inputs, name, make, command, monkeypatch):
-    import talkinghead.synthesize as synth
+    import talkinghead.bundle
 
     calls = []
-    monkeypatch.setattr(synth, "load_bundle", lambda *a: calls.append(a))  # no work may start
+    # the commands look load_bundle up in talkinghead.bundle when they run: no work may start
+    monkeypatch.setattr(talkinghead.bundle, "load_bundle", lambda *a: calls.append(a))
     before = files_under(tmp_path)
     args, fragment = make(tmp_path)
     before = files_under(tmp_path)

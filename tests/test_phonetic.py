@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from talkinghead import phonetic as P
-from talkinghead.acoustic import frame_times_for
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_times
 
 LABELS = [
     (0.0, 0.1, "sil"),
@@ -146,12 +146,12 @@ def test_dimensions_and_names():
     assert names[138:141] == ["pos=first", "pos=last", "pos=other"]
     assert names[141:] == [f"emo={e}" for e in ("a", "d", "f", "h", "n", "sa", "su")]
     labels = [(i * 0.1, (i + 1) * 0.1, phones[i]) for i in range(46)]
-    feats = P.phonetic_features(labels, frame_times_for(276, 60), phones, emotion_index=3)
+    feats = P.phonetic_features(labels, frame_times(276, 60), phones, emotion_index=3)
     assert feats.shape == (276, 148) and feats.dtype == np.float32
 
 
 def test_triphone_position_and_emotion_rows():
-    times = frame_times_for(36, 60)  # 0.6 s
+    times = frame_times(36, 60)  # 0.6 s
     feats = P.phonetic_features(LABELS, times, PHONES, emotion_index=5)
     n = len(PHONES)
     prev, cur, nxt = feats[:, :n], feats[:, n : 2 * n], feats[:, 2 * n : 3 * n]

@@ -7,6 +7,7 @@ import pytest
 
 from talkinghead import acoustic
 from talkinghead.audio import resample
+from talkinghead.frames import frame_count, frame_times
 
 SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 
@@ -14,8 +15,8 @@ ROBUST = {"window_s": 1 / 30, "variant": "robust"}
 
 
 def _features(signal, sr=SR, **kw):
-    n = acoustic.n_frames_for(signal.size, sr, FPS)
-    return acoustic.acoustic_features(signal, sr, acoustic.frame_times_for(n, FPS), **kw)
+    n = frame_count(signal.size, sr, FPS, rounding="ceil")
+    return acoustic.acoustic_features(signal, sr, frame_times(n, FPS), **kw)
 
 
 def _tpdf_dither(n: int, seed: int = 0) -> np.ndarray:
@@ -101,7 +102,7 @@ def test_streamed_robust_rows_and_codes_equal_the_offline_causal_network(synth_b
     model, meta = bundle.network_for(causal=True)
     meta = dict(meta, features=dict(ROBUST))
     signal = speechlike(np.random.default_rng(4), 3.0)
-    n = acoustic.n_frames_for(signal.size, SR, FPS)
+    n = frame_count(signal.size, SR, FPS, rounding="ceil")
     whole = _features(signal, **ROBUST)
     blocked = blockwise_features(signal, SR, n, FPS, ROBUST, block_frames=50)
     np.testing.assert_allclose(blocked, whole, rtol=0, atol=1e-4)
@@ -117,8 +118,7 @@ def test_a_session_carries_the_normalisation_from_clip_to_clip(speechlike):
     rng = np.random.default_rng(6)
     signals = [speechlike(rng, 1.5), speechlike(rng, 2.0)]
     clips = [
-        (s, SR, acoustic.frame_times_for(acoustic.n_frames_for(s.size, SR, FPS), FPS))
-        for s in signals
+        (s, SR, frame_times(frame_count(s.size, SR, FPS, rounding="ceil"), FPS)) for s in signals
     ]
     rows = acoustic.session_features(clips, FPS, **ROBUST)
     local = [acoustic.acoustic_features(*c, normalise=False, **ROBUST) for c in clips]

@@ -7,6 +7,7 @@ import pytest
 
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count, frame_times
 
 SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 SETTINGS = {"window_s": 1 / 30}
@@ -60,11 +61,9 @@ def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
     from talkinghead.synthesize import speech_codes
 
     offline_codes = speech_codes(bundle, speech, SR, causal=True)
-    n = acoustic.n_frames_for(speech.size, SR, FPS)
+    n = frame_count(speech.size, SR, FPS, rounding="ceil")
     offline_rows = blockwise_features(speech, SR, n, FPS, bundle.features)
-    whole_rows = acoustic.acoustic_features(
-        speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS
-    )
+    whole_rows = acoustic.acoustic_features(speech, SR, frame_times(n, FPS), **SETTINGS)
     np.testing.assert_allclose(offline_rows, whole_rows, rtol=0, atol=1e-4)
     chunkings = _chunkings(speech.size)
     for name in ("50ms", "random"):  # (10 ms chunks: test_frames_come_out_after_the_lookahead)
@@ -114,8 +113,8 @@ def test_low_latency_mode_keeps_everything_but_f0_exact(bundle, speech):
     from talkinghead.streaming import Streamer
 
     part = speech[: 3 * SR]
-    n = acoustic.n_frames_for(part.size, SR, FPS)
-    whole = acoustic.acoustic_features(part, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    n = frame_count(part.size, SR, FPS, rounding="ceil")
+    whole = acoustic.acoustic_features(part, SR, frame_times(n, FPS), **SETTINGS)
     frames = _stream(
         Streamer(bundle, low_latency=True), part, [SR // 50] * (part.size // (SR // 50) + 1)
     )
@@ -182,7 +181,7 @@ def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, spe
     _, meta = bundle.network_for(causal=True)
     model = build_model("UUF", 40, 16, 16, dropout=0.0, seed=3, input_delay=2).eval()
     part = speech[: 2 * SR]
-    n = acoustic.n_frames_for(part.size, SR, FPS)
+    n = frame_count(part.size, SR, FPS, rounding="ceil")
     rows = blockwise_features(part, SR, n, FPS, bundle.features)
     (offline,) = predict_codes(model, [rows], meta["input_stats"], meta["code_stats"])
     chunk = SR // 100

@@ -16,6 +16,7 @@ import pytest
 
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count, frame_times
 from talkinghead.landmarks import mouth_opening
 
 SR = 16000
@@ -157,8 +158,8 @@ def test_blockwise_features_equal_whole_signal_features(arctic, rate):
     from talkinghead.blockwise import blockwise_features
 
     signal = resample(arctic[0], arctic[1], rate)
-    n = acoustic.n_frames_for(signal.size, rate, FPS)
-    whole = acoustic.acoustic_features(signal, rate, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    n = frame_count(signal.size, rate, FPS, rounding="ceil")
+    whole = acoustic.acoustic_features(signal, rate, frame_times(n, FPS), **SETTINGS)
     blocks = blockwise_features(signal, rate, n, FPS, SETTINGS, block_frames=37)
     assert blocks.shape == whole.shape == (n, 40)
     assert np.mean(whole[:, -1] > 0) > 0.3  # the utterance is voiced: F0 is really compared
@@ -204,7 +205,7 @@ def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arcti
     n_speech = int(signal.size / sr * FPS)
     for causal in (False, True):
         codes = speech_codes(bundle, test, sr, causal=causal)
-        assert codes.shape == (acoustic.n_frames_for(test.size, sr, FPS), 16)
+        assert codes.shape == (frame_count(test.size, sr, FPS, rounding="ceil"), 16)
         opening = mouth_opening(aam.decode_landmarks(bundle.aam, codes))
         silence = opening[n_speech + 30 : n_speech + int(2 * FPS) - 30]
         assert np.all(np.abs(silence - closed) < 0.15 * (opened - closed))
@@ -311,8 +312,8 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
     result = synthesize(wav, bundle, progress=False)
     model, meta = load_checkpoint(tmp_path / "model" / "network.pt")
     speech, _ = load_audio(wav)
-    n = acoustic.n_frames_for(speech.size, SR, FPS)
-    feats = acoustic.acoustic_features(speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    n = frame_count(speech.size, SR, FPS, rounding="ceil")
+    feats = acoustic.acoustic_features(speech, SR, frame_times(n, FPS), **SETTINGS)
     (offline,) = predict_codes(model, [feats], meta["input_stats"], meta["code_stats"])
     np.testing.assert_allclose(result.codes, offline, atol=1e-4)
     mixed = manifest.assign(sample_rate=[SR, SR, 44100])

@@ -392,14 +392,14 @@ def test_audio_covers_every_frame_at_a_fractional_rate(tmp_path):
     until one has a frame count whose samples rounded to nearest would fall short."""
     import soundfile as sf
 
-    from talkinghead.frames import n_audio_frames
+    from talkinghead.frames import frame_count
 
     for number in range(1, 9):
         plan = plan_clip(TEXT, "anger", number=number, stressed_words=(), **SHORT)
         summary = generate_clip(tmp_path, plan, fps=FPS, size=SIZE, sr=16000, annotate_frames=0)
         n = summary["n_frames"]
         frames = sf.info(str(clip_paths(tmp_path, plan)["audio"])).frames
-        assert n_audio_frames(frames, 16000, FPS) == n
+        assert frame_count(frames, 16000, FPS, rounding="floor") == n
         if round(n * 16000 / FPS) < n * 16000 / FPS:  # the case that fell short
             return
     pytest.fail("no clip with a frame count that rounds down")

@@ -107,18 +107,9 @@ from python_speech_features.base import lifter as _pspf_lifter
 from talkinghead.acoustic_settings import DEFAULT_SETTINGS, AcousticSettings
 from talkinghead.audio import INT16_SCALE, load_audio, to_mono
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count
 from talkinghead.frames import frame_times as _frame_times
-from talkinghead.pitch import (  # noqa: F401  (the F0 path, re-exported: acoustic.f0_track ...)
-    F0_HOP_S,
-    F0_MAX_SR,
-    F0_METHODS,
-    F0_MODES,
-    check_f0_settings,
-    f0_analysis_rate,
-    f0_at,
-    f0_track,
-    log_interp,
-)
+from talkinghead.pitch import F0_HOP_S, check_f0_settings, f0_at, f0_track
 
 N_CEPS = 12
 FEATURE_DIM = 40
@@ -164,18 +155,6 @@ def _names() -> list[str]:
 #: Column names of :func:`acoustic_features` rows: c1..c12 (0-11), e (12), d_c1..d_c12 (13-24),
 #: d_e (25), dd_c1..dd_c12 (26-37), dd_e (38), f0 (39).
 FEATURE_NAMES: tuple[str, ...] = tuple(_names())
-
-
-def frame_times_for(n_frames: int, fps: float = 60.0) -> np.ndarray:
-    """Time stamps ``(i + 0.5) / fps`` in seconds of video frames ``0..n_frames-1``: ``(F,)``."""
-    if n_frames < 0 or fps <= 0:
-        raise InputError(f"frame_times_for: need n_frames >= 0 and fps > 0, got {n_frames}, {fps}")
-    return _frame_times(int(n_frames), fps)
-
-
-def n_frames_for(n_samples: int, sr: int, fps: float = 60.0) -> int:
-    """Number of video frames covering ``n_samples`` of audio: frames whose start lies inside it."""
-    return int(np.ceil(n_samples * float(fps) / sr - 1e-9))
 
 
 def lookahead_frames(delta_window: int = 2) -> int:
@@ -498,11 +477,12 @@ def acoustic_features(
     """The paper's 40-dim input: ``(len(frame_times), 40)`` float32, columns :data:`FEATURE_NAMES`.
 
     ``signal``: ``(samples,)`` (or ``(samples, channels)``, averaged), any rate ``sr`` in Hz.
-    ``frame_times``: window centres in seconds (normally :func:`frame_times_for`); deltas treat
-    consecutive entries as consecutive frames. ``settings``: an :class:`AcousticSettings` (or a
-    mapping of its fields; default the paper's); keyword ``overrides`` (its field names, e.g.
-    ``f0_method="rapt"``) replace single settings. ``include_f0=False`` leaves the F0 column 0 and
-    skips its analysis, for callers that track F0 themselves (the streaming mode).
+    ``frame_times``: window centres in seconds (normally :func:`talkinghead.frames.frame_times`);
+    deltas treat consecutive entries as consecutive frames. ``settings``: an
+    :class:`AcousticSettings` (or a mapping of its fields; default the paper's); keyword
+    ``overrides`` (its field names, e.g. ``f0_method="rapt"``) replace single settings.
+    ``include_f0=False`` leaves the F0 column 0 and skips its analysis, for callers that track
+    F0 themselves (the streaming mode).
     ``variant="robust"``: the recording-path-robust set (module docstring; F0 in Hz, raw mode);
     ``normalise=False`` then returns the local rows before :class:`RunningNorm` (for blocks and
     streams, which normalise the joined rows). Raises :class:`InputError` for audio shorter
@@ -561,12 +541,13 @@ def acoustic_features_from_file(
     path: str | os.PathLike, fps: float = 60.0, n_frames: int | None = None, **kw
 ) -> np.ndarray:
     """Load audio (any format/channels/rate) and compute :func:`acoustic_features` for frames
-    ``(i + 0.5) / fps``, ``i < n_frames`` (default: :func:`n_frames_for` the audio duration).
+    ``(i + 0.5) / fps``, ``i < n_frames`` (default: the frames whose start lies inside the audio,
+    :func:`talkinghead.frames.frame_count` rounding up).
     ``(F, 40)`` float32; errors name the file."""
     signal, sr = load_audio(path)
     if n_frames is None:
-        n_frames = n_frames_for(signal.size, sr, fps)
+        n_frames = frame_count(signal.size, sr, fps, rounding="ceil")
     try:
-        return acoustic_features(signal, sr, frame_times_for(n_frames, fps), **kw)
+        return acoustic_features(signal, sr, _frame_times(n_frames, fps), **kw)
     except InputError as err:
         raise InputError(f"{path}: {err}") from err

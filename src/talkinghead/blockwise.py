@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from talkinghead import acoustic
+from talkinghead import acoustic, pitch
 from talkinghead.acoustic_settings import AcousticSettings
 from talkinghead.frames import frame_times
 
@@ -47,23 +47,23 @@ Settings = AcousticSettings | Mapping | None
 def _f0_window(sr: int, settings: Settings) -> int:
     """Largest SWIPE' window in samples at the F0 analysis rate."""
     s = AcousticSettings.coerce(settings)
-    f0_sr = acoustic.f0_analysis_rate(sr, s.f0_method)
+    f0_sr = pitch.f0_analysis_rate(sr, s.f0_method)
     return int(2 ** round(math.log2(8.0 * f0_sr / float(s.f0_min))))
 
 
 def f0_context_s(sr: int, settings: Settings) -> float:
     """Seconds of signal either side of a frame centre its F0 depends on: the largest SWIPE'
     window, one F0 hop and a resampler margin (133 ms at 60 Hz)."""
-    f0_sr = acoustic.f0_analysis_rate(sr, AcousticSettings.coerce(settings).f0_method)
-    return _f0_window(sr, settings) / f0_sr + acoustic.F0_HOP_S + RESAMPLER_MARGIN_S
+    f0_sr = pitch.f0_analysis_rate(sr, AcousticSettings.coerce(settings).f0_method)
+    return _f0_window(sr, settings) / f0_sr + pitch.F0_HOP_S + RESAMPLER_MARGIN_S
 
 
 def f0_alignment(sr: int, settings: Settings) -> int:
     """Stretches of signal must start at a multiple of this many samples (at ``sr``) for F0 to
     equal the whole-signal analysis: the F0 hop and half the largest SWIPE' window on the F0
     analysis grid, and a whole step of the polyphase resampler to 16 kHz."""
-    f0_sr = acoustic.f0_analysis_rate(sr, AcousticSettings.coerce(settings).f0_method)
-    hop = max(1, int(round(acoustic.F0_HOP_S * f0_sr)))
+    f0_sr = pitch.f0_analysis_rate(sr, AcousticSettings.coerce(settings).f0_method)
+    hop = max(1, int(round(pitch.F0_HOP_S * f0_sr)))
     grid = math.lcm(hop, _f0_window(sr, settings) // 2)
     if f0_sr == sr:
         return grid

@@ -45,13 +45,14 @@ import numpy as np
 import torch
 
 from talkinghead import aam as aam_module
-from talkinghead.acoustic import F0_MAX_SR, FEATURE_DIM
+from talkinghead.acoustic import FEATURE_DIM
 from talkinghead.acoustic_settings import AcousticSettings
 from talkinghead.audio import MAX_SAMPLE_RATE, MIN_SAMPLE_RATE
 from talkinghead.errors import InputError
 from talkinghead.io import atomic_output, check_header, file_header, write_text_atomic
 from talkinghead.models import SequenceRegressor
 from talkinghead.networks import parse_network
+from talkinghead.pitch import F0_MAX_SR
 from talkinghead.training import SPLIT_KEY, code_split, load_checkpoint, save_checkpoint
 
 BUNDLE_FORMAT = "talkinghead-model-bundle"

@@ -32,7 +32,7 @@ REMOVED_KEYS = {
     ("coupling_sweep", "rho"): "use coupling_sweep.coupling (the same list of couplings)",
 }
 
-#: SWIPE'/RAPT analyse audio at no more than this rate, Hz (:data:`acoustic.F0_MAX_SR`).
+#: SWIPE'/RAPT analyse audio at no more than this rate, Hz (:data:`talkinghead.pitch.F0_MAX_SR`).
 F0_ANALYSIS_RATE = 16000
 
 

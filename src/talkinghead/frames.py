@@ -49,13 +49,39 @@ PAPER_WINDOW_S = 1.0 / 30.0  # 33.3 ms
 
 def frame_times(n_frames: int, fps: float, start: int = 0) -> np.ndarray:
     """Centre times ``(i + 0.5) / fps`` of the ``n_frames`` video frames ``start, start + 1,
-    ...``, in seconds, ``(n,)`` float64 (a stream asks for its newest frames only)."""
-    return (np.arange(start, start + n_frames, dtype=np.float64) + 0.5) / float(fps)
+    ...``, in seconds, ``(n,)`` float64 (a stream asks for its newest frames only).
+
+    This is the one clock of the project: the corpus pairing, the features, the networks'
+    outputs, synthesis and streaming all stamp frame ``i`` at its centre.
+    """
+    if n_frames < 0 or not fps > 0:
+        raise InputError(f"frame_times: need n_frames >= 0 and fps > 0, got {n_frames}, {fps}")
+    return (np.arange(start, start + int(n_frames), dtype=np.float64) + 0.5) / float(fps)
 
 
-def n_audio_frames(n_samples: int, sr: int, fps: float) -> int:
-    """How many whole video-frame intervals the audio covers."""
-    return int(np.floor(n_samples / sr * fps + 1e-6))
+#: The two roundings of :func:`frame_count`.
+ROUNDINGS = ("floor", "ceil")
+
+
+def frame_count(n_samples: int, sr: int, fps: float, *, rounding: str) -> int:
+    """How many video frames ``n_samples`` of audio at ``sr`` Hz make at ``fps``.
+
+    ``rounding="floor"``: the whole frame intervals ``[i/fps, (i+1)/fps)`` the audio covers.
+    The corpus pairing uses it (:func:`pair_clip`, SAVEE's index): a paired frame needs its
+    whole interval of speech, so a recording's partial last interval is no frame.
+
+    ``rounding="ceil"``: the frames whose start ``i/fps`` lies inside the audio. Synthesis
+    and streaming use it: every instant of the recording gets a face, the last frame's
+    audio window running into the zero padding.
+
+    A tolerance (1e-6 frames for floor, 1e-9 for ceil) keeps an exact multiple of the frame
+    period from rounding the wrong way through floating-point error.
+    """
+    if rounding == "floor":
+        return int(np.floor(n_samples / sr * fps + 1e-6))
+    if rounding == "ceil":
+        return int(np.ceil(n_samples * float(fps) / sr - 1e-9))
+    raise ValueError(f"frame_count: rounding must be one of {ROUNDINGS}, got {rounding!r}")
 
 
 def _window_length(window_s: float, sr: int) -> int:
@@ -188,7 +214,7 @@ def pair_clip(
     info = probe_video(video_path)
     fps = info["fps"]
     signal, sr = load_audio(audio_path if audio_path is not None else video_path)
-    n_aud = n_audio_frames(len(signal), sr, fps)
+    n_aud = frame_count(len(signal), sr, fps, rounding="floor")
     if n_aud < 1:
         raise InputError(f"{audio_path or video_path}: audio shorter than one video frame")
     if info["n_frames"] < 1:

@@ -216,7 +216,7 @@ def build_manifest(
     import pandas as pd
 
     from talkinghead.audio import load_audio
-    from talkinghead.frames import n_audio_frames
+    from talkinghead.frames import frame_count
     from talkinghead.video import probe_video
 
     clips = discover_clips(root, speaker)
@@ -230,7 +230,7 @@ def build_manifest(
             check_decodes(clip.video, "a")
         signal, sr = load_audio(source)
         n_samples = len(signal)
-        n_aud = n_audio_frames(n_samples, sr, info["fps"])
+        n_aud = frame_count(n_samples, sr, info["fps"], rounding="floor")
         gap = abs(info["n_frames"] / info["fps"] - n_samples / sr) * info["fps"]
         if gap > tolerance_frames:
             raise InputError(

@@ -52,7 +52,7 @@ import numpy as np
 import torch
 
 from talkinghead import aam as aam_module
-from talkinghead import acoustic
+from talkinghead import pitch
 from talkinghead.acoustic_settings import AcousticSettings
 from talkinghead.audio import to_mono
 from talkinghead.blockwise import (
@@ -62,7 +62,7 @@ from talkinghead.blockwise import (
 )
 from talkinghead.bundle import Bundle, feature_settings, recorded_sample_rate
 from talkinghead.errors import InputError
-from talkinghead.frames import frame_times
+from talkinghead.frames import frame_count, frame_times
 from talkinghead.models import CausalState, SequenceRegressor
 
 
@@ -253,7 +253,7 @@ class Streamer:
         self._done = True
         if self._received == 0:
             return []
-        total = max(1, acoustic.n_frames_for(self._received, self.sample_rate, self.fps))
+        total = max(1, frame_count(self._received, self.sample_rate, self.fps, rounding="ceil"))
         frames = self._emit(total - 1, final=True, total=total) if total > self._next else []
         frames = [f for f in frames if f.index < total]
         self._frames = min(self._frames, total)
@@ -266,12 +266,12 @@ class Streamer:
         centres = frame_times(last - first + 1, self.fps, start=first)
         if self._f0 is None or centres[-1] > self._f0[3] - self.f0_lookahead_s:
             kwargs = self.settings.f0_kwargs()
-            track, period = acoustic.f0_track(self._buf, self.sample_rate, **kwargs)
+            track, period = pitch.f0_track(self._buf, self.sample_rate, **kwargs)
             start = self._buf_start / self.sample_rate
             self._f0 = (track, period, start, self.received_s)
             self.f0_analyses += 1
         track, period, start, _ = self._f0
-        return acoustic.f0_at(
+        return pitch.f0_at(
             track, period, centres - start, self.settings.f0_mode, self.settings.f0_min
         )
 

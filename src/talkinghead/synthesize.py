@@ -39,16 +39,9 @@ from talkinghead import aam as aam_module
 from talkinghead import acoustic
 from talkinghead.audio import load_audio, resample, to_mono
 from talkinghead.blockwise import blockwise_features
-from talkinghead.bundle import (  # noqa: F401  (the bundle API, importable from here as before)
-    Bundle,
-    check_sample_rate,
-    export_bundle,
-    feature_settings,
-    load_bundle,
-    write_bundle,
-)
+from talkinghead.bundle import Bundle, check_sample_rate
 from talkinghead.errors import InputError
-from talkinghead.frames import frame_times
+from talkinghead.frames import frame_count, frame_times
 from talkinghead.outputs import (
     Progress,
     check_outputs,
@@ -95,7 +88,7 @@ def speech_codes(
         signal, sr = resample(signal, sr, bundle.sample_rate), bundle.sample_rate
     model, meta = bundle.network_for(causal)
     settings = bundle.settings
-    n_frames = max(1, acoustic.n_frames_for(signal.size, sr, bundle.fps))
+    n_frames = max(1, frame_count(signal.size, sr, bundle.fps, rounding="ceil"))
     signal = np.asarray(signal, np.float32)
     n_win = acoustic.window_length(sr, float(settings.window_s))
     if signal.size < n_win:  # shorter than one window: zero-padded to one
@@ -249,11 +242,11 @@ def synthesize(
 
         data = controls_module.bundle_control_data(bundle, causal)
         controller = controls_module.Controller(data, controls, out_fps)
-    n_net = max(1, acoustic.n_frames_for(signal.size, sr, bundle.fps))
+    n_net = max(1, frame_count(signal.size, sr, bundle.fps, rounding="ceil"))
     bar = Progress("features", n_net, stream, progress)
     codes = speech_codes(bundle, signal, sr, causal=causal, progress=bar.update, timings=timings)
     bar.close()
-    n_out = max(1, acoustic.n_frames_for(signal.size, sr, out_fps))
+    n_out = max(1, frame_count(signal.size, sr, out_fps, rounding="ceil"))
     codes = resample_codes(codes, bundle.fps, out_fps, n_out)
     if controller is not None:
         levels = controls_module.frame_levels_db(
