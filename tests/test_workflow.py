@@ -217,7 +217,7 @@ def test_export_frames_for_annotation(tiny_run):
 
 
 def test_exported_bundle_is_data_only_with_the_corpus_rates(tiny_run):
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     folder = tiny_run / R / "model"
     assert sorted(p.name for p in folder.iterdir()) == [
@@ -239,7 +239,7 @@ def test_exported_bundle_is_data_only_with_the_corpus_rates(tiny_run):
 def test_exported_model_is_robust_and_never_heard_augmented_test_clips(tiny_run):
     """Issue 16: the bundle's networks read the robust features; only training clips have
     augmented renditions, and the rendition table names each session's drawn voice and path."""
-    from talkinghead.synthesize import load_bundle
+    from talkinghead.bundle import load_bundle
 
     bundle = load_bundle(tiny_run / R / "model")
     assert bundle.manifest["network_name"].startswith("robust_")

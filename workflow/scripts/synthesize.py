@@ -3,7 +3,8 @@
 from pathlib import Path
 
 from talkinghead.runlog import rule_log
-from talkinghead.synthesize import load_bundle, synthesize
+from talkinghead.bundle import load_bundle
+from talkinghead.synthesize import synthesize
 
 with rule_log(snakemake) as log:
     audio = snakemake.input.get("audio")
