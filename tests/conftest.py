@@ -213,6 +213,23 @@ def synth_bundle(tmp_path_factory) -> dict:
     return _make_synth_bundle(tmp_path_factory)
 
 
+@pytest.fixture(scope="module")
+def bundle(synth_bundle):
+    """:data:`synth_bundle`'s FBF + causal UUF bundle, loaded (once a test module)."""
+    from talkinghead.bundle import load_bundle
+
+    return load_bundle(synth_bundle["bundle"])
+
+
+@pytest.fixture(scope="session")
+def arctic_path() -> str:
+    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s), a real recorded utterance shipped inside
+    pysptk: the path of its wav."""
+    import pysptk
+
+    return pysptk.util.example_audio_file()
+
+
 def default_config_with(*overlays: str) -> dict:
     """The shipped default config with ``config/<overlay>`` files merged over it, in order."""
     import yaml

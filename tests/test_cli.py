@@ -21,20 +21,8 @@ SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 
 
 @pytest.fixture(scope="module")
-def built(synth_bundle):
-    return synth_bundle
-
-
-@pytest.fixture(scope="module")
-def model(built):
-    return str(built["bundle"])
-
-
-@pytest.fixture(scope="module")
-def arctic_path():
-    import pysptk
-
-    return pysptk.util.example_audio_file()
+def model(synth_bundle):
+    return str(synth_bundle["bundle"])
 
 
 def run(capsys, *argv):
@@ -209,7 +197,7 @@ def test_every_common_format(capsys, tmp_path, model, speechlike):
 
 
 def test_mouth_opens_in_speech_and_closes_in_a_long_silence(
-    capsys, tmp_path, model, built, arctic_path
+    capsys, tmp_path, model, synth_bundle, arctic_path
 ):
     """With the fixture network trained so that mouth opening follows loudness, the landmarks
     the command writes show the mouth open while the real utterance plays and closed through
@@ -224,9 +212,9 @@ def test_mouth_opens_in_speech_and_closes_in_a_long_silence(
     assert code == EXIT_OK, err
     shapes = np.loadtxt(lm, delimiter=",", skiprows=1)[:, 2:].reshape(-1, 68, 2)
     opening = mouth_opening(shapes)
-    face = built["face"]
-    closed = mouth_opening(aam.decode_landmarks(face, built["closed"][None]))[0]
-    opened = mouth_opening(aam.decode_landmarks(face, built["opened"][None]))[0]
+    face = synth_bundle["face"]
+    closed = mouth_opening(aam.decode_landmarks(face, synth_bundle["closed"][None]))[0]
+    opened = mouth_opening(aam.decode_landmarks(face, synth_bundle["opened"][None]))[0]
     n = int(signal.size / sr * FPS)
     pause = opening[n + 30 : n + int(3 * FPS) - 30]
     assert np.all(pause < closed + 0.15 * (opened - closed))
@@ -234,7 +222,7 @@ def test_mouth_opens_in_speech_and_closes_in_a_long_silence(
         assert np.percentile(speech, 75) > closed + 0.4 * (opened - closed)
 
 
-def test_silence_only_gives_a_closed_mouth(capsys, tmp_path, model, built):
+def test_silence_only_gives_a_closed_mouth(capsys, tmp_path, model, synth_bundle):
     path = tmp_path / "silence.wav"
     write_wav(path, np.zeros(SR), SR)
     out = tmp_path / "silent.mp4"
@@ -254,7 +242,9 @@ def test_silence_only_gives_a_closed_mouth(capsys, tmp_path, model, built):
     check_video(out, 1.0)
     with np.load(tmp_path / "lm.npz") as data:
         opening = mouth_opening(data["landmarks"])
-    closed = mouth_opening(aam.decode_landmarks(built["face"], built["closed"][None]))[0]
+    closed = mouth_opening(
+        aam.decode_landmarks(synth_bundle["face"], synth_bundle["closed"][None])
+    )[0]
     assert np.allclose(opening[5:-5], closed, atol=0.3)  # (network edge frames aside)
 
 
@@ -262,7 +252,7 @@ def test_silence_only_gives_a_closed_mouth(capsys, tmp_path, model, built):
 
 
 def test_bad_input_gives_one_line_and_exit_2(
-    capsys, tmp_path, model, built, monkeypatch, speechlike
+    capsys, tmp_path, model, synth_bundle, monkeypatch, speechlike
 ):
     good = tmp_path / "ok.wav"
     write_wav(good, speechlike(np.random.default_rng(0), 0.5), SR)
@@ -296,7 +286,7 @@ def test_bad_input_gives_one_line_and_exit_2(
             out,
             "--causal",
             "--model",
-            built["no_causal"],
+            synth_bundle["no_causal"],
         ],
         "WIDTHxHEIGHT": ["synthesize", good, "-o", out, "--size", "big", "--model", model],
         ".mp4 or .avi": ["synthesize", good, "-o", tmp_path / "o.gif", "--model", model],

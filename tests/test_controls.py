@@ -14,13 +14,6 @@ SR, FPS = 16000, 60.0  # the conftest bundle's
 
 
 @pytest.fixture(scope="module")
-def bundle(synth_bundle):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(synth_bundle["bundle"])
-
-
-@pytest.fixture(scope="module")
 def speech(speechlike):
     """Speech-like bursts with pauses, 4 s at 16 kHz."""
     return speechlike(np.random.default_rng(11), 4.0)

@@ -35,11 +35,6 @@ SR = 16000  # the conftest bundle's (synth_bundle)
 
 
 @pytest.fixture(scope="module")
-def built(synth_bundle):
-    return synth_bundle
-
-
-@pytest.fixture(scope="module")
 def inputs(tmp_path_factory, speechlike):
     """Good and hostile recordings."""
     d = tmp_path_factory.mktemp("inputs")
@@ -61,8 +56,8 @@ def inputs(tmp_path_factory, speechlike):
     return d
 
 
-def bundle_copy(built, dest: Path, **manifest_changes) -> Path:
-    shutil.copytree(built["bundle"], dest)
+def bundle_copy(synth_bundle, dest: Path, **manifest_changes) -> Path:
+    shutil.copytree(synth_bundle["bundle"], dest)
     if manifest_changes:
         manifest = json.loads((dest / "model.json").read_text())
         manifest.update(manifest_changes)
@@ -109,30 +104,30 @@ def assert_clean_error(code, err, expected_code, fragment):
 # ------------------------------------------------------------------ 1, 2: models
 
 
-def _damaged_weights(built, d):
-    b = bundle_copy(built, d / "m")
+def _damaged_weights(synth_bundle, d):
+    b = bundle_copy(synth_bundle, d / "m")
     data = bytearray((b / "network.pt").read_bytes())
     data[len(data) // 2] ^= 0x10
     (b / "network.pt").write_bytes(bytes(data))
     return b
 
 
-def _pickle_aam(built, d):
-    b = bundle_copy(built, d / "m")
+def _pickle_aam(synth_bundle, d):
+    b = bundle_copy(synth_bundle, d / "m")
     (b / "aam.npz").write_bytes(pickle.dumps(Payload()))
     reseal(b)
     return b
 
 
-def _pickle_in_npz(built, d):
-    b = bundle_copy(built, d / "m")
+def _pickle_in_npz(synth_bundle, d):
+    b = bundle_copy(synth_bundle, d / "m")
     np.savez(b / "aam.npz", __header__=np.array([Payload()], dtype=object))
     reseal(b)
     return b
 
 
-def _pickle_checkpoint(built, d):
-    b = bundle_copy(built, d / "m")
+def _pickle_checkpoint(synth_bundle, d):
+    b = bundle_copy(synth_bundle, d / "m")
     import torch
 
     torch.save({"format": Payload()}, b / "network.pt")
@@ -140,11 +135,11 @@ def _pickle_checkpoint(built, d):
     return b
 
 
-def _edit_checkpoint(built, d, name, edit):
+def _edit_checkpoint(synth_bundle, d, name, edit):
     """A bundle whose checkpoint ``name`` was edited by ``edit(payload)`` and resealed."""
     import torch
 
-    b = bundle_copy(built, d / "m")
+    b = bundle_copy(synth_bundle, d / "m")
     payload = torch.load(b / name, weights_only=True)
     edit(payload)
     torch.save(payload, b / name)
@@ -152,16 +147,16 @@ def _edit_checkpoint(built, d, name, edit):
     return b
 
 
-def _nan_weights(built, d):
+def _nan_weights(synth_bundle, d):
     def edit(payload):
         first = next(iter(payload["state_dict"]))
         payload["state_dict"][first][0] = float("nan")
 
-    return _edit_checkpoint(built, d, "network.pt", edit)
+    return _edit_checkpoint(synth_bundle, d, "network.pt", edit)
 
 
-def _swapped_networks(built, d):
-    b = bundle_copy(built, d / "m")
+def _swapped_networks(synth_bundle, d):
+    b = bundle_copy(synth_bundle, d / "m")
     shutil.copyfile(b / "causal.pt", b / "network.pt")
     reseal(b)
     return b
@@ -199,9 +194,9 @@ MODEL_CASES = [
 
 
 @pytest.mark.parametrize("name, make, fragment", MODEL_CASES, ids=[c[0] for c in MODEL_CASES])
-def test_models(capsys, tmp_path, built, inputs, name, make, fragment):
+def test_models(capsys, tmp_path, synth_bundle, inputs, name, make, fragment):
     Payload.marker = tmp_path / "payload-ran"
-    model = make(built, tmp_path)
+    model = make(synth_bundle, tmp_path)
     out = tmp_path / "out"
     code, err = run_cli(
         capsys, ["synthesize", inputs / "good.wav", "-o", out / "h.mp4", "--model", model]
@@ -247,7 +242,7 @@ OUTPUT_CASES = [
 
 @pytest.mark.parametrize("name, make", OUTPUT_CASES, ids=[c[0] for c in OUTPUT_CASES])
 @pytest.mark.parametrize("command", ["synthesize", "stream"])
-def test_outputs(capsys, tmp_path, built, inputs, name, make, command, monkeypatch):
+def test_outputs(capsys, tmp_path, synth_bundle, inputs, name, make, command, monkeypatch):
     import talkinghead.bundle
 
     calls = []
@@ -256,23 +251,27 @@ def test_outputs(capsys, tmp_path, built, inputs, name, make, command, monkeypat
     before = files_under(tmp_path)
     args, fragment = make(tmp_path)
     before = files_under(tmp_path)
-    code, err = run_cli(capsys, [command, inputs / "good.wav", *args, "--model", built["bundle"]])
+    code, err = run_cli(
+        capsys, [command, inputs / "good.wav", *args, "--model", synth_bundle["bundle"]]
+    )
     assert_clean_error(code, err, EXIT_BAD_INPUT, fragment)
     assert not calls and files_under(tmp_path) == before
 
 
-def test_latency_json_into_a_new_folder(capsys, tmp_path, built, inputs):
+def test_latency_json_into_a_new_folder(capsys, tmp_path, synth_bundle, inputs):
     out = tmp_path / "new" / "deeper"
     code, err = run_cli(
         capsys,
         ["stream", inputs / "good.wav", "--no-video", "--codes", out / "c.csv"]
-        + ["--latency-json", out / "lat.json", "--model", built["bundle"]],
+        + ["--latency-json", out / "lat.json", "--model", synth_bundle["bundle"]],
     )
     assert code == EXIT_OK, err
     assert files_under(out) == {"c.csv", "lat.json"}
 
 
-def test_a_failure_late_in_the_run_leaves_nothing(capsys, tmp_path, built, inputs, monkeypatch):
+def test_a_failure_late_in_the_run_leaves_nothing(
+    capsys, tmp_path, synth_bundle, inputs, monkeypatch
+):
     import talkinghead.video as video
 
     def broken(path, frames, *args, **kwargs):
@@ -286,13 +285,13 @@ def test_a_failure_late_in_the_run_leaves_nothing(capsys, tmp_path, built, input
         code, err = run_cli(
             capsys,
             [command, inputs / "good.wav", "-o", out / "h.mp4", "--codes", out / "c.csv"]
-            + ["--landmarks", out / "l.csv", "--model", built["bundle"]],
+            + ["--landmarks", out / "l.csv", "--model", synth_bundle["bundle"]],
         )
         assert code == EXIT_BAD_INPUT and "Broken pipe" in err, err
         assert not out.exists()
 
 
-def test_sigterm_mid_run_leaves_nothing(tmp_path, built, speechlike):
+def test_sigterm_mid_run_leaves_nothing(tmp_path, synth_bundle, speechlike):
     """A real process killed with SIGTERM while it writes: exit 143, no file left."""
     wav = tmp_path / "long.wav"
     write_wav(wav, speechlike(np.random.default_rng(3), 40.0), SR)
@@ -301,7 +300,7 @@ def test_sigterm_mid_run_leaves_nothing(tmp_path, built, speechlike):
     exe = Path(sys.executable).with_name("talkinghead")
     proc = subprocess.Popen(
         [exe, "synthesize", wav, "-o", out / "h.mp4", "--codes", out / "c.csv", "-q"]
-        + ["--model", built["bundle"]],
+        + ["--model", synth_bundle["bundle"]],
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1] / "src")},
@@ -332,11 +331,11 @@ INPUT_CASES = [
 
 @pytest.mark.parametrize("name, wav, extra, fragment", INPUT_CASES, ids=[c[0] for c in INPUT_CASES])
 @pytest.mark.parametrize("command", ["synthesize", "stream"])
-def test_input_limits(capsys, tmp_path, built, inputs, name, wav, extra, fragment, command):
+def test_input_limits(capsys, tmp_path, synth_bundle, inputs, name, wav, extra, fragment, command):
     out = tmp_path / "out"
     code, err = run_cli(
         capsys,
-        [command, inputs / wav, "-o", out / "h.mp4", "--model", built["bundle"], *extra],
+        [command, inputs / wav, "-o", out / "h.mp4", "--model", synth_bundle["bundle"], *extra],
     )
     assert_clean_error(code, err, EXIT_BAD_INPUT, fragment)
     assert not out.exists()
@@ -356,12 +355,12 @@ def test_header_checked_before_decoding(inputs):
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 50_000  # kB
 
 
-def test_truncated_is_a_warning_under_the_flag(capsys, tmp_path, built, inputs):
+def test_truncated_is_a_warning_under_the_flag(capsys, tmp_path, synth_bundle, inputs):
     out = tmp_path / "c.csv"
     code, err = run_cli(
         capsys,
         ["synthesize", inputs / "truncated.wav", "--no-video", "--codes", out]
-        + ["--allow-truncated", "--model", built["bundle"], "-q"],
+        + ["--allow-truncated", "--model", synth_bundle["bundle"], "-q"],
     )
     assert code == EXIT_OK and out.is_file() and "truncated" in err
 
@@ -487,7 +486,7 @@ def _mp3(path: Path, signal: np.ndarray, sr: int) -> Path:
     return path
 
 
-def test_a_cut_mp3_is_decoded_as_far_as_it_goes(capsys, tmp_path, built, speechlike):
+def test_a_cut_mp3_is_decoded_as_far_as_it_goes(capsys, tmp_path, synth_bundle, speechlike):
     """MP3 carries no reliable length: a cut file is read to where it stops, not refused."""
     whole = _mp3(tmp_path / "whole.mp3", speechlike(np.random.default_rng(1), 1.0), SR)
     raw = whole.read_bytes()
@@ -496,14 +495,14 @@ def test_a_cut_mp3_is_decoded_as_far_as_it_goes(capsys, tmp_path, built, speechl
     code, err = run_cli(
         capsys,
         ["synthesize", tmp_path / "cut.mp3", "--no-video", "--codes", out / "c.csv"]
-        + ["--model", built["bundle"], "-q"],
+        + ["--model", synth_bundle["bundle"], "-q"],
     )
     assert code == EXIT_OK, err
     rows = (out / "c.csv").read_text().splitlines()[1:]
     assert 0.3 * 60 < len(rows) < 0.7 * 60  # about half of the second, at 60 fps
     code, err = run_cli(
         capsys,
-        ["synthesize", whole, "-o", out / "h.mp4", "--model", built["bundle"]]
+        ["synthesize", whole, "-o", out / "h.mp4", "--model", synth_bundle["bundle"]]
         + ["--max-duration", "0.5"],
     )
     assert_clean_error(code, err, EXIT_BAD_INPUT, "longer than the limit of 0.5 s")
@@ -523,7 +522,7 @@ def _own_read_only(folder: Path, owner: int) -> None:
     not hasattr(os, "geteuid") or os.geteuid() != 0 or SETPRIV is None,
     reason="needs root and setpriv (util-linux) to drop the permission override",
 )
-def test_an_unreadable_home_is_not_an_error(tmp_path, built, speechlike):
+def test_an_unreadable_home_is_not_an_error(tmp_path, synth_bundle, speechlike):
     """HOME in a folder this process cannot enter and a package folder it cannot write (as for
     a user without rights to either): numba's cache goes to the temporary folder, a valid run
     succeeds and a run with an unwritable output names the output. Root without its
@@ -531,7 +530,7 @@ def test_an_unreadable_home_is_not_an_error(tmp_path, built, speechlike):
     shared = tmp_path / "shared"
     shutil.copytree(Path(__file__).parents[1] / "src", shared / "src")
     _own_read_only(shared / "src", NOBODY)
-    shutil.copytree(built["bundle"], shared / "model")
+    shutil.copytree(synth_bundle["bundle"], shared / "model")
     write_wav(shared / "in.wav", speechlike(np.random.default_rng(2), 0.5), SR)
     (shared / "out").mkdir()
     (shared / "locked").mkdir()

@@ -24,13 +24,6 @@ CHUNK = SR // 100  # 10 ms
 
 
 @pytest.fixture(scope="module")
-def bundle(synth_bundle):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(synth_bundle["bundle"])
-
-
-@pytest.fixture(scope="module")
 def speech(speechlike):
     """0.5 s of digital silence, speech-like bursts, 0.5 s of silence (16 kHz)."""
     silence = np.zeros(SR // 2, np.float32)

@@ -65,13 +65,6 @@ def wait_for(page, condition: str, timeout_s: float):
     page.wait_for_function(condition, timeout=timeout_s * 1000)
 
 
-@pytest.fixture(scope="module")
-def bundle(synth_bundle):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(synth_bundle["bundle"])
-
-
 def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
     sync_api = pytest.importorskip("playwright.sync_api")
     import soundfile

@@ -14,20 +14,11 @@ SETTINGS = {"window_s": 1 / 30}
 
 
 @pytest.fixture(scope="module")
-def bundle(synth_bundle):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(synth_bundle["bundle"])
-
-
-@pytest.fixture(scope="module")
-def speech(speechlike):
+def speech(speechlike, arctic_path):
     """The real ARCTIC utterance, a pause, then generated speech-like bursts (16 kHz)."""
-    import pysptk
-
     from talkinghead.audio import load_audio
 
-    signal, sr = load_audio(pysptk.util.example_audio_file())
+    signal, sr = load_audio(arctic_path)
     assert sr == SR
     extra = speechlike(np.random.default_rng(5), 1.5)
     return np.concatenate([signal, np.zeros(SR // 3, np.float32), extra])

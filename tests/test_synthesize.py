@@ -25,31 +25,17 @@ SETTINGS = {"window_s": 1 / 30}
 
 
 @pytest.fixture(scope="module")
-def built(synth_bundle):
-    return synth_bundle
-
-
-@pytest.fixture(scope="module")
-def bundle(built):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(built["bundle"])
-
-
-@pytest.fixture(scope="module")
-def arctic():
-    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s): a real recorded utterance."""
-    import pysptk
-
+def arctic(arctic_path):
+    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s): a real recorded utterance, loaded."""
     from talkinghead.audio import load_audio
 
-    return load_audio(pysptk.util.example_audio_file())
+    return load_audio(arctic_path)
 
 
 # ---------------------------------------------------------------------------- bundle
 
 
-def test_load_bundle_reads_everything(bundle, built):
+def test_load_bundle_reads_everything(bundle, synth_bundle):
     from talkinghead.bundle import load_bundle
 
     assert bundle.fps == FPS and bundle.sample_rate == SR
@@ -59,27 +45,27 @@ def test_load_bundle_reads_everything(bundle, built):
     model, meta = bundle.network_for(causal=True)
     assert model.causal and "input_stats" in meta
     # the manifest itself may be given
-    assert load_bundle(built["bundle"] / "model.json").network.arch == "FBF"
+    assert load_bundle(synth_bundle["bundle"] / "model.json").network.arch == "FBF"
     with pytest.raises(InputError, match="no causal network"):
-        load_bundle(built["no_causal"]).network_for(causal=True)
+        load_bundle(synth_bundle["no_causal"]).network_for(causal=True)
 
 
-def test_the_manifest_records_the_acoustic_settings(built, tmp_path):
+def test_the_manifest_records_the_acoustic_settings(synth_bundle, tmp_path):
     """model.json carries the networks' AcousticSettings; a bundle without them (written
     before issue 17) still loads, one whose settings differ from the network's is refused."""
     from talkinghead.acoustic_settings import AcousticSettings
     from talkinghead.bundle import load_bundle
 
-    manifest = json.loads((built["bundle"] / "model.json").read_text())
+    manifest = json.loads((synth_bundle["bundle"] / "model.json").read_text())
     assert AcousticSettings.from_config(manifest["acoustic"]) == AcousticSettings.from_config(
         SETTINGS
     )
-    assert load_bundle(built["bundle"]).settings == AcousticSettings(window_s=1 / 30)
-    old = _copy_bundle(built["bundle"], tmp_path / "old")
+    assert load_bundle(synth_bundle["bundle"]).settings == AcousticSettings(window_s=1 / 30)
+    old = _copy_bundle(synth_bundle["bundle"], tmp_path / "old")
     (old / "model.json").write_text(
         json.dumps({k: v for k, v in manifest.items() if k != "acoustic"})
     )
-    assert load_bundle(old).settings == load_bundle(built["bundle"]).settings
+    assert load_bundle(old).settings == load_bundle(synth_bundle["bundle"]).settings
     (old / "model.json").write_text(json.dumps({**manifest, "acoustic": {"f0_min": 80.0}}))
     with pytest.raises(InputError, match="'acoustic' settings differ"):
         load_bundle(old)
@@ -95,7 +81,7 @@ def _copy_bundle(src, dst):
     return dst
 
 
-def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
+def test_load_bundle_errors_name_the_problem(synth_bundle, tmp_path, monkeypatch):
     from talkinghead.bundle import load_bundle
 
     with pytest.raises(InputError, match=r"nowhere.*make reproduce"):
@@ -106,11 +92,11 @@ def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match="no model.json"):
         load_bundle(tmp_path / "empty")
-    broken = _copy_bundle(built["bundle"], tmp_path / "broken")
+    broken = _copy_bundle(synth_bundle["bundle"], tmp_path / "broken")
     (broken / "model.json").write_text("{not json")
     with pytest.raises(InputError, match="corrupt"):
         load_bundle(broken)
-    manifest = json.loads((built["bundle"] / "model.json").read_text())
+    manifest = json.loads((synth_bundle["bundle"] / "model.json").read_text())
     (broken / "model.json").write_text(json.dumps({**manifest, "version": 99}))
     with pytest.raises(InputError, match="version 99"):
         load_bundle(broken)
@@ -124,13 +110,13 @@ def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
     (broken / "network.pt").unlink()
     with pytest.raises(InputError, match="network.pt: no such file"):
         load_bundle(broken)
-    other = _copy_bundle(built["bundle"], tmp_path / "other")
+    other = _copy_bundle(synth_bundle["bundle"], tmp_path / "other")
     (other / "aam.npz").write_bytes(b"\x80\x04junk")
     with pytest.raises(InputError, match="aam.npz"):
         load_bundle(other)
 
 
-def test_phoneme_network_is_refused(built, tmp_path):
+def test_phoneme_network_is_refused(synth_bundle, tmp_path):
     from talkinghead.bundle import load_bundle, write_bundle
     from talkinghead.models import build_model
     from talkinghead.training import NormStats
@@ -142,7 +128,7 @@ def test_phoneme_network_is_refused(built, tmp_path):
         "fps": FPS,
         "n_shape": 8,
     }
-    folder = write_bundle(tmp_path / "phon", (net, meta), built["face"])
+    folder = write_bundle(tmp_path / "phon", (net, meta), synth_bundle["face"])
     with pytest.raises(InputError, match="148 inputs"):
         load_bundle(folder)
 
@@ -193,15 +179,15 @@ def test_resample_codes_interpolates_linearly():
     assert np.array_equal(resample_codes(codes, 60.0, 60.0, 120), codes.astype(np.float32))
 
 
-def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arctic):
+def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, synth_bundle, arctic):
     """Speech, 2 s of digital silence, speech: the decoded mouth is open in speech and sits
     at the closed-mouth code throughout the silence, with both networks."""
     from talkinghead.synthesize import speech_codes
 
     signal, sr = arctic
     test = np.concatenate([signal, np.zeros(2 * sr, np.float32), signal])
-    closed = mouth_opening(aam.decode_landmarks(bundle.aam, built["closed"][None]))[0]
-    opened = mouth_opening(aam.decode_landmarks(bundle.aam, built["opened"][None]))[0]
+    closed = mouth_opening(aam.decode_landmarks(bundle.aam, synth_bundle["closed"][None]))[0]
+    opened = mouth_opening(aam.decode_landmarks(bundle.aam, synth_bundle["opened"][None]))[0]
     n_speech = int(signal.size / sr * FPS)
     for causal in (False, True):
         codes = speech_codes(bundle, test, sr, causal=causal)
@@ -212,7 +198,7 @@ def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arcti
         assert opening[:n_speech].mean() > closed + 0.3 * (opened - closed)
 
 
-def test_short_and_silent_input(bundle, built):
+def test_short_and_silent_input(bundle, synth_bundle):
     from talkinghead.synthesize import synthesize
 
     tiny = synthesize((np.full(160, 0.1, np.float32), SR), bundle)  # 10 ms
@@ -220,7 +206,7 @@ def test_short_and_silent_input(bundle, built):
     quiet = synthesize((np.zeros(SR, np.float32), SR), bundle)
     assert quiet.n_frames == 60
     opening = mouth_opening(aam.decode_landmarks(bundle.aam, quiet.codes))
-    closed = mouth_opening(aam.decode_landmarks(bundle.aam, built["closed"][None]))[0]
+    closed = mouth_opening(aam.decode_landmarks(bundle.aam, synth_bundle["closed"][None]))[0]
     assert np.allclose(opening[10:-10], closed, atol=0.3)
     with pytest.raises(InputError, match="empty"):
         synthesize((np.zeros(0, np.float32), SR), bundle)
@@ -278,7 +264,7 @@ def test_parse_size():
 # ---------------------------------------------------------------------------- export, checks
 
 
-def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
+def test_export_at_16_khz_synthesizes_as_trained(synth_bundle, tmp_path, arctic):
     """The workflow's export (export_bundle + corpus_rates) of networks trained on 16 kHz
     features: the bundle says 16 kHz and synthesis gives the network's codes on 16 kHz
     features (a bundle that claimed 44.1 kHz would resample the input and miss them)."""
@@ -290,7 +276,7 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
     from talkinghead.synthesize import synthesize
     from talkinghead.training import load_checkpoint, predict_codes
 
-    source = load_bundle(built["bundle"])
+    source = load_bundle(synth_bundle["bundle"])
     manifest = pd.DataFrame({"sample_rate": [SR] * 3, "fps": [FPS] * 3, "audio": "", "video": ""})
     sample_rate, fps = savee.corpus_rates(manifest)
     assert (sample_rate, fps) == (16000, 60.0)
@@ -321,10 +307,10 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
         savee.corpus_rates(mixed)
 
 
-def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
+def test_damaged_files_and_bad_manifest_fields_are_named(synth_bundle, tmp_path):
     from talkinghead.bundle import load_bundle
 
-    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    folder = _copy_bundle(synth_bundle["bundle"], tmp_path / "b")
     manifest = json.loads((folder / "model.json").read_text())
     for name in ("network.pt", "causal.pt", "aam.npz"):
         good = (folder / name).read_bytes()
@@ -353,7 +339,7 @@ def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
             load_bundle(folder)
 
 
-def test_bundle_records_the_code_split(built, tmp_path):
+def test_bundle_records_the_code_split(synth_bundle, tmp_path):
     """model.json and the checkpoints record the code's split; each must be the AAM's. A
     bundle from before the split was recorded takes its own AAM's; an export from a
     checkpoint that does not record it is refused before any file is copied."""
@@ -361,12 +347,12 @@ def test_bundle_records_the_code_split(built, tmp_path):
 
     from talkinghead.bundle import export_bundle, load_bundle
 
-    bundle = load_bundle(built["bundle"])
+    bundle = load_bundle(synth_bundle["bundle"])
     manifest = bundle.manifest
     assert (manifest["n_shape"], manifest["n_appearance"]) == (8, 8)
-    assert (bundle.n_shape, bundle.n_appearance) == (8, 8) == (built["face"].n_shape, 8)
+    assert (bundle.n_shape, bundle.n_appearance) == (8, 8) == (synth_bundle["face"].n_shape, 8)
     assert bundle.network_meta["n_shape"] == bundle.causal_meta["n_shape"] == 8
-    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    folder = _copy_bundle(synth_bundle["bundle"], tmp_path / "b")
     (folder / "model.json").write_text(json.dumps({**manifest, "n_shape": 6, "n_appearance": 10}))
     with pytest.raises(InputError, match="model.json records codes of 6 shape \\+ 10 appearance"):
         load_bundle(folder)
