@@ -151,7 +151,7 @@ def test_frames_without_a_face_are_flagged_not_dropped(model, clip):
     assert all(s.startswith("failed: fit error") for s in strict["status"]), strict["status"]
 
 
-def test_save_load_round_trip_and_bad_files(model, clip, tmp_path):
+def test_save_load_round_trip(model, clip, tmp_path):
     frames, _ = clip
     path = tmp_path / "model.npz"
     aam.save_model(model, path)
@@ -166,34 +166,61 @@ def test_save_load_round_trip_and_bad_files(model, clip, tmp_path):
     with pytest.raises(InputError, match="menpofit AAM"):
         aam.stock_fitter(loaded)
 
-    with pytest.raises(InputError, match="no such"):
-        aam.load_model(tmp_path / "missing.npz")
-    broken = tmp_path / "broken.npz"
-    broken.write_bytes(path.read_bytes()[:1000])
-    with pytest.raises(InputError, match="broken.npz: not a readable"):
-        aam.load_model(broken)
-    other = tmp_path / "other.npz"
-    np.savez(other, something=np.ones(3))
-    with pytest.raises(InputError, match="not a readable"):
-        aam.load_model(other)
+
+def _arrays(path) -> tuple[dict, dict]:
+    """The arrays of a saved model and its decoded header."""
     with np.load(path) as data:
         arrays = {k: data[k] for k in data.files}
-    header = json.loads(str(arrays["__header__"]))
-    for name, change, message in [
-        ("old", {"version": aam.FORMAT_VERSION + 1}, "aam version 3, this version"),
-        ("foreign", {"format": "x"}, "not a talkinghead-aam"),
-    ]:
-        np.savez(
-            tmp_path / f"{name}.npz", **{**arrays, "__header__": json.dumps({**header, **change})}
-        )
-        with pytest.raises(InputError, match=message):
-            aam.load_model(tmp_path / f"{name}.npz")
-    np.savez(tmp_path / "lacks.npz", **{k: v for k, v in arrays.items() if k != "background"})
-    with pytest.raises(InputError, match="lacks background"):
-        aam.load_model(tmp_path / "lacks.npz")
-    np.savez(tmp_path / "wrong.npz", **{**arrays, "triangles": arrays["triangles"] + 100})
-    with pytest.raises(InputError, match="inconsistent.*triangles"):
-        aam.load_model(tmp_path / "wrong.npz")
+    return arrays, json.loads(str(arrays["__header__"]))
+
+
+def _with_header(path, bad, **change):
+    arrays, header = _arrays(path)
+    np.savez(bad, **{**arrays, "__header__": json.dumps({**header, **change})})
+
+
+def _truncated(path, bad):
+    bad.write_bytes(path.read_bytes()[:1000])
+
+
+def _without_background(path, bad):
+    arrays, _ = _arrays(path)
+    np.savez(bad, **{k: v for k, v in arrays.items() if k != "background"})
+
+
+def _moved_triangles(path, bad):
+    arrays, _ = _arrays(path)
+    np.savez(bad, **{**arrays, "triangles": arrays["triangles"] + 100})
+
+
+BAD_MODEL_FILES = [
+    ("missing", lambda path, bad: None, "no such"),
+    ("truncated", _truncated, "bad.npz: not a readable"),
+    ("another npz", lambda path, bad: np.savez(bad, something=np.ones(3)), "not a readable"),
+    (
+        "a newer version",
+        lambda path, bad: _with_header(path, bad, version=aam.FORMAT_VERSION + 1),
+        "aam version 3, this version",
+    ),
+    (
+        "another format",
+        lambda path, bad: _with_header(path, bad, format="x"),
+        "not a talkinghead-aam",
+    ),
+    ("no background", _without_background, "lacks background"),
+    ("triangles outside the mesh", _moved_triangles, "inconsistent.*triangles"),
+]
+
+
+@pytest.mark.parametrize(
+    "make, message", [c[1:] for c in BAD_MODEL_FILES], ids=[c[0] for c in BAD_MODEL_FILES]
+)
+def test_load_model_names_a_bad_file(model, tmp_path, make, message):
+    path, bad = tmp_path / "model.npz", tmp_path / "bad.npz"
+    aam.save_model(model, path)
+    make(path, bad)
+    with pytest.raises(InputError, match=message):
+        aam.load_model(bad)
 
 
 class _Payload:
@@ -237,16 +264,25 @@ def test_mode_figure(model, tmp_path):
     assert np.abs(minus - mean).mean() > 0.5 and np.abs(minus - plus).mean() > 0.5
 
 
-def test_bad_input_is_refused(model, data):
+BAD_INPUTS = [
+    ("frames and shapes differ", lambda m, f, s: aam.build_aam(f[:5], s[:4]), "frames but"),
+    ("too few faces", lambda m, f, s: aam.build_aam(f[:5], s[:5]), "need at least"),
+    ("codes of the wrong width", lambda m, f, s: aam.decode(m, np.zeros((3, 15))), "codes must be"),
+    (
+        "a placement per frame missing",
+        lambda m, f, s: aam.decode(m, np.zeros((3, 16)), placement=np.zeros((2, 4))),
+        "placement",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "call, message", [c[1:] for c in BAD_INPUTS], ids=[c[0] for c in BAD_INPUTS]
+)
+def test_bad_input_is_refused(model, data, call, message):
     frames, shapes, _, _ = data
-    with pytest.raises(InputError, match="frames but"):
-        aam.build_aam(frames[:5], shapes[:4])
-    with pytest.raises(InputError, match="need at least"):
-        aam.build_aam(frames[:5], shapes[:5])
-    with pytest.raises(InputError, match="codes must be"):
-        aam.decode(model, np.zeros((3, 15)))
-    with pytest.raises(InputError, match="placement"):
-        aam.decode(model, np.zeros((3, 16)), placement=np.zeros((2, 4)))
+    with pytest.raises(InputError, match=message):
+        call(model, frames, shapes)
 
 
 def _same_up_to_sign(a: np.ndarray, b: np.ndarray) -> np.ndarray:

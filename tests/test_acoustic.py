@@ -200,14 +200,22 @@ def test_silence_quiet_and_clipped_audio_are_finite():
     assert np.median(f_clip[5:-5, 39]) == pytest.approx(150, rel=0.02)
 
 
-def test_bad_inputs_raise_input_error():
+@pytest.mark.parametrize(
+    "signal, times, message",
+    [
+        (np.zeros(160), frame_times(1, 60), "shorter than one"),
+        (np.full(16000, np.nan), frame_times(5, 60), "NaN"),
+        (np.zeros(16000), np.array([[0.1]]), "frame_times must be a finite 1-D array"),
+    ],
+    ids=["shorter than a window", "NaN samples", "2-D frame times"],
+)
+def test_bad_inputs_raise_input_error(signal, times, message):
+    with pytest.raises(InputError, match=message):
+        A.acoustic_features(signal, 16000, times)
+
+
+def test_stereo_is_averaged():
     sr = 16000
-    with pytest.raises(InputError, match="shorter than one"):
-        A.acoustic_features(np.zeros(160), sr, frame_times(1, 60))
-    with pytest.raises(InputError, match="NaN"):
-        A.acoustic_features(np.full(sr, np.nan), sr, frame_times(5, 60))
-    with pytest.raises(InputError):
-        A.acoustic_features(np.zeros(sr), sr, np.array([[0.1]]))
     stereo = np.stack([noise(sr, 0.5), noise(sr, 0.5, seed=1)], axis=1)
     times = frame_times(10, 60)
     np.testing.assert_allclose(

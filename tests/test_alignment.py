@@ -110,20 +110,23 @@ def test_read_transcripts(tmp_path):
     swapped = tmp_path / "s.tsv"
     swapped.write_text("text\tspeaker\tclip\nhello there\tDC\tsu3\n")
     assert AL.read_transcripts(swapped) == {"su3": "hello there"}
-    nocol = tmp_path / "nocol.tsv"
-    nocol.write_text("clip\tsentence\na1\thi\n")
-    with pytest.raises(InputError, match="text"):
-        AL.read_transcripts(nocol)
-    dup = tmp_path / "dup.tsv"
-    dup.write_text("clip\ttext\na1\thi\na1\tho\n")
-    with pytest.raises(InputError, match="dup.tsv:3.*twice"):
-        AL.read_transcripts(dup)
-    short = tmp_path / "short.tsv"
-    short.write_text("clip\ttext\na1\n")
-    with pytest.raises(InputError, match="short.tsv:2"):
-        AL.read_transcripts(short)
-    with pytest.raises(InputError, match="none.tsv"):
-        AL.read_transcripts(tmp_path / "none.tsv")
+
+
+@pytest.mark.parametrize(
+    "name, text, message",
+    [
+        ("nocol.tsv", "clip\tsentence\na1\thi\n", "text"),
+        ("dup.tsv", "clip\ttext\na1\thi\na1\tho\n", "dup.tsv:3.*twice"),
+        ("short.tsv", "clip\ttext\na1\n", "short.tsv:2"),
+        ("none.tsv", None, "none.tsv"),
+    ],
+    ids=["no text column", "a clip twice", "a row without its text", "no such file"],
+)
+def test_read_transcripts_names_a_bad_file(tmp_path, name, text, message):
+    if text is not None:
+        (tmp_path / name).write_text(text)
+    with pytest.raises(InputError, match=message):
+        AL.read_transcripts(tmp_path / name)
 
 
 def test_transcript_words_and_phone_mapping():

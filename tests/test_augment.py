@@ -100,10 +100,15 @@ def test_noise_gain_and_the_seeded_rendition():
     assert set(drawn) == {"semitones", "alpha", "via_sr", "snr_db", "peak_db"}
 
 
-def test_bad_settings_are_one_clear_error():
-    with pytest.raises(InputError, match="semitones"):
-        augment.pitch_shift(_voice(), SR, 30.0)
-    with pytest.raises(InputError, match="alpha"):
-        augment.vocal_tract_warp(_voice(), SR, 3.0)
-    with pytest.raises(InputError, match=r"\(samples,\)"):
-        augment.pitch_shift(np.zeros((10, 2)), SR, 1.0)
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: augment.pitch_shift(_voice(), SR, 30.0), "semitones"),
+        (lambda: augment.vocal_tract_warp(_voice(), SR, 3.0), "alpha"),
+        (lambda: augment.pitch_shift(np.zeros((10, 2)), SR, 1.0), r"\(samples,\)"),
+    ],
+    ids=["a shift of 30 semitones", "a warp alpha of 3", "a stereo signal"],
+)
+def test_bad_settings_are_one_clear_error(call, message):
+    with pytest.raises(InputError, match=message):
+        call()

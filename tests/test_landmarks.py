@@ -63,17 +63,23 @@ def test_ingest_rejects_bad_files_by_name(tmp_path, pts, clips, message):
     assert "00003.pts" in str(err.value)
 
 
-def test_corrupt_pts_file(tmp_path):
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"version: 1\nn_points: 68\n{\n1 2\nthree 4\n}\n", "00000.pts: not a .pts file"),
+        (bytes(range(256)) * 4, r"00000.pts: not a .pts file \(binary"),
+        (
+            b"version: 1\nn_points: sixty-eight\n{\n1 2\n}\n",
+            "00000.pts: n_points 'sixty-eight' is not a whole",
+        ),
+    ],
+    ids=["a word for a coordinate", "binary", "a word for the point count"],
+)
+def test_corrupt_pts_file(tmp_path, content, message):
     path = tmp_path / "Landmarks" / "DC" / "a1" / "00000.pts"
     path.parent.mkdir(parents=True)
-    path.write_text("version: 1\nn_points: 68\n{\n1 2\nthree 4\n}\n")
-    with pytest.raises(InputError, match="00000.pts: not a .pts file"):
-        lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
-    path.write_bytes(bytes(range(256)) * 4)  # binary
-    with pytest.raises(InputError, match=r"00000.pts: not a .pts file \(binary"):
-        lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
-    path.write_text("version: 1\nn_points: sixty-eight\n{\n1 2\n}\n")
-    with pytest.raises(InputError, match="00000.pts: n_points 'sixty-eight' is not a whole"):
+    path.write_bytes(content)
+    with pytest.raises(InputError, match=message):
         lm.ingest_annotations(tmp_path / "Landmarks", "DC", {"a1": (5, 60, 80)})
 
 

@@ -136,16 +136,24 @@ def test_bootstrap_ci():
     assert bootstrap_ci([0.2, 0.2, 0.2]) == pytest.approx((0.2, 0.2))
 
 
-def test_bad_inputs():
-    xs = clips(16, n=2)
-    with pytest.raises(InputError):
-        corr_frame(xs, xs[:1])
-    with pytest.raises(InputError):
-        corr_frame([xs[0]], [xs[1]])
-    with pytest.raises(InputError):
-        rmse([np.full((3, 16), np.nan)], [np.zeros((3, 16))])
-    with pytest.raises(InputError):
-        bootstrap_ci([])
+BAD_INPUTS = [
+    ("clip counts differ", lambda xs: corr_frame(xs, xs[:1]), "equally many .* got 2 and 1"),
+    ("clip lengths differ", lambda xs: corr_frame([xs[0]], [xs[1]]), "clip 0: .* same .* shape"),
+    (
+        "NaN codes",
+        lambda xs: rmse([np.full((3, 16), np.nan)], [np.zeros((3, 16))]),
+        "clip 0: NaN or infinite",
+    ),
+    ("no scores", lambda xs: bootstrap_ci([]), "bootstrap_ci: need a non-empty"),
+]
+
+
+@pytest.mark.parametrize(
+    "call, message", [c[1:] for c in BAD_INPUTS], ids=[c[0] for c in BAD_INPUTS]
+)
+def test_bad_inputs(call, message):
+    with pytest.raises(InputError, match=message):
+        call(clips(16, n=2))
 
 
 def test_per_dimension_and_half_scores_agree_with_direct_numpy():

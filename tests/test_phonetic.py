@@ -29,20 +29,26 @@ def test_lab_round_trip_and_units(tmp_path):
     )
 
 
-def test_read_lab_seconds_extra_columns_and_errors(tmp_path):
+def test_read_lab_seconds_and_extra_columns(tmp_path):
     secs = tmp_path / "s.lab"
     secs.write_text("# comment\n0.0 0.25 sil\n0.25 0.5 aa -12.3 word\n\n///\n0 1 other\n")
     assert P.read_lab(secs) == [(0.0, 0.25, "sil"), (0.25, 0.5, "aa")]
-    bad = tmp_path / "bad.lab"
-    bad.write_text("0 100 sil\n100\n")
-    with pytest.raises(InputError, match="bad.lab:2"):
-        P.read_lab(bad)
-    backwards = tmp_path / "back.lab"
-    backwards.write_text("0 5000000 sil\n6000000 4000000 aa\n")
-    with pytest.raises(InputError, match="back.lab"):
-        P.read_lab(backwards)
-    with pytest.raises(InputError, match="nope.lab"):
-        P.read_lab(tmp_path / "nope.lab")
+
+
+@pytest.mark.parametrize(
+    "name, text, message",
+    [
+        ("bad.lab", "0 100 sil\n100\n", "bad.lab:2"),
+        ("back.lab", "0 5000000 sil\n6000000 4000000 aa\n", "back.lab"),
+        ("nope.lab", None, "nope.lab"),
+    ],
+    ids=["a line without its end time", "a segment ending before it starts", "no such file"],
+)
+def test_read_lab_names_a_bad_file(tmp_path, name, text, message):
+    if text is not None:
+        (tmp_path / name).write_text(text)
+    with pytest.raises(InputError, match=message):
+        P.read_lab(tmp_path / name)
 
 
 LONG_TG = """File type = "ooTextFile"

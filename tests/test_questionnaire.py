@@ -103,22 +103,33 @@ def test_design_rejects_bad_input(clips, emotions, kwargs, message):
         st.make_study_design(clips, emotions, seed=0, **kwargs)
 
 
-def test_edited_design_is_detected(study):
-    design, key = study
+def _edited_video(design, key):
     edited = json.loads(json.dumps(design))
     edited["items"][0]["video"] = "stim_99.mp4"
-    with pytest.raises(InputError, match="does not match the design and key"):
-        st.check_design(edited, key)
+    return edited, key
+
+
+def _swapped_sides(design, key):
     swapped = json.loads(json.dumps(key))
     swapped["items"]["P01"]["L"], swapped["items"]["P01"]["R"] = (
         swapped["items"]["P01"]["R"],
         swapped["items"]["P01"]["L"],
     )
-    with pytest.raises(InputError, match="does not match the design and key"):
-        st.check_design(design, swapped)
-    other_key = dict(key, design_id="0" * 16)
-    with pytest.raises(InputError, match="key is for design"):
-        st.check_design(design, other_key)
+    return design, swapped
+
+
+EDITS = [
+    ("a video renamed in the design", _edited_video, "does not match the design and key"),
+    ("the key's sides swapped", _swapped_sides, "does not match the design and key"),
+    ("another design's key", lambda d, k: (d, dict(k, design_id="0" * 16)), "key is for design"),
+]
+
+
+@pytest.mark.parametrize("edit, message", [c[1:] for c in EDITS], ids=[c[0] for c in EDITS])
+def test_edited_design_is_detected(study, edit, message):
+    design, key = study
+    with pytest.raises(InputError, match=message):
+        st.check_design(*edit(design, key))
 
 
 def test_presentation_order(study):
@@ -141,12 +152,34 @@ def test_design_and_key_are_versioned_files(study):
     design, key = study
     assert (design["format"], design["version"]) == (st.DESIGN_FORMAT, st.DESIGN_VERSION)
     assert (key["format"], key["version"]) == (st.KEY_FORMAT, st.KEY_VERSION)
-    with pytest.raises(InputError, match="not a talkinghead-study-design file"):
-        st.check_design(dict(design, format="something-else"))
-    with pytest.raises(InputError, match="talkinghead-study-design version 2"):
-        st.check_design(dict(design, version=2))
-    with pytest.raises(InputError, match="key: talkinghead-study-key version None"):
-        st.check_design(design, {k: v for k, v in key.items() if k != "version"})
+
+
+UNVERSIONED = [
+    (
+        "another format",
+        lambda d, k: (dict(d, format="something-else"),),
+        "not a talkinghead-study-design file",
+    ),
+    (
+        "another design version",
+        lambda d, k: (dict(d, version=2),),
+        "talkinghead-study-design version 2",
+    ),
+    (
+        "a key without its version",
+        lambda d, k: (d, {name: v for name, v in k.items() if name != "version"}),
+        "key: talkinghead-study-key version None",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "change, message", [c[1:] for c in UNVERSIONED], ids=[c[0] for c in UNVERSIONED]
+)
+def test_a_file_of_another_format_or_version_is_refused(study, change, message):
+    design, key = study
+    with pytest.raises(InputError, match=message):
+        st.check_design(*change(design, key))
 
 
 def test_study_modules_import_one_way():

@@ -67,21 +67,42 @@ def test_nested_download_and_video_audio_fallback(tmp_path):
     assert (table["audio"] == "").all() and (table["n_frames"] == 20).all()
 
 
-def test_bad_layouts_are_named(tmp_path):
-    with pytest.raises(InputError, match="corpus root not found"):
-        savee.discover_clips(tmp_path / "nowhere", "DC")
-    (tmp_path / "AudioVisualClip" / "DC").mkdir(parents=True)
-    with pytest.raises(InputError, match="no clips found"):
-        savee.discover_clips(tmp_path, "DC")
-    with pytest.raises(InputError, match="no AudioVisualClip/JE"):
-        savee.discover_clips(tmp_path, "JE")
-    (tmp_path / "AudioVisualClip" / "DC" / "notes.txt").write_text("x")
-    with pytest.raises(InputError, match="unsupported format"):
-        savee.discover_clips(tmp_path, "DC")
-    (tmp_path / "AudioVisualClip" / "DC" / "notes.txt").unlink()
-    (tmp_path / "AudioVisualClip" / "DC" / "x7.avi").write_bytes(b"")
-    with pytest.raises(InputError, match="x7.avi: not a SAVEE clip name"):
-        savee.discover_clips(tmp_path, "DC")
+BAD_LAYOUTS = [
+    # (what is wrong, files under the root (name: bytes; a name ending in / is a folder),
+    #  the root below tmp_path, speaker, message)
+    ("no corpus root", {}, "nowhere", "DC", "corpus root not found"),
+    ("an empty speaker folder", {"AudioVisualClip/DC/": b""}, "", "DC", "no clips found"),
+    ("no folder for the speaker", {"AudioVisualClip/DC/": b""}, "", "JE", "no AudioVisualClip/JE"),
+    (
+        "a file that is no clip",
+        {"AudioVisualClip/DC/notes.txt": b"x"},
+        "",
+        "DC",
+        "unsupported format",
+    ),
+    (
+        "a clip name outside SAVEE's",
+        {"AudioVisualClip/DC/x7.avi": b""},
+        "",
+        "DC",
+        "x7.avi: not a SAVEE clip name",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "files, root, speaker, message", [c[1:] for c in BAD_LAYOUTS], ids=[c[0] for c in BAD_LAYOUTS]
+)
+def test_bad_layouts_are_named(tmp_path, files, root, speaker, message):
+    for name, content in files.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if name.endswith("/"):
+            path.mkdir(exist_ok=True)
+        else:
+            path.write_bytes(content)
+    with pytest.raises(InputError, match=message):
+        savee.discover_clips(tmp_path / root, speaker)
 
 
 def test_corrupt_clip_is_named(tmp_path):
@@ -104,25 +125,39 @@ def _manifest(root):
     return savee.build_manifest(root, "DC", split_seed=0, n_val=0, n_test=1)
 
 
-def test_truncated_and_damaged_media_are_named(tmp_path):
-    root = _clip(tmp_path)
+def _half_the_wav(root):
     wav = root / "AudioData" / "DC" / "a02.wav"
     wav.write_bytes(wav.read_bytes()[: wav.stat().st_size // 2])
-    with pytest.raises(InputError, match="a02.wav: truncated"):
-        _manifest(root)
-    root = _clip(tmp_path / "2")
+
+
+def _flipped_video_bytes(root):
     avi = root / "AudioVisualClip" / "DC" / "a2.avi"
     data = bytearray(avi.read_bytes())
     rng = np.random.default_rng(0)
     for i in rng.integers(len(data) // 4, 3 * len(data) // 4, 20):
         data[i] ^= 0xFF
     avi.write_bytes(bytes(data))
-    with pytest.raises(InputError, match="a2.avi: the video does not decode completely"):
-        _manifest(root)
-    root = _clip(tmp_path / "3")
+
+
+def _half_the_video(root):
     avi = root / "AudioVisualClip" / "DC" / "a2.avi"
     avi.write_bytes(avi.read_bytes()[: avi.stat().st_size // 2])
-    with pytest.raises(InputError, match="a2.avi"):
+
+
+DAMAGED_MEDIA = [
+    ("truncated wav", _half_the_wav, "a02.wav: truncated"),
+    ("damaged video", _flipped_video_bytes, "a2.avi: the video does not decode completely"),
+    ("truncated video", _half_the_video, "a2.avi"),
+]
+
+
+@pytest.mark.parametrize(
+    "damage, message", [c[1:] for c in DAMAGED_MEDIA], ids=[c[0] for c in DAMAGED_MEDIA]
+)
+def test_truncated_and_damaged_media_are_named(tmp_path, damage, message):
+    root = _clip(tmp_path)
+    damage(root)
+    with pytest.raises(InputError, match=message):
         _manifest(root)
 
 

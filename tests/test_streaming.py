@@ -8,6 +8,13 @@ import pytest
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
 from talkinghead.frames import frame_count, frame_times
+from talkinghead.streaming import (
+    Streamer,
+    StreamFrame,
+    algorithmic_latency_s,
+    latency_summary,
+    stream_signal,
+)
 
 SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 SETTINGS = {"window_s": 1 / 30}
@@ -48,7 +55,6 @@ def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
     """The issue's test: same codes as the offline causal network on the same audio, for any
     chunking, because every streamed feature row equals the offline row."""
     from talkinghead.blockwise import blockwise_features
-    from talkinghead.streaming import Streamer
     from talkinghead.synthesize import speech_codes
 
     offline_codes = speech_codes(bundle, speech, SR, causal=True)
@@ -72,7 +78,6 @@ def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
 def test_frames_come_out_after_the_lookahead(bundle, speech):
     """10 ms chunks: every frame comes out as soon as its look-ahead has arrived (and, in the
     exact mode, with the offline causal network's code)."""
-    from talkinghead.streaming import Streamer, algorithmic_latency_s
     from talkinghead.synthesize import speech_codes
 
     part = speech[: 2 * SR]
@@ -101,8 +106,6 @@ def test_frames_come_out_after_the_lookahead(bundle, speech):
 
 
 def test_low_latency_mode_keeps_everything_but_f0_exact(bundle, speech):
-    from talkinghead.streaming import Streamer
-
     part = speech[: 3 * SR]
     n = frame_count(part.size, SR, FPS, rounding="ceil")
     whole = acoustic.acoustic_features(part, SR, frame_times(n, FPS), **SETTINGS)
@@ -116,8 +119,6 @@ def test_low_latency_mode_keeps_everything_but_f0_exact(bundle, speech):
 
 
 def test_rendered_frames_are_the_decoded_codes(bundle, speech):
-    from talkinghead.streaming import Streamer, stream_signal
-
     streamer = Streamer(bundle, render=True, frame_size=(64, 80))
     frames = list(stream_signal(streamer, speech[: SR // 2], SR // 50))
     codes = np.stack([f.code for f in frames])
@@ -127,8 +128,6 @@ def test_rendered_frames_are_the_decoded_codes(bundle, speech):
 
 
 def test_buffer_stays_bounded_on_a_long_stream(bundle, speechlike):
-    from talkinghead.streaming import Streamer
-
     streamer = Streamer(bundle)
     rng = np.random.default_rng(1)
     largest = 0
@@ -140,25 +139,37 @@ def test_buffer_stays_bounded_on_a_long_stream(bundle, speechlike):
     assert largest < 1.0 * SR  # under a second of audio held, after 10 s streamed
 
 
-def test_misuse_is_reported(bundle, synth_bundle):
-    from talkinghead.bundle import load_bundle
-    from talkinghead.streaming import Streamer, latency_summary
-
+def test_push_after_flush_is_reported_until_reset(bundle):
     streamer = Streamer(bundle)
     assert streamer.flush() == []  # nothing pushed
     with pytest.raises(InputError, match="push after flush"):
         streamer.push(np.zeros(10, np.float32))
     streamer.reset()
     assert len(streamer.push(np.zeros(SR // 2, np.float32)) + streamer.flush()) == 30
-    with pytest.raises(InputError, match="NaN"):
-        Streamer(bundle).push(np.array([0.0, np.nan], np.float32))
-    with pytest.raises(InputError, match="not causal"):
-        Streamer(model=bundle.network, meta=bundle.network_meta)
-    no_causal = load_bundle(synth_bundle["no_causal"])
-    with pytest.raises(InputError, match="no causal network"):
-        Streamer(no_causal)
-    with pytest.raises(InputError, match="no frames"):
-        latency_summary(Streamer(bundle), [], 160)
+
+
+def _without_causal(bundle, synth_bundle):
+    from talkinghead.bundle import load_bundle
+
+    Streamer(load_bundle(synth_bundle["no_causal"]))
+
+
+MISUSE = [
+    ("NaN samples", lambda b, _: Streamer(b).push(np.array([0.0, np.nan], np.float32)), "NaN"),
+    (
+        "a bidirectional network",
+        lambda b, _: Streamer(model=b.network, meta=b.network_meta),
+        "not causal",
+    ),
+    ("a bundle without a causal network", _without_causal, "no causal network"),
+    ("the latency of no frames", lambda b, _: latency_summary(Streamer(b), [], 160), "no frames"),
+]
+
+
+@pytest.mark.parametrize("misuse, message", [c[1:] for c in MISUSE], ids=[c[0] for c in MISUSE])
+def test_misuse_is_reported(bundle, synth_bundle, misuse, message):
+    with pytest.raises(InputError, match=message):
+        misuse(bundle, synth_bundle)
 
 
 def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, speech):
@@ -166,7 +177,6 @@ def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, spe
     earlier than the features' look-ahead, with the offline network's code (exact mode)."""
     from talkinghead.blockwise import blockwise_features
     from talkinghead.models import build_model
-    from talkinghead.streaming import Streamer, algorithmic_latency_s
     from talkinghead.training import predict_codes
 
     _, meta = bundle.network_for(causal=True)
@@ -195,7 +205,6 @@ def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, spe
 
 def test_low_latency_mode_shares_f0_analyses(bundle, speech):
     """SWIPE' costs about the same for any length, so one analysis serves several rows."""
-    from talkinghead.streaming import Streamer
 
     part = speech[: 3 * SR]
     chunk = SR // 100
@@ -218,8 +227,6 @@ def test_low_latency_mode_shares_f0_analyses(bundle, speech):
 def test_latency_counts_the_backlog_of_a_slow_chunk():
     """One core fed in real time: a chunk that computes long delays the frames after it."""
     from types import SimpleNamespace
-
-    from talkinghead.streaming import StreamFrame, latency_summary
 
     def log(received_s, seconds, frames):
         return {

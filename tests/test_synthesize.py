@@ -10,6 +10,7 @@ closes in silence" is a property the pipeline has to carry from audio to landmar
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,39 +82,79 @@ def _copy_bundle(src, dst):
     return dst
 
 
-def test_load_bundle_errors_name_the_problem(synth_bundle, tmp_path, monkeypatch):
+def _bundle_with(synth_bundle, tmp_path, name: str, content: bytes | None) -> Path:
+    """A copy of the test bundle with its file ``name`` replaced by ``content`` (None: gone)."""
+    folder = _copy_bundle(synth_bundle["bundle"], tmp_path / "damaged")
+    if content is None:
+        (folder / name).unlink()
+    else:
+        (folder / name).write_bytes(content)
+    return folder
+
+
+def _manifest_with(synth_bundle, **changes) -> bytes:
+    manifest = json.loads((synth_bundle["bundle"] / "model.json").read_text())
+    return json.dumps({**manifest, **changes}).encode()
+
+
+def _from_env(synth_bundle, tmp_path, monkeypatch):
+    monkeypatch.setenv("TALKINGHEAD_MODEL", str(tmp_path / "from_env"))
+    return ()  # load_bundle() with no folder reads $TALKINGHEAD_MODEL
+
+
+def _empty_folder(synth_bundle, tmp_path, monkeypatch):
+    (tmp_path / "empty").mkdir()
+    return (tmp_path / "empty",)
+
+
+BAD_BUNDLES = [
+    ("no such folder", lambda b, t, m: (t / "nowhere",), r"nowhere.*make reproduce"),
+    ("no such folder from the environment", _from_env, "from_env"),
+    ("an empty folder", _empty_folder, "no model.json"),
+    (
+        "a manifest that is no JSON",
+        lambda b, t, m: (_bundle_with(b, t, "model.json", b"{not json"),),
+        "corrupt",
+    ),
+    (
+        "a newer bundle version",
+        lambda b, t, m: (_bundle_with(b, t, "model.json", _manifest_with(b, version=99)),),
+        "version 99",
+    ),
+    (
+        "another format",
+        lambda b, t, m: (
+            _bundle_with(b, t, "model.json", _manifest_with(b, format="something-else")),
+        ),
+        "not a talkinghead-model-bundle",
+    ),
+    (
+        "a damaged network",
+        lambda b, t, m: (_bundle_with(b, t, "network.pt", b"garbage"),),
+        "network.pt",
+    ),
+    (
+        "a missing network",
+        lambda b, t, m: (_bundle_with(b, t, "network.pt", None),),
+        "network.pt: no such file",
+    ),
+    (
+        "a damaged AAM",
+        lambda b, t, m: (_bundle_with(b, t, "aam.npz", b"\x80\x04junk"),),
+        "aam.npz",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "make, message", [c[1:] for c in BAD_BUNDLES], ids=[c[0] for c in BAD_BUNDLES]
+)
+def test_load_bundle_errors_name_the_problem(synth_bundle, tmp_path, monkeypatch, make, message):
     from talkinghead.bundle import load_bundle
 
-    with pytest.raises(InputError, match=r"nowhere.*make reproduce"):
-        load_bundle(tmp_path / "nowhere")
-    monkeypatch.setenv("TALKINGHEAD_MODEL", str(tmp_path / "from_env"))
-    with pytest.raises(InputError, match="from_env"):
-        load_bundle()
-    (tmp_path / "empty").mkdir()
-    with pytest.raises(InputError, match="no model.json"):
-        load_bundle(tmp_path / "empty")
-    broken = _copy_bundle(synth_bundle["bundle"], tmp_path / "broken")
-    (broken / "model.json").write_text("{not json")
-    with pytest.raises(InputError, match="corrupt"):
-        load_bundle(broken)
-    manifest = json.loads((synth_bundle["bundle"] / "model.json").read_text())
-    (broken / "model.json").write_text(json.dumps({**manifest, "version": 99}))
-    with pytest.raises(InputError, match="version 99"):
-        load_bundle(broken)
-    (broken / "model.json").write_text(json.dumps({**manifest, "format": "something-else"}))
-    with pytest.raises(InputError, match="not a talkinghead-model-bundle"):
-        load_bundle(broken)
-    (broken / "model.json").write_text(json.dumps(manifest))
-    (broken / "network.pt").write_bytes(b"garbage")
-    with pytest.raises(InputError, match="network.pt"):
-        load_bundle(broken)
-    (broken / "network.pt").unlink()
-    with pytest.raises(InputError, match="network.pt: no such file"):
-        load_bundle(broken)
-    other = _copy_bundle(synth_bundle["bundle"], tmp_path / "other")
-    (other / "aam.npz").write_bytes(b"\x80\x04junk")
-    with pytest.raises(InputError, match="aam.npz"):
-        load_bundle(other)
+    args = make(synth_bundle, tmp_path, monkeypatch)
+    with pytest.raises(InputError, match=message):
+        load_bundle(*args)
 
 
 def test_phoneme_network_is_refused(synth_bundle, tmp_path):
