@@ -8,8 +8,8 @@ from pathlib import Path
 
 from talkinghead import controls, savee
 from talkinghead import experiment as ex
-from talkinghead.runlog import rule_log
 from talkinghead.bundle import export_bundle
+from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     names = snakemake.params.networks

@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from talkinghead.runlog import rule_log
 from talkinghead.bundle import load_bundle
+from talkinghead.runlog import rule_log
 from talkinghead.synthesize import synthesize
 
 with rule_log(snakemake) as log:
