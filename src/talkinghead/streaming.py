@@ -427,8 +427,6 @@ def streaming_lookahead_ms(model, meta: dict, sr: int) -> float | None:
     utterance (a B layer)."""
     if not model.causal:
         return None
-    from talkinghead.synthesize import feature_settings
-
     fps = float(meta.get("fps") or 60.0)
     seconds = algorithmic_latency_s(
         int(sr), fps, feature_settings(meta), low_latency=True, input_delay=model.input_delay
