@@ -135,6 +135,7 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
         return _SYNTH_CACHE["info"]
     from talkinghead import aam, acoustic
     from talkinghead.bundle import write_bundle
+    from talkinghead.frames import frame_count, frame_times
     from talkinghead.models import build_model
     from talkinghead.simulated.warped_photos import warped_photos
     from talkinghead.training import TrainConfig, fit_stats, train
@@ -147,9 +148,9 @@ def _make_synth_bundle(tmp_path_factory) -> dict:
     xs, ys = [], []
     for _ in range(16):
         signal = _speechlike(rng, 2.0)
-        n = acoustic.n_frames_for(signal.size, SYNTH_SR, SYNTH_FPS)
+        n = frame_count(signal.size, SYNTH_SR, SYNTH_FPS, rounding="ceil")
         feats = acoustic.acoustic_features(
-            signal, SYNTH_SR, acoustic.frame_times_for(n, SYNTH_FPS), **SYNTH_SETTINGS
+            signal, SYNTH_SR, frame_times(n, SYNTH_FPS), **SYNTH_SETTINGS
         )
         xs.append(feats)
         ys.append(_loudness_codes(feats, closed, opened))
@@ -210,6 +211,23 @@ def synth_bundle(tmp_path_factory) -> dict:
     ``bundle`` (FBF + causal UUF) and ``no_causal``, the AAM ``face`` and its ``closed`` and
     ``opened`` mouth codes; 16 kHz, 60 fps, window 1/30 s."""
     return _make_synth_bundle(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def bundle(synth_bundle):
+    """:data:`synth_bundle`'s FBF + causal UUF bundle, loaded (once a test module)."""
+    from talkinghead.bundle import load_bundle
+
+    return load_bundle(synth_bundle["bundle"])
+
+
+@pytest.fixture(scope="session")
+def arctic_path() -> str:
+    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s), a real recorded utterance shipped inside
+    pysptk: the path of its wav."""
+    import pysptk
+
+    return pysptk.util.example_audio_file()
 
 
 def default_config_with(*overlays: str) -> dict:

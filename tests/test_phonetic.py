@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from talkinghead import phonetic as P
-from talkinghead.acoustic import frame_times_for
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_times
 
 LABELS = [
     (0.0, 0.1, "sil"),
@@ -29,20 +29,26 @@ def test_lab_round_trip_and_units(tmp_path):
     )
 
 
-def test_read_lab_seconds_extra_columns_and_errors(tmp_path):
+def test_read_lab_seconds_and_extra_columns(tmp_path):
     secs = tmp_path / "s.lab"
     secs.write_text("# comment\n0.0 0.25 sil\n0.25 0.5 aa -12.3 word\n\n///\n0 1 other\n")
     assert P.read_lab(secs) == [(0.0, 0.25, "sil"), (0.25, 0.5, "aa")]
-    bad = tmp_path / "bad.lab"
-    bad.write_text("0 100 sil\n100\n")
-    with pytest.raises(InputError, match="bad.lab:2"):
-        P.read_lab(bad)
-    backwards = tmp_path / "back.lab"
-    backwards.write_text("0 5000000 sil\n6000000 4000000 aa\n")
-    with pytest.raises(InputError, match="back.lab"):
-        P.read_lab(backwards)
-    with pytest.raises(InputError, match="nope.lab"):
-        P.read_lab(tmp_path / "nope.lab")
+
+
+@pytest.mark.parametrize(
+    "name, text, message",
+    [
+        ("bad.lab", "0 100 sil\n100\n", "bad.lab:2"),
+        ("back.lab", "0 5000000 sil\n6000000 4000000 aa\n", "back.lab"),
+        ("nope.lab", None, "nope.lab"),
+    ],
+    ids=["a line without its end time", "a segment ending before it starts", "no such file"],
+)
+def test_read_lab_names_a_bad_file(tmp_path, name, text, message):
+    if text is not None:
+        (tmp_path / name).write_text(text)
+    with pytest.raises(InputError, match=message):
+        P.read_lab(tmp_path / name)
 
 
 LONG_TG = """File type = "ooTextFile"
@@ -146,12 +152,12 @@ def test_dimensions_and_names():
     assert names[138:141] == ["pos=first", "pos=last", "pos=other"]
     assert names[141:] == [f"emo={e}" for e in ("a", "d", "f", "h", "n", "sa", "su")]
     labels = [(i * 0.1, (i + 1) * 0.1, phones[i]) for i in range(46)]
-    feats = P.phonetic_features(labels, frame_times_for(276, 60), phones, emotion_index=3)
+    feats = P.phonetic_features(labels, frame_times(276, 60), phones, emotion_index=3)
     assert feats.shape == (276, 148) and feats.dtype == np.float32
 
 
 def test_triphone_position_and_emotion_rows():
-    times = frame_times_for(36, 60)  # 0.6 s
+    times = frame_times(36, 60)  # 0.6 s
     feats = P.phonetic_features(LABELS, times, PHONES, emotion_index=5)
     n = len(PHONES)
     prev, cur, nxt = feats[:, :n], feats[:, n : 2 * n], feats[:, 2 * n : 3 * n]

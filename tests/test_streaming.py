@@ -7,26 +7,25 @@ import pytest
 
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count, frame_times
+from talkinghead.streaming import (
+    Streamer,
+    StreamFrame,
+    algorithmic_latency_s,
+    latency_summary,
+    stream_signal,
+)
 
 SR, FPS = 16000, 60.0  # the conftest bundle's (synth_bundle)
 SETTINGS = {"window_s": 1 / 30}
 
 
 @pytest.fixture(scope="module")
-def bundle(synth_bundle):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(synth_bundle["bundle"])
-
-
-@pytest.fixture(scope="module")
-def speech(speechlike):
+def speech(speechlike, arctic_path):
     """The real ARCTIC utterance, a pause, then generated speech-like bursts (16 kHz)."""
-    import pysptk
-
     from talkinghead.audio import load_audio
 
-    signal, sr = load_audio(pysptk.util.example_audio_file())
+    signal, sr = load_audio(arctic_path)
     assert sr == SR
     extra = speechlike(np.random.default_rng(5), 1.5)
     return np.concatenate([signal, np.zeros(SR // 3, np.float32), extra])
@@ -56,15 +55,12 @@ def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
     """The issue's test: same codes as the offline causal network on the same audio, for any
     chunking, because every streamed feature row equals the offline row."""
     from talkinghead.blockwise import blockwise_features
-    from talkinghead.streaming import Streamer
     from talkinghead.synthesize import speech_codes
 
     offline_codes = speech_codes(bundle, speech, SR, causal=True)
-    n = acoustic.n_frames_for(speech.size, SR, FPS)
+    n = frame_count(speech.size, SR, FPS, rounding="ceil")
     offline_rows = blockwise_features(speech, SR, n, FPS, bundle.features)
-    whole_rows = acoustic.acoustic_features(
-        speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS
-    )
+    whole_rows = acoustic.acoustic_features(speech, SR, frame_times(n, FPS), **SETTINGS)
     np.testing.assert_allclose(offline_rows, whole_rows, rtol=0, atol=1e-4)
     chunkings = _chunkings(speech.size)
     for name in ("50ms", "random"):  # (10 ms chunks: test_frames_come_out_after_the_lookahead)
@@ -82,7 +78,6 @@ def test_streamed_codes_equal_the_offline_causal_network(bundle, speech):
 def test_frames_come_out_after_the_lookahead(bundle, speech):
     """10 ms chunks: every frame comes out as soon as its look-ahead has arrived (and, in the
     exact mode, with the offline causal network's code)."""
-    from talkinghead.streaming import Streamer, algorithmic_latency_s
     from talkinghead.synthesize import speech_codes
 
     part = speech[: 2 * SR]
@@ -111,11 +106,9 @@ def test_frames_come_out_after_the_lookahead(bundle, speech):
 
 
 def test_low_latency_mode_keeps_everything_but_f0_exact(bundle, speech):
-    from talkinghead.streaming import Streamer
-
     part = speech[: 3 * SR]
-    n = acoustic.n_frames_for(part.size, SR, FPS)
-    whole = acoustic.acoustic_features(part, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    n = frame_count(part.size, SR, FPS, rounding="ceil")
+    whole = acoustic.acoustic_features(part, SR, frame_times(n, FPS), **SETTINGS)
     frames = _stream(
         Streamer(bundle, low_latency=True), part, [SR // 50] * (part.size // (SR // 50) + 1)
     )
@@ -126,8 +119,6 @@ def test_low_latency_mode_keeps_everything_but_f0_exact(bundle, speech):
 
 
 def test_rendered_frames_are_the_decoded_codes(bundle, speech):
-    from talkinghead.streaming import Streamer, stream_signal
-
     streamer = Streamer(bundle, render=True, frame_size=(64, 80))
     frames = list(stream_signal(streamer, speech[: SR // 2], SR // 50))
     codes = np.stack([f.code for f in frames])
@@ -137,8 +128,6 @@ def test_rendered_frames_are_the_decoded_codes(bundle, speech):
 
 
 def test_buffer_stays_bounded_on_a_long_stream(bundle, speechlike):
-    from talkinghead.streaming import Streamer
-
     streamer = Streamer(bundle)
     rng = np.random.default_rng(1)
     largest = 0
@@ -150,25 +139,37 @@ def test_buffer_stays_bounded_on_a_long_stream(bundle, speechlike):
     assert largest < 1.0 * SR  # under a second of audio held, after 10 s streamed
 
 
-def test_misuse_is_reported(bundle, synth_bundle):
-    from talkinghead.bundle import load_bundle
-    from talkinghead.streaming import Streamer, latency_summary
-
+def test_push_after_flush_is_reported_until_reset(bundle):
     streamer = Streamer(bundle)
     assert streamer.flush() == []  # nothing pushed
     with pytest.raises(InputError, match="push after flush"):
         streamer.push(np.zeros(10, np.float32))
     streamer.reset()
     assert len(streamer.push(np.zeros(SR // 2, np.float32)) + streamer.flush()) == 30
-    with pytest.raises(InputError, match="NaN"):
-        Streamer(bundle).push(np.array([0.0, np.nan], np.float32))
-    with pytest.raises(InputError, match="not causal"):
-        Streamer(model=bundle.network, meta=bundle.network_meta)
-    no_causal = load_bundle(synth_bundle["no_causal"])
-    with pytest.raises(InputError, match="no causal network"):
-        Streamer(no_causal)
-    with pytest.raises(InputError, match="no frames"):
-        latency_summary(Streamer(bundle), [], 160)
+
+
+def _without_causal(bundle, synth_bundle):
+    from talkinghead.bundle import load_bundle
+
+    Streamer(load_bundle(synth_bundle["no_causal"]))
+
+
+MISUSE = [
+    ("NaN samples", lambda b, _: Streamer(b).push(np.array([0.0, np.nan], np.float32)), "NaN"),
+    (
+        "a bidirectional network",
+        lambda b, _: Streamer(model=b.network, meta=b.network_meta),
+        "not causal",
+    ),
+    ("a bundle without a causal network", _without_causal, "no causal network"),
+    ("the latency of no frames", lambda b, _: latency_summary(Streamer(b), [], 160), "no frames"),
+]
+
+
+@pytest.mark.parametrize("misuse, message", [c[1:] for c in MISUSE], ids=[c[0] for c in MISUSE])
+def test_misuse_is_reported(bundle, synth_bundle, misuse, message):
+    with pytest.raises(InputError, match=message):
+        misuse(bundle, synth_bundle)
 
 
 def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, speech):
@@ -176,13 +177,12 @@ def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, spe
     earlier than the features' look-ahead, with the offline network's code (exact mode)."""
     from talkinghead.blockwise import blockwise_features
     from talkinghead.models import build_model
-    from talkinghead.streaming import Streamer, algorithmic_latency_s
     from talkinghead.training import predict_codes
 
     _, meta = bundle.network_for(causal=True)
     model = build_model("UUF", 40, 16, 16, dropout=0.0, seed=3, input_delay=2).eval()
     part = speech[: 2 * SR]
-    n = acoustic.n_frames_for(part.size, SR, FPS)
+    n = frame_count(part.size, SR, FPS, rounding="ceil")
     rows = blockwise_features(part, SR, n, FPS, bundle.features)
     (offline,) = predict_codes(model, [rows], meta["input_stats"], meta["code_stats"])
     chunk = SR // 100
@@ -205,7 +205,6 @@ def test_a_network_with_input_delay_streams_its_offline_codes_sooner(bundle, spe
 
 def test_low_latency_mode_shares_f0_analyses(bundle, speech):
     """SWIPE' costs about the same for any length, so one analysis serves several rows."""
-    from talkinghead.streaming import Streamer
 
     part = speech[: 3 * SR]
     chunk = SR // 100
@@ -228,8 +227,6 @@ def test_low_latency_mode_shares_f0_analyses(bundle, speech):
 def test_latency_counts_the_backlog_of_a_slow_chunk():
     """One core fed in real time: a chunk that computes long delays the frames after it."""
     from types import SimpleNamespace
-
-    from talkinghead.streaming import StreamFrame, latency_summary
 
     def log(received_s, seconds, frames):
         return {

@@ -10,12 +10,14 @@ closes in silence" is a property the pipeline has to carry from audio to landmar
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from talkinghead import aam, acoustic
 from talkinghead.errors import InputError
+from talkinghead.frames import frame_count, frame_times
 from talkinghead.landmarks import mouth_opening
 
 SR = 16000
@@ -24,31 +26,17 @@ SETTINGS = {"window_s": 1 / 30}
 
 
 @pytest.fixture(scope="module")
-def built(synth_bundle):
-    return synth_bundle
-
-
-@pytest.fixture(scope="module")
-def bundle(built):
-    from talkinghead.bundle import load_bundle
-
-    return load_bundle(built["bundle"])
-
-
-@pytest.fixture(scope="module")
-def arctic():
-    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s): a real recorded utterance."""
-    import pysptk
-
+def arctic(arctic_path):
+    """CMU ARCTIC arctic_a0007 (16 kHz, about 4 s): a real recorded utterance, loaded."""
     from talkinghead.audio import load_audio
 
-    return load_audio(pysptk.util.example_audio_file())
+    return load_audio(arctic_path)
 
 
 # ---------------------------------------------------------------------------- bundle
 
 
-def test_load_bundle_reads_everything(bundle, built):
+def test_load_bundle_reads_everything(bundle, synth_bundle):
     from talkinghead.bundle import load_bundle
 
     assert bundle.fps == FPS and bundle.sample_rate == SR
@@ -58,27 +46,27 @@ def test_load_bundle_reads_everything(bundle, built):
     model, meta = bundle.network_for(causal=True)
     assert model.causal and "input_stats" in meta
     # the manifest itself may be given
-    assert load_bundle(built["bundle"] / "model.json").network.arch == "FBF"
+    assert load_bundle(synth_bundle["bundle"] / "model.json").network.arch == "FBF"
     with pytest.raises(InputError, match="no causal network"):
-        load_bundle(built["no_causal"]).network_for(causal=True)
+        load_bundle(synth_bundle["no_causal"]).network_for(causal=True)
 
 
-def test_the_manifest_records_the_acoustic_settings(built, tmp_path):
+def test_the_manifest_records_the_acoustic_settings(synth_bundle, tmp_path):
     """model.json carries the networks' AcousticSettings; a bundle without them (written
     before issue 17) still loads, one whose settings differ from the network's is refused."""
     from talkinghead.acoustic_settings import AcousticSettings
     from talkinghead.bundle import load_bundle
 
-    manifest = json.loads((built["bundle"] / "model.json").read_text())
+    manifest = json.loads((synth_bundle["bundle"] / "model.json").read_text())
     assert AcousticSettings.from_config(manifest["acoustic"]) == AcousticSettings.from_config(
         SETTINGS
     )
-    assert load_bundle(built["bundle"]).settings == AcousticSettings(window_s=1 / 30)
-    old = _copy_bundle(built["bundle"], tmp_path / "old")
+    assert load_bundle(synth_bundle["bundle"]).settings == AcousticSettings(window_s=1 / 30)
+    old = _copy_bundle(synth_bundle["bundle"], tmp_path / "old")
     (old / "model.json").write_text(
         json.dumps({k: v for k, v in manifest.items() if k != "acoustic"})
     )
-    assert load_bundle(old).settings == load_bundle(built["bundle"]).settings
+    assert load_bundle(old).settings == load_bundle(synth_bundle["bundle"]).settings
     (old / "model.json").write_text(json.dumps({**manifest, "acoustic": {"f0_min": 80.0}}))
     with pytest.raises(InputError, match="'acoustic' settings differ"):
         load_bundle(old)
@@ -94,42 +82,82 @@ def _copy_bundle(src, dst):
     return dst
 
 
-def test_load_bundle_errors_name_the_problem(built, tmp_path, monkeypatch):
+def _bundle_with(synth_bundle, tmp_path, name: str, content: bytes | None) -> Path:
+    """A copy of the test bundle with its file ``name`` replaced by ``content`` (None: gone)."""
+    folder = _copy_bundle(synth_bundle["bundle"], tmp_path / "damaged")
+    if content is None:
+        (folder / name).unlink()
+    else:
+        (folder / name).write_bytes(content)
+    return folder
+
+
+def _manifest_with(synth_bundle, **changes) -> bytes:
+    manifest = json.loads((synth_bundle["bundle"] / "model.json").read_text())
+    return json.dumps({**manifest, **changes}).encode()
+
+
+def _from_env(synth_bundle, tmp_path, monkeypatch):
+    monkeypatch.setenv("TALKINGHEAD_MODEL", str(tmp_path / "from_env"))
+    return ()  # load_bundle() with no folder reads $TALKINGHEAD_MODEL
+
+
+def _empty_folder(synth_bundle, tmp_path, monkeypatch):
+    (tmp_path / "empty").mkdir()
+    return (tmp_path / "empty",)
+
+
+BAD_BUNDLES = [
+    ("no such folder", lambda b, t, m: (t / "nowhere",), r"nowhere.*make reproduce"),
+    ("no such folder from the environment", _from_env, "from_env"),
+    ("an empty folder", _empty_folder, "no model.json"),
+    (
+        "a manifest that is no JSON",
+        lambda b, t, m: (_bundle_with(b, t, "model.json", b"{not json"),),
+        "corrupt",
+    ),
+    (
+        "a newer bundle version",
+        lambda b, t, m: (_bundle_with(b, t, "model.json", _manifest_with(b, version=99)),),
+        "version 99",
+    ),
+    (
+        "another format",
+        lambda b, t, m: (
+            _bundle_with(b, t, "model.json", _manifest_with(b, format="something-else")),
+        ),
+        "not a talkinghead-model-bundle",
+    ),
+    (
+        "a damaged network",
+        lambda b, t, m: (_bundle_with(b, t, "network.pt", b"garbage"),),
+        "network.pt",
+    ),
+    (
+        "a missing network",
+        lambda b, t, m: (_bundle_with(b, t, "network.pt", None),),
+        "network.pt: no such file",
+    ),
+    (
+        "a damaged AAM",
+        lambda b, t, m: (_bundle_with(b, t, "aam.npz", b"\x80\x04junk"),),
+        "aam.npz",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "make, message", [c[1:] for c in BAD_BUNDLES], ids=[c[0] for c in BAD_BUNDLES]
+)
+def test_load_bundle_errors_name_the_problem(synth_bundle, tmp_path, monkeypatch, make, message):
     from talkinghead.bundle import load_bundle
 
-    with pytest.raises(InputError, match=r"nowhere.*make reproduce"):
-        load_bundle(tmp_path / "nowhere")
-    monkeypatch.setenv("TALKINGHEAD_MODEL", str(tmp_path / "from_env"))
-    with pytest.raises(InputError, match="from_env"):
-        load_bundle()
-    (tmp_path / "empty").mkdir()
-    with pytest.raises(InputError, match="no model.json"):
-        load_bundle(tmp_path / "empty")
-    broken = _copy_bundle(built["bundle"], tmp_path / "broken")
-    (broken / "model.json").write_text("{not json")
-    with pytest.raises(InputError, match="corrupt"):
-        load_bundle(broken)
-    manifest = json.loads((built["bundle"] / "model.json").read_text())
-    (broken / "model.json").write_text(json.dumps({**manifest, "version": 99}))
-    with pytest.raises(InputError, match="version 99"):
-        load_bundle(broken)
-    (broken / "model.json").write_text(json.dumps({**manifest, "format": "something-else"}))
-    with pytest.raises(InputError, match="not a talkinghead-model-bundle"):
-        load_bundle(broken)
-    (broken / "model.json").write_text(json.dumps(manifest))
-    (broken / "network.pt").write_bytes(b"garbage")
-    with pytest.raises(InputError, match="network.pt"):
-        load_bundle(broken)
-    (broken / "network.pt").unlink()
-    with pytest.raises(InputError, match="network.pt: no such file"):
-        load_bundle(broken)
-    other = _copy_bundle(built["bundle"], tmp_path / "other")
-    (other / "aam.npz").write_bytes(b"\x80\x04junk")
-    with pytest.raises(InputError, match="aam.npz"):
-        load_bundle(other)
+    args = make(synth_bundle, tmp_path, monkeypatch)
+    with pytest.raises(InputError, match=message):
+        load_bundle(*args)
 
 
-def test_phoneme_network_is_refused(built, tmp_path):
+def test_phoneme_network_is_refused(synth_bundle, tmp_path):
     from talkinghead.bundle import load_bundle, write_bundle
     from talkinghead.models import build_model
     from talkinghead.training import NormStats
@@ -141,7 +169,7 @@ def test_phoneme_network_is_refused(built, tmp_path):
         "fps": FPS,
         "n_shape": 8,
     }
-    folder = write_bundle(tmp_path / "phon", (net, meta), built["face"])
+    folder = write_bundle(tmp_path / "phon", (net, meta), synth_bundle["face"])
     with pytest.raises(InputError, match="148 inputs"):
         load_bundle(folder)
 
@@ -157,8 +185,8 @@ def test_blockwise_features_equal_whole_signal_features(arctic, rate):
     from talkinghead.blockwise import blockwise_features
 
     signal = resample(arctic[0], arctic[1], rate)
-    n = acoustic.n_frames_for(signal.size, rate, FPS)
-    whole = acoustic.acoustic_features(signal, rate, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    n = frame_count(signal.size, rate, FPS, rounding="ceil")
+    whole = acoustic.acoustic_features(signal, rate, frame_times(n, FPS), **SETTINGS)
     blocks = blockwise_features(signal, rate, n, FPS, SETTINGS, block_frames=37)
     assert blocks.shape == whole.shape == (n, 40)
     assert np.mean(whole[:, -1] > 0) > 0.3  # the utterance is voiced: F0 is really compared
@@ -192,26 +220,26 @@ def test_resample_codes_interpolates_linearly():
     assert np.array_equal(resample_codes(codes, 60.0, 60.0, 120), codes.astype(np.float32))
 
 
-def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, built, arctic):
+def test_codes_follow_loudness_and_silence_closes_the_mouth(bundle, synth_bundle, arctic):
     """Speech, 2 s of digital silence, speech: the decoded mouth is open in speech and sits
     at the closed-mouth code throughout the silence, with both networks."""
     from talkinghead.synthesize import speech_codes
 
     signal, sr = arctic
     test = np.concatenate([signal, np.zeros(2 * sr, np.float32), signal])
-    closed = mouth_opening(aam.decode_landmarks(bundle.aam, built["closed"][None]))[0]
-    opened = mouth_opening(aam.decode_landmarks(bundle.aam, built["opened"][None]))[0]
+    closed = mouth_opening(aam.decode_landmarks(bundle.aam, synth_bundle["closed"][None]))[0]
+    opened = mouth_opening(aam.decode_landmarks(bundle.aam, synth_bundle["opened"][None]))[0]
     n_speech = int(signal.size / sr * FPS)
     for causal in (False, True):
         codes = speech_codes(bundle, test, sr, causal=causal)
-        assert codes.shape == (acoustic.n_frames_for(test.size, sr, FPS), 16)
+        assert codes.shape == (frame_count(test.size, sr, FPS, rounding="ceil"), 16)
         opening = mouth_opening(aam.decode_landmarks(bundle.aam, codes))
         silence = opening[n_speech + 30 : n_speech + int(2 * FPS) - 30]
         assert np.all(np.abs(silence - closed) < 0.15 * (opened - closed))
         assert opening[:n_speech].mean() > closed + 0.3 * (opened - closed)
 
 
-def test_short_and_silent_input(bundle, built):
+def test_short_and_silent_input(bundle, synth_bundle):
     from talkinghead.synthesize import synthesize
 
     tiny = synthesize((np.full(160, 0.1, np.float32), SR), bundle)  # 10 ms
@@ -219,7 +247,7 @@ def test_short_and_silent_input(bundle, built):
     quiet = synthesize((np.zeros(SR, np.float32), SR), bundle)
     assert quiet.n_frames == 60
     opening = mouth_opening(aam.decode_landmarks(bundle.aam, quiet.codes))
-    closed = mouth_opening(aam.decode_landmarks(bundle.aam, built["closed"][None]))[0]
+    closed = mouth_opening(aam.decode_landmarks(bundle.aam, synth_bundle["closed"][None]))[0]
     assert np.allclose(opening[10:-10], closed, atol=0.3)
     with pytest.raises(InputError, match="empty"):
         synthesize((np.zeros(0, np.float32), SR), bundle)
@@ -277,7 +305,7 @@ def test_parse_size():
 # ---------------------------------------------------------------------------- export, checks
 
 
-def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
+def test_export_at_16_khz_synthesizes_as_trained(synth_bundle, tmp_path, arctic):
     """The workflow's export (export_bundle + corpus_rates) of networks trained on 16 kHz
     features: the bundle says 16 kHz and synthesis gives the network's codes on 16 kHz
     features (a bundle that claimed 44.1 kHz would resample the input and miss them)."""
@@ -289,7 +317,7 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
     from talkinghead.synthesize import synthesize
     from talkinghead.training import load_checkpoint, predict_codes
 
-    source = load_bundle(built["bundle"])
+    source = load_bundle(synth_bundle["bundle"])
     manifest = pd.DataFrame({"sample_rate": [SR] * 3, "fps": [FPS] * 3, "audio": "", "video": ""})
     sample_rate, fps = savee.corpus_rates(manifest)
     assert (sample_rate, fps) == (16000, 60.0)
@@ -311,8 +339,8 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
     result = synthesize(wav, bundle, progress=False)
     model, meta = load_checkpoint(tmp_path / "model" / "network.pt")
     speech, _ = load_audio(wav)
-    n = acoustic.n_frames_for(speech.size, SR, FPS)
-    feats = acoustic.acoustic_features(speech, SR, acoustic.frame_times_for(n, FPS), **SETTINGS)
+    n = frame_count(speech.size, SR, FPS, rounding="ceil")
+    feats = acoustic.acoustic_features(speech, SR, frame_times(n, FPS), **SETTINGS)
     (offline,) = predict_codes(model, [feats], meta["input_stats"], meta["code_stats"])
     np.testing.assert_allclose(result.codes, offline, atol=1e-4)
     mixed = manifest.assign(sample_rate=[SR, SR, 44100])
@@ -320,10 +348,10 @@ def test_export_at_16_khz_synthesizes_as_trained(built, tmp_path, arctic):
         savee.corpus_rates(mixed)
 
 
-def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
+def test_damaged_files_and_bad_manifest_fields_are_named(synth_bundle, tmp_path):
     from talkinghead.bundle import load_bundle
 
-    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    folder = _copy_bundle(synth_bundle["bundle"], tmp_path / "b")
     manifest = json.loads((folder / "model.json").read_text())
     for name in ("network.pt", "causal.pt", "aam.npz"):
         good = (folder / name).read_bytes()
@@ -352,7 +380,7 @@ def test_damaged_files_and_bad_manifest_fields_are_named(built, tmp_path):
             load_bundle(folder)
 
 
-def test_bundle_records_the_code_split(built, tmp_path):
+def test_bundle_records_the_code_split(synth_bundle, tmp_path):
     """model.json and the checkpoints record the code's split; each must be the AAM's. A
     bundle from before the split was recorded takes its own AAM's; an export from a
     checkpoint that does not record it is refused before any file is copied."""
@@ -360,12 +388,12 @@ def test_bundle_records_the_code_split(built, tmp_path):
 
     from talkinghead.bundle import export_bundle, load_bundle
 
-    bundle = load_bundle(built["bundle"])
+    bundle = load_bundle(synth_bundle["bundle"])
     manifest = bundle.manifest
     assert (manifest["n_shape"], manifest["n_appearance"]) == (8, 8)
-    assert (bundle.n_shape, bundle.n_appearance) == (8, 8) == (built["face"].n_shape, 8)
+    assert (bundle.n_shape, bundle.n_appearance) == (8, 8) == (synth_bundle["face"].n_shape, 8)
     assert bundle.network_meta["n_shape"] == bundle.causal_meta["n_shape"] == 8
-    folder = _copy_bundle(built["bundle"], tmp_path / "b")
+    folder = _copy_bundle(synth_bundle["bundle"], tmp_path / "b")
     (folder / "model.json").write_text(json.dumps({**manifest, "n_shape": 6, "n_appearance": 10}))
     with pytest.raises(InputError, match="model.json records codes of 6 shape \\+ 10 appearance"):
         load_bundle(folder)
