@@ -19,6 +19,7 @@ import yaml
 from talkinghead import evaluation as ev
 from talkinghead import results_page as rp
 from talkinghead.errors import InputError
+from talkinghead.networks import PAPER_LAYOUTS
 from talkinghead.reference import read_reference
 from talkinghead.savee import parse_clip_id
 
@@ -97,7 +98,7 @@ def test_readme_summary_matches_the_reference(reference):
         return f"{min(values):.2f}-{max(values):.2f}"
 
     for inp in ("acoustic", "phonetic"):
-        rows = table[(table["input"] == inp) & table["arch"].isin(ev.PAPER_LAYOUTS)]
+        rows = table[(table["input"] == inp) & table["arch"].isin(PAPER_LAYOUTS)]
         assert span(rows["corr_time"]) in text, f"README: {inp} range {span(rows['corr_time'])}"
         assert span(ev.PAPER_TABLE1[inp].values()) in text
 

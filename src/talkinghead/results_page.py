@@ -44,7 +44,7 @@ import pandas as pd
 from talkinghead import evaluation as ev
 from talkinghead.errors import InputError
 from talkinghead.io import write_text_atomic
-from talkinghead.networks import parse_network
+from talkinghead.networks import PAPER_LAYOUTS, parse_network
 from talkinghead.reference import read_reference
 
 #: The digest (:func:`table1_digest`) of the reference Table 1 that the template's
@@ -141,7 +141,7 @@ def table1_markdown(table: pd.DataFrame, headline: str = "corr_time") -> str:
         f"| phoneme-based (ours, `{headline}`) | phoneme-based (paper, DC) |",
         "|---|---|---|---|---|",
     ]
-    for arch in ev.PAPER_LAYOUTS:
+    for arch in PAPER_LAYOUTS:
         cells = []
         for inp in ("acoustic", "phonetic"):
             rows = table[(table["input"] == inp) & (table["arch"] == arch)]

@@ -23,7 +23,7 @@ from talkinghead import dataset, figures
 from talkinghead import evaluation as ev
 from talkinghead.errors import InputError
 from talkinghead.io import write_text_atomic
-from talkinghead.networks import parse_network
+from talkinghead.networks import PAPER_LAYOUTS, parse_network
 
 #: Layouts left out of the per-emotion and per-dimension figures (every input keeps BBF, the
 #: causal network and the baselines).
@@ -157,9 +157,7 @@ def write_table1(
     shown = by_dim[~by_dim["arch"].isin(HIDDEN_IN_BREAKDOWNS)]
     figures.plot_per_dimension(shown, run.n_shape).savefig(out["dimensions"], dpi=110)
     ceiling = table.loc[table["input"] == "ceiling", headline]
-    six = table[
-        table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(ev.PAPER_LAYOUTS)
-    ]
+    six = table[table["input"].isin(["acoustic", "phonetic"]) & table["arch"].isin(PAPER_LAYOUTS)]
     figures.plot_corr_bars(six, headline, ceiling.iloc[0] if len(ceiling) else None).savefig(
         out["bars"], dpi=110
     )
