@@ -11,7 +11,8 @@ from talkinghead.metrics import crossed_bootstrap_ci
 
 
 def test_coupling_names_match_the_grid_paths():
-    assert [sweep.coupling_name(r) for r in sweep.GRID] == ["0.0", "0.25", "0.5", "0.75", "1.0"]
+    grid = (0.0, 0.25, 0.5, 0.75, 1.0)  # the config's coupling_sweep.coupling
+    assert [sweep.coupling_name(r) for r in grid] == ["0.0", "0.25", "0.5", "0.75", "1.0"]
     assert sweep.coupling_name(1) == "1.0" and sweep.coupling_name(0) == "0.0"
 
 
