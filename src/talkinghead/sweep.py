@@ -3,7 +3,8 @@ moves as the face follows the voice more closely.
 
 For each coupling (``synthetic.affect.coupling``; rho in the table's column, the figure and
 the workflow's paths ``sweep/rho<coupling>/``) of the grid ``coupling_sweep.coupling`` (fixed
-in advance: 0, 0.25, 0.5, 0.75, 1) the corpus's faces are rebuilt at that coupling from the stored ground truth (the same voices, phones and draws:
+in advance: 0, 0.25, 0.5, 0.75, 1) the corpus's faces are rebuilt at that coupling from the
+stored ground truth (the same voices, phones and draws:
 :func:`talkinghead.simulated.truth_at_couplings`; nothing is synthesised or rendered) and
 coded from the true landmarks (the AAM's whitened shape codes, no fitting). BBF is trained
 on both inputs for each seed (:func:`train_and_predict`); the acoustic and phonetic features
