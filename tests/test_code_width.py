@@ -1,7 +1,11 @@
 """End to end with a code that is not 8 + 8 wide (issue 29): the tiny config with 6 shape and
-10 appearance components trains, evaluates (Table 1) and synthesizes, the split taken from
-the AAM and carried by the checkpoints and the bundle."""
+10 appearance components trains (BBF only), evaluates (Table 1) and synthesizes, the split taken
+from the AAM and carried by the checkpoints and the bundle.
 
+The corpus, frames and features are the session's tiny run's (the ``tiny_run`` fixture), copied
+with their times; only the AAM and what depends on it run again."""
+
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,7 +20,22 @@ R = "results/tiny"
 TALKINGHEAD = str(Path(sys.executable).with_name("talkinghead"))
 
 
-def test_six_shape_and_ten_appearance_components_end_to_end(tmp_path):
+UPSTREAM_OF_AAM = ("corpus", "frames", "landmarks", "features", "manifest.tsv", "split.tsv")
+
+
+def _copy_upstream_of_aam(tiny_run: Path, work: Path) -> None:
+    """The tiny run's results upstream of the AAM, with their file times and without the run's
+    records: so the AAM's job and everything downstream of it run again, and nothing above."""
+    for name in UPSTREAM_OF_AAM:
+        source, dest = tiny_run / R / name, work / R / name
+        if source.is_dir():
+            shutil.copytree(source, dest)
+        else:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, dest)
+
+
+def test_six_shape_and_ten_appearance_components_end_to_end(tiny_run, tmp_path):
     from talkinghead import aam
     from talkinghead.bundle import load_bundle
     from talkinghead.outputs import read_codes
@@ -24,24 +43,27 @@ def test_six_shape_and_ten_appearance_components_end_to_end(tmp_path):
 
     config = yaml.safe_load((REPO / "config" / "tiny.yaml").read_text())
     config["aam"].update(n_shape=6, n_appearance=10)
-    # fewer jobs: no aligner baseline, no learning-rate probe, no phones-only baseline
+    # fewer jobs: one of the paper's layouts, no aligner baseline, no learning-rate probe, no
+    # phones-only baseline
     config["evaluate"]["realistic"] = False
-    config["train"].update(select_lr=False, phones_only=[])
+    config["train"].update(archs=["BBF"], select_lr=False, phones_only=[])
     cfg = tmp_path / "c610.yaml"
     cfg.write_text(yaml.safe_dump(config))
     work = tmp_path / "work"
-    work.mkdir()
+    _copy_upstream_of_aam(tiny_run, work)
     targets = [f"{R}/evaluate/table1.csv", f"{R}/model/model.json"]
     proc = run_snakemake(work, "--cores", "2", *targets, configfile=cfg)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-6000:]
     results = work / R
+    log = proc.stdout + proc.stderr
+    assert "rule build_aam" in log and "rule generate_clips" not in log  # upstream reused
 
     face = aam.load_model(results / "aam/model.npz")
     assert (face.n_shape, face.n_appearance) == (6, 10)
     with np.load(results / "codes/a1.npz") as fit:
         assert fit["codes"].shape[1] == 16
     checkpoints = sorted((results / "train").glob("*.pt"))
-    assert len(checkpoints) >= 7  # the paper's six and the causal network
+    assert len(checkpoints) >= 3  # BBF on both inputs and the causal network
     for path in checkpoints:
         model, meta = load_checkpoint(path)
         assert model.n_out == 16 and code_split(meta, path.name) == (6, 10), path.name
@@ -53,7 +75,8 @@ def test_six_shape_and_ten_appearance_components_end_to_end(tmp_path):
     np.testing.assert_allclose(per_clip["corr_time_appearance"], appearance_dims)
     table = pd.read_csv(results / "evaluate/table1.csv")
     paper = table[table["input"].isin(["acoustic", "phonetic"])]
-    assert {"FBF", "BFF", "BBF"} <= set(paper["arch"]) and paper["corr_time"].notna().all()
+    assert set(paper["input"]) == {"acoustic", "phonetic"} and "BBF" in set(paper["arch"])
+    assert paper["corr_time"].notna().all()
 
     bundle = load_bundle(results / "model")
     assert (bundle.manifest["n_shape"], bundle.manifest["n_appearance"]) == (6, 10)
