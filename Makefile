@@ -5,7 +5,7 @@ VENV ?= .venv
 CORES ?= 2
 SNAKEMAKE = $(VENV)/bin/snakemake
 
-.PHONY: setup annotate-env reproduce sweep robust-table report test lint format
+.PHONY: setup annotate-env reproduce sweep robust-table f0-ablation report test lint format
 
 setup:
 	tools/setup.sh
@@ -32,6 +32,13 @@ sweep: setup
 robust-table: setup
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) robust_table1
 	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) --report report.html all robust_table1
+	@echo "report: $(CURDIR)/report.html"
+
+# issue 27's F0 ablation, fixed in advance (after `make reproduce`: it reuses its features, AAM,
+# learning rates and acoustic BBF networks; 6 training jobs), then the report again with it in it
+f0-ablation: setup
+	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) f0_ablation
+	$(SNAKEMAKE) --workflow-profile profiles/default --cores $(CORES) --report report.html all f0_ablation
 	@echo "report: $(CURDIR)/report.html"
 
 report:

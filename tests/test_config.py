@@ -167,7 +167,7 @@ def test_a_removed_key_is_one_line_naming_what_replaced_it(section, key, value, 
 def test_no_shipped_config_holds_a_removed_key():
     from talkinghead.configcheck import check_removed_keys
 
-    for overlays in ((), ("tiny.yaml",), ("savee.yaml",)):
+    for overlays in ((), ("tiny.yaml",), ("savee.yaml",), ("automatic.yaml",)):
         check_removed_keys(default_config_with(*overlays))
 
 

@@ -266,7 +266,8 @@ def findings(diffs: pd.DataFrame, headline: str = "corr_time") -> dict[str, obje
     return out
 
 
-def _cell(row: Mapping, score: str) -> str:
+def score_cell(row: Mapping, score: str) -> str:
+    """A table row's ``score`` as markdown: mean ± SD over seeds [95 % interval]."""
     spread = row.get(f"{score}_seed_sd")
     sd = f" ± {spread:.3f}" if spread is not None and np.isfinite(spread) else ""
     return f"{row[score]:.3f}{sd} [{row[f'{score}_ci_low']:.3f}, {row[f'{score}_ci_high']:.3f}]"
@@ -297,7 +298,10 @@ def table1_markdown(
         for inp in ("acoustic", "phonetic"):
             r = rows.get((inp, arch))
             params = f" ({int(r['parameters']):,} params)" if r and "parameters" in r else ""
-            cells += [_cell(r, headline) + params if r else "-", f"{PAPER_TABLE1[inp][arch]:.5f}"]
+            cells += [
+                score_cell(r, headline) + params if r else "-",
+                f"{PAPER_TABLE1[inp][arch]:.5f}",
+            ]
         lines.append(f"| {arch} | " + " | ".join(cells) + " |")
     lines += [
         "",
@@ -311,8 +315,9 @@ def table1_markdown(
         if np.isfinite(r.get("lookahead_ms") or np.nan):
             arch += f" (causal, streaming look-ahead {r['lookahead_ms']:.1f} ms)"
         lines.append(
-            f"| {r['method']} | {arch} | {_cell(r, 'corr_frame')} | {_cell(r, 'corr_time')} "
-            f"| {_cell(r, 'rmse')} | {r['n_seeds']} | {r['n_clips']} |"
+            f"| {r['method']} | {arch} | {score_cell(r, 'corr_frame')} "
+            f"| {score_cell(r, 'corr_time')} "
+            f"| {score_cell(r, 'rmse')} | {r['n_seeds']} | {r['n_clips']} |"
         )
     if diffs is not None and len(diffs):
         lines += [
@@ -415,9 +420,9 @@ def robust_table_markdown(
         "|---|---|---|---|---|---|---|",
     ]
     for r in table.to_dict("records"):
-        cells = " | ".join(_cell(r, score) for score in readings)
+        cells = " | ".join(score_cell(r, score) for score in readings)
         lines.append(
-            f"| {r['arch']} | {r['features']} | {cells} | {_cell(r, 'rmse')} "
+            f"| {r['arch']} | {r['features']} | {cells} | {score_cell(r, 'rmse')} "
             f"| {r['n_seeds']} | {r['n_clips']} |"
         )
     lines += [

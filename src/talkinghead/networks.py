@@ -60,7 +60,13 @@ INPUTS: dict[str, NetworkInput] = {
     "robust": NetworkInput(
         "robust", {"variant": "robust", "f0_mode": "raw"}, hyper="acoustic", priority=11
     ),
+    # issue 27's F0 ablation (talkinghead.acoustic.F0_INPUTS): the paper's rows with another
+    # F0 column set, made from them, so they record the paper's settings; offline only
+    "f0log": NetworkInput("f0log", hyper="acoustic", priority=11),
+    "f0norm": NetworkInput("f0norm", hyper="acoustic", priority=11),
 }
+#: The inputs of issue 27's F0 ablation, in its order (:mod:`talkinghead.f0_ablation`).
+F0_ABLATION_INPUTS = ("acoustic", "f0log", "f0norm")
 #: The input of the paper's proposed networks: the causal (streaming) network reads it too.
 PROPOSED = "acoustic"
 
