@@ -132,6 +132,18 @@ def _common_outputs(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-video", action="store_true", help="write no video (only the tables)")
     p.add_argument(
+        "--face",
+        metavar="PHOTO",
+        help="animate this photo instead of the model's own face (its landmarks are found "
+        "automatically: needs `make annotate-env`; the video is the photo's size)",
+    )
+    p.add_argument(
+        "--face-index",
+        type=int,
+        metavar="N",
+        help="with several faces in the photo, use the N-th largest (default 1)",
+    )
+    p.add_argument(
         "--max-duration",
         type=float,
         default=3600.0,
@@ -283,7 +295,21 @@ def _check_outputs(args, parser) -> None:
         raise InputError(f"--max-duration {args.max_duration:g}: expected 0 < seconds <= 86400")
     if not Path(args.input).is_file():
         raise InputError(f"{args.input}: no such file")
+    if args.face_index is not None and not args.face:
+        raise InputError("--face-index needs --face PHOTO")
+    if args.face and args.size:
+        raise InputError("--size and --face: the photo sets the frame size; give one")
     check_outputs(_outputs(args))
+
+
+def _photo(args):
+    """The ``--face`` photo, checked and annotated (:mod:`talkinghead.photo_face`), or None."""
+    if not args.face:
+        return None
+    from talkinghead.photo_face import load_photo_face
+
+    index = 1 if args.face_index is None else args.face_index
+    return load_photo_face(args.face, face_index=index, note=lambda line: _say(args, line))
 
 
 def _outputs(args) -> dict:
@@ -306,6 +332,7 @@ def _run_synthesize(args, parser) -> int:
     controls = from_args(args)
     bundle = load_bundle(args.model)
     check_controls(bundle, controls, args.causal)
+    photo = _photo(args)
     t0 = time.perf_counter()
     result = synthesize(
         args.input,
@@ -320,6 +347,7 @@ def _run_synthesize(args, parser) -> int:
         max_duration_s=args.max_duration,
         allow_truncated=args.allow_truncated,
         controls=controls,
+        photo=photo,
     )
     seconds = time.perf_counter() - t0
     wrote = ", ".join(str(p) for p in result.outputs.values())
@@ -349,6 +377,7 @@ def _run_stream(args, parser) -> int:
     bundle = load_bundle(args.model)
     model, _ = bundle.network_for(causal=True)  # clear error if the bundle has none
     check_controls(bundle, controls, True)
+    photo = _photo(args)
     speech = load_speech(
         args.input,
         bundle.sample_rate,
@@ -362,6 +391,7 @@ def _run_stream(args, parser) -> int:
         frame_size=size,
         low_latency=args.low_latency,
         controls=None if controls.is_neutral() else controls,
+        photo=photo,
     )
     size = streamer.frame_size or size or tuple(bundle.aam.frame_size)
     chunk = max(1, int(round(args.chunk_ms / 1000 * streamer.sample_rate)))
@@ -395,15 +425,24 @@ def _run_stream(args, parser) -> int:
         return np.stack([f.code for f in frames])
 
     wanted = _outputs(args)
+    paths, extra = wanted, {"latency": write_latency} if "latency" in wanted else None
+    if photo is not None:
+        from talkinghead.photo_face import PhotoRenderer, photo_outputs
+
+        renderer = streamer.photo_renderer or PhotoRenderer(bundle.aam, photo)
+        paths, more = photo_outputs(
+            wanted, renderer, streamer.fps, size, lambda: np.stack([f.code for f in frames])
+        )
+        extra = {**(extra or {}), **(more or {})} or None
     write_outputs(
-        wanted,
+        paths,
         bundle.aam,
         streamer.fps,
         size,
         (speech, streamer.sample_rate),
         codes=codes,
         frames=images(),
-        extra={"latency": write_latency} if "latency" in wanted else None,
+        extra=extra,
     )
     if not args.quiet:
         print(f"streaming ({mode} mode, network {model.arch}):")

@@ -141,9 +141,7 @@ def nose_balance(points: np.ndarray) -> float:
 def check_face(points: np.ndarray, where: str, face_index: int = 1, n_faces: int = 1) -> None:
     """Refuse a face too small (:data:`MIN_IOD`) or strongly turned (:data:`MIN_NOSE_BALANCE`),
     one line each, naming another face to choose when the photo has several."""
-    other = (
-        f"; {n_faces} faces found, choose another with --face-index N" if n_faces > 1 else ""
-    )
+    other = f"; {n_faces} faces found, choose another with --face-index N" if n_faces > 1 else ""
     iod = float(interocular_distance(points))
     if iod < MIN_IOD:
         raise InputError(

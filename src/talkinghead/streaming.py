@@ -102,7 +102,9 @@ class Streamer:
 
     Give a :class:`~talkinghead.bundle.Bundle` (its causal network and AAM are used), or a
     causal ``model`` with its checkpoint ``meta`` (and ``face``, an AAM, to render frames).
-    ``render``: also decode each code into an image of ``frame_size`` (H, W).
+    ``render``: also decode each code into an image of ``frame_size`` (H, W); with ``photo``
+    (a :class:`talkinghead.photo_face.PhotoFace`) the image is that photo animated
+    (:mod:`talkinghead.photo_face`), at the photo's size.
     ``controls``: a :class:`talkinghead.controls.Controls` applied to each code before it is
     decoded and returned (:meth:`set_controls` changes them mid-stream; ``None``: unchanged).
     """
@@ -120,6 +122,7 @@ class Streamer:
         low_latency: bool = False,
         f0_lookahead_s: float = 0.033,
         controls=None,
+        photo=None,
     ):
         fps = None
         self._bundle = bundle
@@ -143,6 +146,13 @@ class Streamer:
         self.ctx = FeatureContext(self.sample_rate, self.fps, self.settings)
         self.render = bool(render)
         self.frame_size = tuple(frame_size) if frame_size is not None else None
+        self.photo_renderer = None
+        if self.render and photo is not None:
+            from talkinghead.photo_face import PhotoRenderer
+
+            if frame_size is not None:
+                raise InputError("--size and --face: the photo sets the frame size; give one")
+            self.photo_renderer, self.frame_size = PhotoRenderer(face, photo), photo.size
         if self.render and self.frame_size is None:
             self.frame_size = tuple(face.frame_size)
         self.low_latency = bool(low_latency)
@@ -163,12 +173,18 @@ class Streamer:
         )
         if self.render:  # the decoder builds its tables on first use (a few 100 ms): now
             blank = np.zeros((1, face.n_code), np.float32)
-            next(aam_module.iter_decode(face, blank, frame_size=self.frame_size))
+            next(self._decode(blank))
         self._control_data = self._controller = None
         self.controls = controls
         self.reset()
         if controls is not None:
             self.set_controls(controls)
+
+    def _decode(self, codes: np.ndarray) -> Iterator[np.ndarray]:
+        """Frames of ``codes``: the photo's (``photo``) or the AAM's own face."""
+        if self.photo_renderer is not None:
+            return self.photo_renderer.frames(codes)
+        return aam_module.iter_decode(self.face, codes, frame_size=self.frame_size)
 
     def set_controls(self, controls) -> None:
         """Apply :class:`talkinghead.controls.Controls` to the frames from now on."""
@@ -310,7 +326,7 @@ class Streamer:
             codes = self._controller.process(codes, levels)
         images: list = [None] * len(codes)
         if self.render:
-            images = list(aam_module.iter_decode(self.face, codes, frame_size=self.frame_size))
+            images = list(self._decode(codes))
         available = self._received / self.sample_rate
         delay = self.model.input_delay
         out = []

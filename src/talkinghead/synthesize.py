@@ -196,6 +196,7 @@ def synthesize(
     max_duration_s: float | None = MAX_DURATION_S,
     allow_truncated: bool = False,
     controls=None,
+    photo=None,
 ) -> SynthesisResult:
     """Turn a recording (a file, or ``(signal, sr)``) into codes and, if asked, an MP4/AVI
     talking head with the input's sound, a code table and a landmark table.
@@ -207,6 +208,9 @@ def synthesize(
     accept a WAV/FLAC shorter than its header says (:func:`talkinghead.audio.load_audio`).
     ``controls``: a :class:`talkinghead.controls.Controls` (``None`` or neutral: the network's
     codes unchanged).
+    ``photo``: a :class:`talkinghead.photo_face.PhotoFace` to animate instead of the AAM's face
+    (:mod:`talkinghead.photo_face`: the frame is the photo's size, the landmark table holds
+    the retargeted points; ``frame_size`` must then be left out).
     The outputs are checked writable before any work; every output is
     written all or nothing (:func:`talkinghead.io.atomic_output`): a failure leaves none.
     """
@@ -236,6 +240,13 @@ def synthesize(
     if not (0 < out_fps <= 240):
         raise InputError(f"fps={fps!r}: expected a frame rate in (0, 240]")
     size = tuple(frame_size) if frame_size is not None else tuple(bundle.aam.frame_size)
+    renderer = None
+    if photo is not None:
+        from talkinghead.photo_face import PhotoRenderer
+
+        if frame_size is not None:
+            raise InputError("--size and --face: the photo sets the frame size; give one")
+        size, renderer = photo.size, PhotoRenderer(bundle.aam, photo)
     controller = None
     if controls is not None and not controls.is_neutral():  # (checked before any work)
         from talkinghead import controls as controls_module
@@ -258,13 +269,22 @@ def synthesize(
     if "video" in wanted:  # decoded lazily, straight into the encoder's pixel format
         spent, bar = [0.0], Progress("video", n_out, stream, progress)
         pixel_format = video_pixel_format(wanted["video"], size)
-        frames = timed_frames(
-            aam_module.iter_decode(bundle.aam, codes, frame_size=size, pixel_format=pixel_format),
-            spent,
-            bar,
-        )
+        if renderer is not None:
+            decoded = renderer.frames(codes)
+        else:
+            decoded = aam_module.iter_decode(
+                bundle.aam, codes, frame_size=size, pixel_format=pixel_format
+            )
+        frames = timed_frames(decoded, spent, bar)
     audio_track = (signal, sr)
-    took = write_outputs(wanted, bundle.aam, out_fps, size, audio_track, codes=codes, frames=frames)
+    paths, extra = wanted, None
+    if renderer is not None:
+        from talkinghead.photo_face import photo_outputs
+
+        paths, extra = photo_outputs(wanted, renderer, out_fps, size, codes)
+    took = write_outputs(
+        paths, bundle.aam, out_fps, size, audio_track, codes=codes, frames=frames, extra=extra
+    )
     if bar is not None:
         bar.close()
         timings["decode"] = spent[0]
