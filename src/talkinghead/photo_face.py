@@ -181,11 +181,12 @@ def _detector_lines(path: Path, face_index: int) -> tuple[np.ndarray, str]:
         points = read_pts(pts)
     notes = [ln for ln in stderr.getvalue().splitlines() if "faces found" in ln]
     note = notes[0].replace("--face N", "--face-index N") if notes else ""
-    return points, note
+    return points, note.removeprefix(f"{path}: ")  # (the cache serves any name of the file)
 
 
 def cached_landmarks(path: str | os.PathLike, face_index: int = 1, cache: bool = True):
-    """The photo's 68 points ``(68, 2)`` in its own pixels and the several-faces note, from the
+    """The photo's 68 points ``(68, 2)`` in its own pixels and the several-faces note (without
+    the file's name), from the
     cache (keyed by the file's SHA-256 and ``face_index``) or the detector (then cached; a cache
     that cannot be written is skipped). The cache holds JSON numbers only."""
     from talkinghead.io import write_text_atomic
@@ -234,7 +235,7 @@ def load_photo_face(
         )
     points, several = cached_landmarks(path, face_index, cache)
     if several:
-        notes.append(several)
+        notes.append(f"{where}: {several}")
     n_faces = int(m.group(1)) if (m := re.search(r"(\d+) faces found", several)) else 1
     points = points * scale
     check_face(points, where, face_index, n_faces)
@@ -397,3 +398,36 @@ def photo_outputs(wanted: dict, renderer: PhotoRenderer | None, fps: float, size
         write_landmarks(path, renderer.landmarks(table), fps, size)
 
     return paths, {"photo_landmarks": write}
+
+
+def head_crop(frame: np.ndarray, points: np.ndarray, side: int = 160) -> np.ndarray:
+    """A square ``(side, side, 3)`` crop of ``frame`` about the face of ``points`` ``(68, 2)``
+    (centred on the points, 2.2 face heights wide, the frame's edge replicated), resized."""
+    import cv2
+
+    centre = points.mean(axis=0)
+    height = float(np.linalg.norm(points[17:27].mean(axis=0) - points[8]))
+    half = 1.1 * max(height, 1.0)
+    k = side / (2 * half)
+    matrix = np.array([[k, 0.0, side / 2 - k * centre[0]], [0.0, k, side / 2 - k * centre[1]]])
+    return cv2.warpAffine(
+        frame, matrix, (side, side), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+    )
+
+
+def photo_strip(renderers: dict, codes: np.ndarray, fps: float, n_columns: int = 8, title=""):
+    """A matplotlib figure: one row per photo (name -> :class:`PhotoRenderer`), the head of
+    ``n_columns`` frames of ``codes`` ``(F, D)`` spread over the utterance (the frame nearest
+    each, :func:`head_crop`), through :func:`talkinghead.figures.plot_frame_strip`."""
+    from talkinghead.figures import plot_frame_strip
+
+    step = max(1, len(codes) // n_columns)
+    picks = np.arange(0, len(codes), step)[:n_columns]
+    rows = {
+        name: np.stack([head_crop(f, r.photo.points) for f in r.frames(np.asarray(codes)[picks])])
+        for name, r in renderers.items()
+    }
+    fig = plot_frame_strip(rows, step=1, n_columns=n_columns, title=title)
+    for ax, i in zip(fig.axes[: len(picks)], picks, strict=True):
+        ax.set_title(f"{i / fps:.2f} s", fontsize="x-small")
+    return fig
