@@ -219,6 +219,7 @@ def test_missing_optional_environment_is_one_line(
     capsys, synth_bundle, arctic_path, tmp_path, monkeypatch, photos
 ):
     monkeypatch.setenv("TALKINGHEAD_ANNOTATE_PYTHON", str(tmp_path / "none" / "python"))
+    monkeypatch.setenv("TALKINGHEAD_CACHE", str(tmp_path / "cache"))  # (nothing cached)
     out = tmp_path / "head.mp4"
     status, err = _synthesize(
         capsys,

@@ -41,6 +41,7 @@ examples:
   talkinghead synthesize speech.flac --no-video --landmarks landmarks.npz
   talkinghead stream speech.wav -o head.mp4 --chunk-ms 10 --low-latency
   talkinghead synthesize speech.wav -o head.mp4 --blinks natural --expression 1.3
+  talkinghead synthesize speech.wav -o head.mp4 --face photo.jpg   (any photo as the face)
   talkinghead serve          (then open http://127.0.0.1:8000/ in a browser)
   (`talkinghead synthesize --help`, `talkinghead stream --help`, `talkinghead serve --help`)
 

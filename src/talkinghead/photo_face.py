@@ -95,20 +95,14 @@ class PhotoFace:
 
 def read_photo(path: str | os.PathLike) -> np.ndarray:
     """An image file as ``(h, w, 3)`` uint8 RGB (greyscale repeated); one line when it is
-    missing, unreadable or not an image."""
-    import cv2
+    missing, unreadable or not an image (the detector's reader,
+    :func:`talkinghead.annotate.mesh.read_image`, which needs no mediapipe)."""
+    from talkinghead.annotate.mesh import read_image
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
-    try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if image is None:
-        raise InputError(f"{path}: not an image that can be decoded (--face needs a photo)")
-    return np.ascontiguousarray(image[:, :, ::-1])
+    return np.ascontiguousarray(read_image(path))
 
 
 def fit_photo(image: np.ndarray, max_side: int = MAX_SIDE) -> tuple[np.ndarray, float]:
