@@ -18,8 +18,10 @@ of anyone instead of the speaker the AAM was built from:
    the photo's points. The neutral code (the mean shape) gives the photo's own points.
 4. **Warping** (:class:`PhotoRenderer`), with the plate renderer's rules
    (:mod:`talkinghead.plate`): the photo is the plate; its 68 points, the band points just
-   inside the face's outline, the forehead and head-and-neck anchors and the fixed border
-   points are triangulated once (Delaunay). Per frame the 68 points and the band points move
+   inside the face's outline, the forehead and head-and-neck anchors (the ring filled in with
+   :data:`RING_FILL` points between neighbours, and pushed out to clear the face by
+   :data:`ANCHOR_CLEARANCE` IOD, :func:`clear_of_face`) and the fixed border points are
+   triangulated once (Delaunay). Per frame the 68 points and the band points move
    to the retargeted shape; the anchors stay at the photo's own, because a photo has one pose
    and the codes carry none -- so hair, ears, neck and background outside the head ring are
    the photo's pixels, untouched, and the deformation is absorbed between face and ring.
@@ -322,6 +324,41 @@ def photo_colours(image: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np
     return INTERIOR_SHADE * lips, 0.7 * TEETH_WHITE + 0.3 * skin
 
 
+#: Fixed points added between consecutive ring anchors (the ring's 20 alone leave gaps that
+#: Delaunay edges from the face to the border pass through, moving pixels outside the ring).
+RING_FILL = 3
+
+
+def ring_between(ring: np.ndarray, n: int = RING_FILL) -> np.ndarray:
+    """``n`` points evenly between each pair of consecutive points of the closed ``ring``
+    ``(K, 2)``: ``(K n, 2)``."""
+    t = np.arange(1, n + 1)[:, None, None] / (n + 1)
+    return (ring + t * (np.roll(ring, -1, axis=0) - ring)).transpose(1, 0, 2).reshape(-1, 2)
+
+
+#: Anchors are kept at least this many IODs outside the hull of the photo's 68 points.
+ANCHOR_CLEARANCE = 0.25
+
+
+def clear_of_face(anchors: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``anchors`` ``(K, 2)`` with those closer than :data:`ANCHOR_CLEARANCE` IOD to (or inside)
+    the hull of the photo's ``points`` ``(68, 2)`` pushed out from the face's centre until they
+    clear it: the ring placed by the mean shape's similarity can cut a turned or unusually wide
+    face (lenna's jaw), and the face's triangles would then reach the frame's border."""
+    anchors = np.array(anchors, dtype=float)
+    centre = points.mean(axis=0)
+    margin = ANCHOR_CLEARANCE * float(interocular_distance(points))
+    for _ in range(4):  # (the hull's distance is not radial: a few steps)
+        short = plate.hull_depth(anchors, points) + margin
+        move = short > 1e-6
+        if not move.any():
+            break
+        radial = anchors[move] - centre
+        radial /= np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
+        anchors[move] += (short[move] + 1e-3)[:, None] * radial
+    return anchors
+
+
 class PhotoRenderer:
     """Frames of a photo animated by AAM codes (see the module docstring): build once per photo
     and model, then :meth:`landmarks` and :meth:`frames` for any codes ``(F, D)``."""
@@ -332,6 +369,8 @@ class PhotoRenderer:
         points = photo.points
         offsets = plate.anchor_offsets(model.mean_shape)
         anchors = plate.anchor_points(points, model.mean_shape, offsets)
+        anchors = np.concatenate([anchors, ring_between(anchors[-plate.RING_POINTS :])])
+        anchors = clear_of_face(anchors, points)
         following = np.concatenate([points, plate.band_points(points)])
         anchors = anchors[plate.inside_frame(anchors, size)]
         self.src = np.concatenate([following, anchors, plate.border_points(size)])
