@@ -311,3 +311,17 @@ def test_synthesize_and_stream_animate_a_real_photo(
         assert info["n_frames"] == len(codes)
         moved = np.linalg.norm(landmarks - photo.points, axis=-1).max(axis=1)
         assert moved.max() > 2.0  # the speech moves the face
+
+
+def test_i420_frames_match_the_rgb_frames(takeo, synth_bundle):
+    from talkinghead.video import rgb_to_yuv420
+
+    photo, renderer = takeo
+    codes = np.stack([np.zeros_like(synth_bundle["opened"]), synth_bundle["opened"]])
+    rgb = list(renderer.frames(codes))
+    yuv = list(renderer.frames(codes, "yuv420p"))
+    np.testing.assert_array_equal(yuv[0], rgb_to_yuv420(photo.image))  # neutral: the photo
+    height = photo.size[0]
+    diff = np.abs(yuv[1].astype(int) - rgb_to_yuv420(rgb[1]))
+    assert diff[:height].max() <= 2  # luma: the same warp, rounded once more
+    assert np.percentile(diff[height:], 99) <= 6 and diff[height:].mean() < 0.5  # chroma

@@ -270,26 +270,27 @@ def inner_opening(shapes: np.ndarray) -> np.ndarray:
     return np.linalg.norm(gap, axis=-1).mean(axis=-1)
 
 
-def mouth_fill(
-    frame: np.ndarray,
+def mouth_layer(
+    size: tuple[int, int],
     shape: np.ndarray,
     strength: float,
     colours: tuple[np.ndarray, np.ndarray],
     iod: float,
-) -> None:
-    """Draw the mouth interior into ``frame`` ``(H, W, 3)`` uint8 (in place) inside the inner
-    lips of ``shape`` ``(68, 2)``: ``colours`` = (interior, teeth) RGB, mixed in with a
-    feathered alpha of at most ``strength`` (0..1); see the module docstring."""
+):
+    """The mouth interior of ``shape`` ``(68, 2)`` in a frame of ``size`` ``(H, W)``:
+    ``(y0, x0, alpha (h, w), colour (h, w, 3))`` on a region starting at even coordinates
+    with even sides (so I420 chroma blocks align), or None when it lies outside the frame.
+    ``colours`` = (interior, teeth) RGB; alpha is feathered, at most ``strength`` (0..1)."""
     import cv2
 
-    height, width = frame.shape[:2]
+    height, width = size
     pad = int(np.ceil(3 * MOUTH_FEATHER)) + 2
     lo = np.floor(shape[48:68].min(axis=0)).astype(int) - pad
     hi = np.ceil(shape[48:68].max(axis=0)).astype(int) + pad
-    x0, y0 = max(lo[0], 0), max(lo[1], 0)
-    x1, y1 = min(hi[0], width), min(hi[1], height)
+    x0, y0 = max(lo[0], 0) // 2 * 2, max(lo[1], 0) // 2 * 2
+    x1, y1 = min(hi[0] + hi[0] % 2, width), min(hi[1] + hi[1] % 2, height)
     if x1 <= x0 or y1 <= y0:
-        return
+        return None
     shift = 4  # sub-pixel polygon vertices (1/16 px)
     local = shape - [x0, y0]
     inner = np.rint(local[60:68] * (1 << shift)).astype(np.int32)
@@ -306,12 +307,44 @@ def mouth_fill(
     teeth = np.zeros(region, np.float32)
     cv2.fillPoly(teeth, [np.rint(band * (1 << shift)).astype(np.int32)], 1.0, cv2.LINE_AA, shift)
     teeth = np.minimum(teeth, mask)
-    mask = cv2.GaussianBlur(mask, (0, 0), MOUTH_FEATHER) * np.float32(strength)
+    alpha = cv2.GaussianBlur(mask, (0, 0), MOUTH_FEATHER) * np.float32(strength)
     teeth = cv2.GaussianBlur(teeth, (0, 0), MOUTH_FEATHER)
     colour = colours[0] + teeth[..., None] * (colours[1] - colours[0])
-    roi = frame[y0:y1, x0:x1]
-    mixed = roi + mask[..., None] * (colour - roi)
-    roi[:] = np.clip(np.rint(mixed), 0, 255).astype(np.uint8)
+    return y0, x0, alpha, colour
+
+
+def _mix(planes: np.ndarray, alpha: np.ndarray, values: np.ndarray) -> None:
+    """``planes`` (uint8, in place) moved ``alpha`` of the way to ``values`` (same shape)."""
+    mixed = planes + alpha * (values - planes)
+    planes[:] = np.clip(np.rint(mixed), 0, 255).astype(np.uint8)
+
+
+def mouth_fill(frame: np.ndarray, layer, yuv: bool = False) -> None:
+    """Mix a :func:`mouth_layer` into ``frame`` (in place): RGB ``(H, W, 3)``, or with ``yuv``
+    planar I420 ``(H * 3 // 2, W)`` (luma per pixel, chroma per 2x2 block of alpha and
+    colour)."""
+    if layer is None:
+        return
+    from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
+
+    y0, x0, alpha, colour = layer
+    h, w = alpha.shape
+    if not yuv:
+        roi = frame[y0 : y0 + h, x0 : x0 + w]
+        _mix(roi, alpha[..., None], colour)
+        return
+    height = frame.shape[0] * 2 // 3
+    width = frame.shape[1]
+    values = colour @ RGB_TO_YUV.T + YUV_OFFSET
+    _mix(frame[y0 : y0 + h, x0 : x0 + w], alpha, values[..., 0])
+    chroma = frame[height:].reshape(2, height // 2, width // 2)
+    weight = alpha.reshape(h // 2, 2, w // 2, 2)
+    block = (weight[..., None] * values.reshape(h // 2, 2, w // 2, 2, 3)).sum(axis=(1, 3))
+    mean_alpha = weight.mean(axis=(1, 3))
+    block = block / np.maximum(weight.sum(axis=(1, 3)), 1e-6)[..., None]
+    for c in (1, 2):
+        roi = chroma[c - 1, y0 // 2 : y0 // 2 + h // 2, x0 // 2 : x0 // 2 + w // 2]
+        _mix(roi, mean_alpha, block[..., c])
 
 
 def photo_colours(image: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -381,6 +414,7 @@ class PhotoRenderer:
         self.iod = float(interocular_distance(points))
         self.opening = float(inner_opening(points))
         self.colours = photo_colours(photo.image, points)
+        self._yuv = None  # (the photo in I420: frame, luma, chroma planes), made on first use
 
     def landmarks(self, codes: np.ndarray) -> np.ndarray:
         """Retargeted landmarks ``(F, 68, 2)`` (x, y pixels of the photo) of ``codes``."""
@@ -399,20 +433,40 @@ class PhotoRenderer:
             cv2.fillConvexPoly(mask, np.rint(self.src[tri]).astype(np.int32), 1)
         return cv2.dilate(mask, np.ones((5, 5), np.uint8)) > 0
 
-    def frames(self, codes: np.ndarray) -> Iterator[np.ndarray]:
-        """Yield ``(H, W, 3)`` uint8 RGB frames of ``codes`` ``(F, D)``, lazily."""
+    def frames(self, codes: np.ndarray, pixel_format: str = "rgb24") -> Iterator[np.ndarray]:
+        """Yield frames of ``codes`` ``(F, D)``, lazily: ``(H, W, 3)`` uint8 RGB, or with
+        ``pixel_format="yuv420p"`` planar I420 ``(H * 3 // 2, W)`` drawn straight into the three
+        planes (chroma at the centres of 2x2 blocks, as the AAM's decoder does)."""
         from talkinghead.warp import warp_planes
 
+        yuv = pixel_format == "yuv420p"
+        if yuv and self._yuv is None:
+            from talkinghead.video import rgb_to_yuv420
+
+            height, width = self.photo.size
+            base = rgb_to_yuv420(self.photo.image)
+            chroma = np.ascontiguousarray(base[height:].reshape(2, height // 2, width // 2))
+            self._yuv = (base, np.ascontiguousarray(base[:height][None]), chroma)
         shapes = self.landmarks(codes)
         dst = self.src.copy()
         for shape in shapes:
             dst[:N_POINTS] = shape
             dst[N_POINTS : self.n_follow] = plate.band_points(shape)
-            frame = self.photo.image.copy()
-            warp_planes(self.planes, self.src, dst, self.moving, np.moveaxis(frame, -1, 0))
+            if yuv:
+                base, luma, chroma = self._yuv
+                frame = base.copy()
+                height, width = self.photo.size
+                out_uv = frame[height:].reshape(2, height // 2, width // 2)
+                warp_planes(luma, self.src, dst, self.moving, frame[:height][None])
+                half_src, half_dst = (self.src - 0.5) / 2.0, (dst - 0.5) / 2.0
+                warp_planes(chroma, half_src, half_dst, self.moving, out_uv)
+            else:
+                frame = self.photo.image.copy()
+                warp_planes(self.planes, self.src, dst, self.moving, np.moveaxis(frame, -1, 0))
             extra = (float(inner_opening(shape)) - self.opening) / (MOUTH_RAMP * self.iod)
             if extra > 0:
-                mouth_fill(frame, shape, min(extra, 1.0), self.colours, self.iod)
+                layer = mouth_layer(self.photo.size, shape, min(extra, 1.0), self.colours, self.iod)
+                mouth_fill(frame, layer, yuv)
             yield frame
 
 

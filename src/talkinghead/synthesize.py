@@ -270,7 +270,7 @@ def synthesize(
         spent, bar = [0.0], Progress("video", n_out, stream, progress)
         pixel_format = video_pixel_format(wanted["video"], size)
         if renderer is not None:
-            decoded = renderer.frames(codes)
+            decoded = renderer.frames(codes, pixel_format)
         else:
             decoded = aam_module.iter_decode(
                 bundle.aam, codes, frame_size=size, pixel_format=pixel_format
