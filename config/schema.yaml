@@ -14,11 +14,15 @@ properties:
         description: Outputs go to results/<name>/; keeps corpora apart.
       kind:
         type: string
-        enum: [synthetic, savee]
-        description: synthetic = generate the embedded default speaker; savee = a SAVEE download.
+        enum: [synthetic, savee, videos]
+        description: >-
+          synthetic = generate the embedded default speaker; savee = a SAVEE download;
+          videos = a folder of one's own videos of one frontal speaker (docs/own-videos.md).
       root:
         type: string
-        description: SAVEE-layout root (for synthetic, where it is generated).
+        description: >-
+          SAVEE-layout root (for synthetic, where it is generated; for videos, the folder
+          of video files).
       speaker:
         type: string
         pattern: "^[A-Za-z0-9]+$"
@@ -31,6 +35,16 @@ properties:
         type: string
         default: PhoneLabels
         description: Folder under root holding <spk>/<emo><nn>.lab (or .TextGrid) phone labels.
+      labels:
+        type: string
+        description: >-
+          kind videos only: optional CSV with the columns clip, emotion, transcript (either
+          label column may be empty or missing); "" or absent = no labels.
+      min_clip_s:
+        type: number
+        minimum: 0
+        description: >-
+          kind videos only: clips shorter than this (seconds; 1.0 when absent) are left out.
       av_tolerance_frames:
         type: integer
         minimum: 0

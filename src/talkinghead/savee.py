@@ -71,14 +71,19 @@ def clip_emotion_index(clip_id: str) -> int:
     return EMOTION_CODES.index(parse_clip_id(clip_id).emotion)
 
 
-def split_clips(clip_ids: list[str], seed: int, n_val: int, n_test: int) -> dict[str, str]:
+def split_clips(
+    clip_ids: list[str], seed: int, n_val: int, n_test: int, emotion_of=None
+) -> dict[str, str]:
     """Assign each clip to ``train``, ``val`` or ``test`` with a fixed seed (paper: 108/6/6).
 
     The assignment is stratified by emotion where the counts allow it: validation
     and test clips are drawn round-robin over the emotions (in a seeded order), so
     that six test clips cover six different emotions, as a study of expressive
     speech needs. The result depends only on the sorted clip ids and the seed.
+    ``emotion_of(clip_id)``: the clip's emotion (default: from its SAVEE name); a corpus
+    without emotions (one group) is split by a seeded permutation alone.
     """
+    emotion_of = emotion_of or (lambda cid: parse_clip_id(cid).emotion)
     ids = sorted(set(clip_ids))
     if n_val < 0 or n_test < 0 or n_val + n_test >= len(ids):
         raise InputError(
@@ -88,7 +93,7 @@ def split_clips(clip_ids: list[str], seed: int, n_val: int, n_test: int) -> dict
     rng = np.random.default_rng(seed)
     by_emotion: dict[str, list[str]] = {}
     for cid in ids:
-        by_emotion.setdefault(parse_clip_id(cid).emotion, []).append(cid)
+        by_emotion.setdefault(emotion_of(cid), []).append(cid)
     pools = {emo: list(rng.permutation(members)) for emo, members in sorted(by_emotion.items())}
     order = list(rng.permutation(sorted(pools)))
     held: list[str] = []
@@ -195,6 +200,47 @@ def check_decodes(path: str | os.PathLike, stream: str = "v") -> None:
         raise InputError(f"{path}: the {kind} does not decode completely (damaged: {first})")
 
 
+def manifest_row(
+    clip_id: str, video: Path, audio: Path | None, labels: dict, tolerance_frames: int = 1
+) -> dict:
+    """One manifest row (:data:`MANIFEST_COLUMNS`) of a clip: ``labels`` gives ``speaker``,
+    ``emotion``, ``emotion_name``, ``sentence``, ``split``; the rest is read from the files,
+    which must decode completely and agree in duration (see :func:`build_manifest`)."""
+    from talkinghead.audio import load_audio
+    from talkinghead.frames import frame_count
+    from talkinghead.video import probe_video
+
+    info = probe_video(video)
+    check_decodes(video, "v")
+    source = audio if audio is not None else video
+    if audio is None:
+        check_decodes(video, "a")
+    signal, sr = load_audio(source)
+    n_samples = len(signal)
+    n_aud = frame_count(n_samples, sr, info["fps"], rounding="floor")
+    gap = abs(info["n_frames"] / info["fps"] - n_samples / sr) * info["fps"]
+    if gap > tolerance_frames:
+        raise InputError(
+            f"{source}: the audio lasts {n_samples / sr:.3f} s, the video {Path(video).name} "
+            f"{info['n_frames'] / info['fps']:.3f} s ({gap:.1f} frames apart, more than "
+            f"corpus.av_tolerance_frames = {tolerance_frames}); a truncated or mismatched file"
+        )
+    return {
+        "clip": clip_id,
+        **{k: labels[k] for k in ("speaker", "emotion", "emotion_name", "sentence", "split")},
+        "n_frames": min(info["n_frames"], n_aud),
+        "n_video_frames": info["n_frames"],
+        "n_audio_frames": n_aud,
+        "fps": info["fps"],
+        "width": info["size"][0],
+        "height": info["size"][1],
+        "sample_rate": sr,
+        "duration_s": n_samples / sr,
+        "video": str(video),
+        "audio": str(audio) if audio is not None else "",
+    }
+
+
 def build_manifest(
     root: str | os.PathLike,
     speaker: str,
@@ -215,49 +261,24 @@ def build_manifest(
     """
     import pandas as pd
 
-    from talkinghead.audio import load_audio
-    from talkinghead.frames import frame_count
-    from talkinghead.video import probe_video
-
     clips = discover_clips(root, speaker)
     split = split_clips([c.clip_id for c in clips], split_seed, n_val, n_test)
-    rows = []
-    for clip in clips:
-        info = probe_video(clip.video)
-        check_decodes(clip.video, "v")
-        source = clip.audio if clip.audio is not None else clip.video
-        if clip.audio is None:
-            check_decodes(clip.video, "a")
-        signal, sr = load_audio(source)
-        n_samples = len(signal)
-        n_aud = frame_count(n_samples, sr, info["fps"], rounding="floor")
-        gap = abs(info["n_frames"] / info["fps"] - n_samples / sr) * info["fps"]
-        if gap > tolerance_frames:
-            raise InputError(
-                f"{source}: the audio lasts {n_samples / sr:.3f} s, the video {clip.video.name} "
-                f"{info['n_frames'] / info['fps']:.3f} s ({gap:.1f} frames apart, more than "
-                f"corpus.av_tolerance_frames = {tolerance_frames}); a truncated or mismatched file"
-            )
-        rows.append(
+    rows = [
+        manifest_row(
+            clip.clip_id,
+            clip.video,
+            clip.audio,
             {
-                "clip": clip.clip_id,
                 "speaker": speaker,
                 "emotion": clip.emotion,
                 "emotion_name": EMOTIONS[clip.emotion],
                 "sentence": clip.number,
                 "split": split[clip.clip_id],
-                "n_frames": min(info["n_frames"], n_aud),
-                "n_video_frames": info["n_frames"],
-                "n_audio_frames": n_aud,
-                "fps": info["fps"],
-                "width": info["size"][0],
-                "height": info["size"][1],
-                "sample_rate": sr,
-                "duration_s": n_samples / sr,
-                "video": str(clip.video),
-                "audio": str(clip.audio) if clip.audio is not None else "",
-            }
+            },
+            tolerance_frames,
         )
+        for clip in clips
+    ]
     table = pd.DataFrame(rows, columns=MANIFEST_COLUMNS)
     corpus_rates(table)
     return table

@@ -11,7 +11,7 @@ from talkinghead import numerics  # noqa: E402
 # AVX2 baseline unless TALKINGHEAD_NUMERIC_PIN=off: see src/talkinghead/numerics.py.
 NUMERIC_PIN = numerics.pin_environment()
 
-from talkinghead import networks, savee  # noqa: E402
+from talkinghead import networks, savee, videos  # noqa: E402
 from talkinghead.configcheck import check_corpus_name, check_removed_keys  # noqa: E402
 from talkinghead.simulated.affect import Couplings  # noqa: E402
 from talkinghead.simulated.plan import plan_from_config  # noqa: E402
@@ -51,6 +51,37 @@ REFERENCE = f"reference/{CORPUS['name']}.json"
 SWEEP = config.get("coupling_sweep", {})
 SYNTH_IN = config["synthesize"]["inputs"]
 GPU = 1 if config["train"]["device"] == "cuda" else 0
+#: corpus.kind videos: a folder of one's own videos (talkinghead.videos), read in place.
+VIDEOS = CORPUS["kind"] == "videos"
+
+
+def screened_videos():
+    """kind videos: the screen table of the folder's videos (``talkinghead.videos``; cached
+    in ``videos/screen.tsv``) with the CSV's labels; one line when too few clips are usable
+    for the split, before any job."""
+    split = config["split"]
+    try:
+        rows = videos.screen_folder(
+            ROOT, f"{RESULTS}/videos/screen.tsv", CORPUS.get("min_clip_s", 1.0), MEDIA["fps"]
+        )
+        rows = videos.common_rate_reasons(rows)
+        usable = videos.check_enough(rows, split["n_val"], split["n_test"])
+        given = CORPUS.get("labels") or ""
+        labels = videos.read_labels(given, [r["clip"] for r in rows]) if given else {}
+    except savee.InputError as exc:
+        raise WorkflowError(f"corpus: {exc}") from None
+    return rows, {c: labels[c] for c in usable if c in labels}
+
+
+if VIDEOS:
+    VIDEO_SCREEN, VIDEO_LABELS = screened_videos()
+    VIDEO_FILES = {r["clip"]: r["file"] for r in VIDEO_SCREEN if not r["reason"]}
+    # no hand annotations, no phone labels: automatic landmarks, the acoustic inputs only
+    config.setdefault("landmarks", {})["source"] = "automatic"
+    config["train"]["inputs"] = [
+        i for i in config["train"]["inputs"] if networks.network_input(i).features != "phonetic"
+    ]
+    config["evaluate"]["realistic"] = False
 
 
 def corpus_clip_ids():
@@ -58,6 +89,8 @@ def corpus_clip_ids():
     if SYNTHETIC:
         plan = plan_from_config(config["synthetic"], config["split"], SPK)
         return [p.clip_id for p in plan]
+    if VIDEOS:
+        return list(VIDEO_FILES)
     try:
         return [c.clip_id for c in savee.discover_clips(ROOT, SPK)]
     except savee.InputError as exc:
@@ -69,8 +102,13 @@ def checked_split(clips):
     from talkinghead.configcheck import check_config
 
     split = config["split"]
+    emotion_of = None
+    if VIDEOS:  # the CSV's emotions where given, else one group
+        emotion_of = lambda c: VIDEO_LABELS.get(c, {}).get("emotion", "")
     try:
-        found = savee.split_clips(clips, split["seed"], split["n_val"], split["n_test"])
+        found = savee.split_clips(
+            clips, split["seed"], split["n_val"], split["n_test"], emotion_of
+        )
         check_config(config, [c for c in clips if found[c] == "train"])
     except savee.InputError as exc:
         raise WorkflowError(f"config: {exc}") from None
@@ -101,6 +139,8 @@ SEEDS = config["train"]["seeds"]
 
 
 def audio_stem(clip):
+    if VIDEOS:
+        return clip
     return savee.parse_clip_id(clip).audio_stem
 
 
@@ -117,6 +157,8 @@ def video_path(clip):
     """The clip's audio-visual file."""
     if SYNTHETIC:
         return f"{ROOT}/AudioVisualClip/{SPK}/{clip}.avi"
+    if VIDEOS:
+        return VIDEO_FILES[clip]
     return str(_savee_files(clip).video)
 
 
@@ -124,6 +166,8 @@ def audio_path(clip):
     """The clip's separate wav where the corpus has one (SAVEE AudioData), else None."""
     if SYNTHETIC:
         return f"{ROOT}/AudioData/{SPK}/{audio_stem(clip)}.wav"
+    if VIDEOS:
+        return None  # the clip's own sound track
     audio = _savee_files(clip).audio
     return None if audio is None else str(audio)
 
@@ -243,9 +287,25 @@ def synth_targets():
     ]
 
 
+def videos_targets():
+    """kind videos: what needs no emotion labels nor phones, up to the exported model and
+    its demo, and the corpus report (its clips left out, the parts of the paper left out)."""
+    return (
+        corpus_targets()
+        + [f"{RESULTS}/videos/report.md"]
+        + aam_targets()
+        + render_targets()
+        + feature_targets()
+        + train_targets()
+        + synth_targets()
+    )
+
+
 def all_targets():
     """What `snakemake` builds by default: everything up to the report's inputs, stage by
     stage in the paper's order (the report gathers every output marked report())."""
+    if VIDEOS:
+        return videos_targets()
     return (
         corpus_targets()
         + aam_targets()
@@ -260,7 +320,7 @@ def all_targets():
 
 
 LANDMARKS = config.get("landmarks", {})
-AUTOMATIC_LANDMARKS = LANDMARKS.get("source", "manual") == "automatic"
+AUTOMATIC_LANDMARKS = LANDMARKS.get("source", "manual") == "automatic"  # forced for videos
 AUTO_LANDMARKS = f"{RESULTS}/landmarks/automatic"
 
 
@@ -272,7 +332,7 @@ def annotation_folder():
 
 def manual_annotation_inputs(wildcards):
     """The hand annotations that win over the automatic ones (landmarks.keep_manual)."""
-    if not LANDMARKS.get("keep_manual", True):
+    if VIDEOS or not LANDMARKS.get("keep_manual", True):
         return []
     if SYNTHETIC:
         return expand(f"{ROOT}/Landmarks/{SPK}/{{clip}}", clip=CLIPS)

@@ -61,29 +61,81 @@ if SYNTHETIC:
             "../scripts/write_transcripts.py"
 
 
-rule ingest:
-    input:
-        corpus_media,
-    output:
-        manifest=f"{RESULTS}/manifest.tsv",
-        split=f"{RESULTS}/split.tsv",
-    log:
-        f"{LOGS}/ingest.log",
-    benchmark:
-        f"{BENCH}/ingest.tsv"
-    priority: PRIORITY["corpus"]
-    conda:
-        ENV
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=10,
-    params:
-        root=ROOT,
-        speaker=SPK,
-        split=config["split"],
-    script:
-        "../scripts/ingest.py"
+if VIDEOS:
+
+    # kind videos (talkinghead.videos): the usable clips of the screen, read in place; the
+    # screen's table of the clips left out and the parts of the paper left out, in a report.
+    rule ingest:
+        input:
+            corpus_media,
+        output:
+            manifest=f"{RESULTS}/manifest.tsv",
+            split=f"{RESULTS}/split.tsv",
+        log:
+            f"{LOGS}/ingest.log",
+        benchmark:
+            f"{BENCH}/ingest.tsv"
+        priority: PRIORITY["corpus"]
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=1000,
+            runtime=10,
+        params:
+            screen=VIDEO_SCREEN,
+            split_of=SPLIT,
+            labels=VIDEO_LABELS,
+            speaker=SPK,
+            seed=config["split"]["seed"],
+        script:
+            "../scripts/ingest_videos.py"
+
+    rule videos_report:
+        input:
+            f"{RESULTS}/manifest.tsv",
+        output:
+            excluded=f"{RESULTS}/videos/excluded.tsv",
+            report=f"{RESULTS}/videos/report.md",
+        log:
+            f"{LOGS}/videos_report.log",
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=500,
+            runtime=5,
+        params:
+            screen=VIDEO_SCREEN,
+            omissions=videos.omissions(VIDEO_LABELS, CLIPS),
+        script:
+            "../scripts/videos_report.py"
+
+else:
+
+    rule ingest:
+        input:
+            corpus_media,
+        output:
+            manifest=f"{RESULTS}/manifest.tsv",
+            split=f"{RESULTS}/split.tsv",
+        log:
+            f"{LOGS}/ingest.log",
+        benchmark:
+            f"{BENCH}/ingest.tsv"
+        priority: PRIORITY["corpus"]
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=1000,
+            runtime=10,
+        params:
+            root=ROOT,
+            speaker=SPK,
+            split=config["split"],
+        script:
+            "../scripts/ingest.py"
 
 
 for group, clips in CLIP_GROUPS.items():
