@@ -31,7 +31,7 @@ import pandas as pd
 from talkinghead import metrics
 from talkinghead.errors import InputError
 from talkinghead.networks import PAPER_LAYOUTS
-from talkinghead.savee import EMOTIONS, parse_clip_id
+from talkinghead.savee import emotion_name_of, parse_clip_id
 
 #: Paper Table 1 (SAVEE speaker DC, 6 test clips).
 PAPER_TABLE1 = {
@@ -81,7 +81,7 @@ def score_clips(
     table = pd.DataFrame(scores)
     for d in range(dims.shape[1]):
         table[f"corr_time_d{d + 1}"] = dims[:, d]
-    table.insert(0, "emotion", [EMOTIONS[parse_clip_id(c).emotion] for c in clips])
+    table.insert(0, "emotion", [emotion_name_of(c) for c in clips])
     table.insert(0, "clip", list(clips))
     return table
 

@@ -66,6 +66,15 @@ def parse_clip_id(name: str) -> ClipName:
     return ClipName(match.group(1), int(match.group(2)))
 
 
+def emotion_name_of(clip_id: str) -> str:
+    """The emotion's name of a SAVEE-named clip (``sa3`` -> ``sadness``); ``""`` for a clip of
+    another corpus (``corpus.kind: videos``), whose name carries no emotion."""
+    try:
+        return EMOTIONS[parse_clip_id(clip_id).emotion]
+    except InputError:
+        return ""
+
+
 def clip_emotion_index(clip_id: str) -> int:
     """Index of the clip's emotion in :data:`EMOTION_CODES` (0..6)."""
     return EMOTION_CODES.index(parse_clip_id(clip_id).emotion)

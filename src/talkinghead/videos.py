@@ -260,16 +260,19 @@ def common_rate_reasons(rows: list[dict]) -> list[dict]:
     return rows
 
 
-def check_enough(rows: list[dict], n_val: int, n_test: int, min_train: int = 2) -> list[str]:
+def check_enough(
+    rows: list[dict], n_val: int, n_test: int, min_train: int = 2, table: str = "the screen table"
+) -> list[str]:
     """The usable clip ids; :class:`InputError` (one line) when fewer remain than the split
-    needs (``n_val + n_test`` held out, at least ``min_train`` to train on)."""
+    needs (``n_val + n_test`` held out, at least ``min_train`` to train on); ``table`` names
+    where the reasons are."""
     usable = [r["clip"] for r in rows if not r["reason"]]
     need = n_val + n_test + min_train
     if len(usable) < need:
         left = len(rows) - len(usable)
         raise InputError(
-            f"{len(usable)} usable clip(s) of {len(rows)} ({left} left out: see the screen "
-            f"table), but the split needs at least {need} (split.n_val {n_val} + split.n_test "
+            f"{len(usable)} usable clip(s) of {len(rows)} ({left} left out: see {table}), "
+            f"but the split needs at least {need} (split.n_val {n_val} + split.n_test "
             f"{n_test} + {min_train} to train on); record more clips or lower the split"
         )
     return usable

@@ -61,11 +61,10 @@ def screened_videos():
     for the split, before any job."""
     split = config["split"]
     try:
-        rows = videos.screen_folder(
-            ROOT, f"{RESULTS}/videos/screen.tsv", CORPUS.get("min_clip_s", 1.0), MEDIA["fps"]
-        )
+        table = f"{RESULTS}/videos/screen.tsv"
+        rows = videos.screen_folder(ROOT, table, CORPUS.get("min_clip_s", 1.0), MEDIA["fps"])
         rows = videos.common_rate_reasons(rows)
-        usable = videos.check_enough(rows, split["n_val"], split["n_test"])
+        usable = videos.check_enough(rows, split["n_val"], split["n_test"], table=table)
         given = CORPUS.get("labels") or ""
         labels = videos.read_labels(given, [r["clip"] for r in rows]) if given else {}
     except savee.InputError as exc:
