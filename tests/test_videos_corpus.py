@@ -241,16 +241,11 @@ def test_faces_are_counted_by_the_face_mesh(tmp_path, photo_frames):
 
 
 @pytest.fixture(scope="module")
-def tiny_avis(tmp_path_factory) -> list[Path]:
-    """The tiny corpus's AVI files (config/tiny.yaml's generated corpus), generated alone."""
-    work = tmp_path_factory.mktemp("tiny_corpus")
+def tiny_avis(tiny_run) -> list[Path]:
+    """The tiny corpus's AVI files (config/tiny.yaml's generated corpus, of the session's
+    tiny run, which the suite runs anyway)."""
     names = ["a1", "d1", "f1", "h1", "sa1", "su1", "n1", "n2", "n3"]
-    targets = [f"results/tiny/corpus/AudioVisualClip/SYN/{n}.avi" for n in names]
-    proc = run_snakemake(
-        work, *targets, "--cores", "2", configfile=REPO / "config" / "tiny.yaml", timeout=900
-    )
-    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
-    return [work / t for t in targets]
+    return [tiny_run / f"results/tiny/corpus/AudioVisualClip/SYN/{n}.avi" for n in names]
 
 
 @pytest.mark.slow
