@@ -62,7 +62,9 @@ def screened_videos():
     split = config["split"]
     try:
         table = f"{RESULTS}/videos/screen.tsv"
-        rows = videos.screen_folder(ROOT, table, CORPUS.get("min_clip_s", 1.0), MEDIA["fps"])
+        rows = videos.screen_folder(
+            ROOT, table, CORPUS.get("min_clip_s", 1.0), MEDIA["fps"]
+        )
         rows = videos.common_rate_reasons(rows)
         usable = videos.check_enough(rows, split["n_val"], split["n_test"], table=table)
         given = CORPUS.get("labels") or ""
@@ -78,7 +80,9 @@ if VIDEOS:
     # no hand annotations, no phone labels: automatic landmarks, the acoustic inputs only
     config.setdefault("landmarks", {})["source"] = "automatic"
     config["train"]["inputs"] = [
-        i for i in config["train"]["inputs"] if networks.network_input(i).features != "phonetic"
+        i
+        for i in config["train"]["inputs"]
+        if networks.network_input(i).features != "phonetic"
     ]
     config["evaluate"]["realistic"] = False
 
@@ -288,7 +292,8 @@ def synth_targets():
 
 def videos_targets():
     """kind videos: what needs no emotion labels nor phones, up to the exported model and
-    its demo, and the corpus report (its clips left out, the parts of the paper left out)."""
+    its demo, and the corpus report (its clips left out, the parts of the paper left out).
+    """
     return (
         corpus_targets()
         + [f"{RESULTS}/videos/report.md"]
@@ -319,7 +324,8 @@ def all_targets():
 
 
 LANDMARKS = config.get("landmarks", {})
-AUTOMATIC_LANDMARKS = LANDMARKS.get("source", "manual") == "automatic"  # forced for videos
+# (forced for kind videos, in screened_videos' caller)
+AUTOMATIC_LANDMARKS = LANDMARKS.get("source", "manual") == "automatic"
 AUTO_LANDMARKS = f"{RESULTS}/landmarks/automatic"
 
 
