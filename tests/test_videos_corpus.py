@@ -111,6 +111,13 @@ def test_split_without_emotions_is_seeded_and_complete():
     assert one != savee.split_clips(clips, 4, 2, 1, emotion_of=lambda c: "")
 
 
+def test_split_with_the_csvs_emotions_spreads_the_held_out_clips():
+    emotion = {f"t{i}": "hn"[i % 2] for i in range(8)}
+    split = savee.split_clips(list(emotion), 0, 1, 1, emotion_of=emotion.get)
+    held = sorted(emotion[c] for c, part in split.items() if part != "train")
+    assert held == ["h", "n"]
+
+
 # ---------------------------------------------------------------- the screen
 
 
