@@ -129,6 +129,7 @@ def test_screen_leaves_out_short_silent_faceless_and_crowded_clips(tmp_path):
     write_clip(folder / "empty.avi", 1.5)
     write_clip(folder / "crowd.mp4", 1.5)
     write_clip(folder / "fast.avi", 1.5, fps=25.0)
+    (folder / "broken.mp4").write_bytes(b"not a video")
     faces = {"good": [1, 1, 1], "empty": [0, 0, 1], "crowd": [2, 2, 1]}
     asked = []
 
@@ -146,12 +147,13 @@ def test_screen_leaves_out_short_silent_faceless_and_crowded_clips(tmp_path):
     assert reasons["empty"] == "no face found"
     assert reasons["crowd"] == "more than one face (2 faces found)"
     assert reasons["fast"].startswith("frame rate 25 fps, media.fps is 30")
+    assert reasons["broken"] == "no video stream (not a video that ffmpeg reads)"
     assert sorted(asked) == ["crowd", "empty", "good"]  # no decoding of clips already out
     # a second reading probes nothing again (the cache), and gives the same table
     again = videos.screen_folder(folder, cache, 1.0, 30.0, count_faces=no_faces_asked)
     assert again == rows
     table = videos.excluded_table_text([r for r in rows if r["reason"]])
-    assert table.count("\n") == 1 + 5 and "short\t" in table
+    assert table.count("\n") == 1 + 6 and "short\t" in table
 
 
 def test_too_few_usable_clips_is_one_line():

@@ -161,7 +161,7 @@ def exclusion_reason(probe: dict, faces: list[int], min_s: float, fps: float) ->
     """Why a probed clip is left out ("" when usable): too short, no video, no sound,
     another frame rate than ``fps``, no face or several faces on most sampled frames."""
     if probe["fps"] <= 0:
-        return "no video stream"
+        return "no video stream (not a video that ffmpeg reads)"
     if probe["duration_s"] < min_s:
         return f"too short ({probe['duration_s']:.2f} s, corpus.min_clip_s is {min_s:g} s)"
     if probe["sample_rate"] <= 0:
@@ -221,7 +221,11 @@ def screen_folder(
             faces = [int(n) for n in cached["faces"].split(",") if n]
             probe = {k: float(cached[k]) for k in ("duration_s", "fps", "sample_rate")}
         else:
-            probe, faces = probe_media(clip.path), []
+            try:
+                probe = probe_media(clip.path)
+            except InputError:  # left out below, as a file without a video stream
+                probe = {"duration_s": 0.0, "fps": 0.0, "sample_rate": 0}
+            faces = []
         rows.append({"clip": clip.clip_id, "file": str(clip.path), **key, **probe, "faces": faces})
     # faces are counted only where the cheap checks pass (unusable clips are not decoded)
     need = [
