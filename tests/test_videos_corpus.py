@@ -152,6 +152,11 @@ def test_screen_leaves_out_short_silent_faceless_and_crowded_clips(tmp_path):
     # a second reading probes nothing again (the cache), and gives the same table
     again = videos.screen_folder(folder, cache, 1.0, 30.0, count_faces=no_faces_asked)
     assert again == rows
+    # a damaged cache row is probed and counted again, not trusted
+    cache.write_text(cache.read_text().replace("\t1,1,1\t", "\tx\t"))
+    asked.clear()
+    assert videos.screen_folder(folder, cache, 1.0, 30.0, count_faces=count) == rows
+    assert asked == ["good"]
     table = videos.excluded_table_text([r for r in rows if r["reason"]])
     assert table.count("\n") == 1 + 6 and "short\t" in table
 

@@ -186,6 +186,18 @@ def _read_cache(path: Path) -> dict[str, dict[str, str]]:
     return {r["file"]: r for r in rows}
 
 
+def _cached_probe(cached: dict | None, key: dict) -> tuple[dict, list[int]] | None:
+    """``(probe, faces)`` of a cache row of the same file version, else None (also for a row
+    that does not parse: the file is probed again)."""
+    if not cached or any(cached.get(k) != v for k, v in key.items()):
+        return None
+    try:
+        faces = [int(n) for n in cached["faces"].split(",") if n]
+        return {k: float(cached[k]) for k in ("duration_s", "fps", "sample_rate")}, faces
+    except (ValueError, AttributeError):
+        return None
+
+
 def screen_table_text(rows: list[dict]) -> str:
     """The screen table as TSV text (:data:`SCREEN_COLUMNS`)."""
     out = io.StringIO()
@@ -216,10 +228,9 @@ def screen_folder(
     for clip in discover_videos(folder):
         stat = clip.path.stat()
         key = {"size": str(stat.st_size), "mtime_ns": str(stat.st_mtime_ns)}
-        cached = old.get(str(clip.path))
-        if cached and all(cached[k] == v for k, v in key.items()):
-            faces = [int(n) for n in cached["faces"].split(",") if n]
-            probe = {k: float(cached[k]) for k in ("duration_s", "fps", "sample_rate")}
+        found = _cached_probe(old.get(str(clip.path)), key)
+        if found is not None:
+            probe, faces = found
         else:
             try:
                 probe = probe_media(clip.path)
