@@ -19,7 +19,8 @@ from talkinghead.simulated.plan import plan_from_config  # noqa: E402
 
 def checked_corpus(section):
     """The ``corpus`` section, its name checked before any path is made from it (and, first,
-    no key of an older config that is no longer read: one line naming what replaced it)."""
+    no key of an older config that is no longer read: one line naming what replaced it).
+    """
     try:
         check_removed_keys(config)
         check_corpus_name(section["name"])
@@ -407,7 +408,8 @@ def drop_emotion(wildcards):
 
 def augmented_features(clips):
     """Robust features of the augmented renditions of ``clips`` (training clips only), in
-    ``talkinghead.renditions.rendition_keys``' order, which the script labels them by."""
+    ``talkinghead.renditions.rendition_keys``' order, which the script labels them by.
+    """
     from talkinghead.renditions import rendition_keys
 
     return [
@@ -523,7 +525,8 @@ def sweep_training_data(wildcards):
 
 def sweep_results(wildcards=None):
     """Every sweep network's predictions (in ``talkinghead.sweep.sweep_runs``' order, which the
-    script labels them by) and every coupling's codes and oracle ceilings (in the grid's)."""
+    script labels them by) and every coupling's codes and oracle ceilings (in the grid's).
+    """
     from talkinghead import sweep
 
     grid, arch = SWEEP["coupling"], SWEEP["arch"]
@@ -534,7 +537,9 @@ def sweep_results(wildcards=None):
             for c, inp, seed in sweep.sweep_runs(grid, SWEEP["seeds"])
         ],
         "codes": [f"{folder.format(sweep.coupling_name(c))}/codes" for c in grid],
-        "ceilings": [f"{folder.format(sweep.coupling_name(c))}/ceilings.tsv" for c in grid],
+        "ceilings": [
+            f"{folder.format(sweep.coupling_name(c))}/ceilings.tsv" for c in grid
+        ],
     }
 
 
