@@ -2,6 +2,7 @@
 model's bidirectional network on CMU ARCTIC arctic_a0007), a strip per photo. Needs the
 optional environment (.venv-annotate) for the photos' landmarks."""
 
+import os
 import tempfile
 from pathlib import Path
 
@@ -25,6 +26,7 @@ with rule_log(snakemake) as log:
     codes = speech_codes(bundle, signal, bundle.sample_rate)
     renderers = {}
     with tempfile.TemporaryDirectory() as folder:
+        os.environ["TALKINGHEAD_CACHE"] = folder  # the detector runs; nothing cached outside
         for name, index in PHOTOS.items():
             pixels = mio.import_builtin_asset(name).pixels_with_channels_at_back()
             pixels = (pixels * 255).round().astype(np.uint8)
