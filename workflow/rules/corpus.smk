@@ -61,11 +61,40 @@ if SYNTHETIC:
             "../scripts/write_transcripts.py"
 
 
+rule ingest:
+    input:
+        corpus_media,
+    output:
+        manifest=f"{RESULTS}/manifest.tsv",
+        split=f"{RESULTS}/split.tsv",
+    log:
+        f"{LOGS}/ingest.log",
+    benchmark:
+        f"{BENCH}/ingest.tsv"
+    priority: PRIORITY["corpus"]
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        root=ROOT,
+        speaker=SPK,
+        split=config["split"],
+    script:
+        "../scripts/ingest.py"
+
+
 if VIDEOS:
 
-    # kind videos (talkinghead.videos): the usable clips of the screen, read in place; the
-    # screen's table of the clips left out and the parts of the paper left out, in a report.
-    rule ingest:
+    # kind videos (talkinghead.videos): the usable clips of the screen, read in place, in
+    # place of rule ingest (which stays as it is, so that its runs on other corpora stay up
+    # to date); the screen's table of the clips left out and the parts of the paper left
+    # out, in a report.
+    ruleorder: ingest_videos > ingest
+
+    rule ingest_videos:
         input:
             corpus_media,
         output:
@@ -99,6 +128,8 @@ if VIDEOS:
             report=f"{RESULTS}/videos/report.md",
         log:
             f"{LOGS}/videos_report.log",
+        benchmark:
+            f"{BENCH}/videos_report.tsv"
         conda:
             ENV
         threads: 1
@@ -110,32 +141,6 @@ if VIDEOS:
             omissions=videos.omissions(VIDEO_LABELS, CLIPS),
         script:
             "../scripts/videos_report.py"
-
-else:
-
-    rule ingest:
-        input:
-            corpus_media,
-        output:
-            manifest=f"{RESULTS}/manifest.tsv",
-            split=f"{RESULTS}/split.tsv",
-        log:
-            f"{LOGS}/ingest.log",
-        benchmark:
-            f"{BENCH}/ingest.tsv"
-        priority: PRIORITY["corpus"]
-        conda:
-            ENV
-        threads: 1
-        resources:
-            mem_mb=1000,
-            runtime=10,
-        params:
-            root=ROOT,
-            speaker=SPK,
-            split=config["split"],
-        script:
-            "../scripts/ingest.py"
 
 
 for group, clips in CLIP_GROUPS.items():
