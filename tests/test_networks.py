@@ -61,7 +61,7 @@ def test_lookup_outside_the_table_goes_by_the_causal_layout():
 
 
 def test_the_inputs_are_data_and_the_wildcard_is_made_from_them():
-    assert networks.input_pattern() == "acoustic|phonetic|phones|robust"
+    assert networks.input_pattern() == "acoustic|phonetic|phones|robust|f0log|f0norm"
     assert "inp=networks.input_pattern()" in (REPO / "Snakefile").read_text()
     assert networks.network_input("phones").features == "phonetic"
     assert networks.network_input("phones").drop_emotion
@@ -93,7 +93,7 @@ def test_an_input_added_as_data_is_planned_like_the_others(monkeypatch):
     assert [n for n in table if n.startswith("nolabel")] == [
         f"nolabel_BBF_s{s}" for s in train["seeds"]
     ]
-    assert networks.input_pattern().endswith("|robust|nolabel")
+    assert networks.input_pattern().endswith("|robust|f0log|f0norm|nolabel")
     new = networks.NetworkInput("acoustic", {"variant": "robust"}, hyper="acoustic")
     monkeypatch.setitem(networks.INPUTS, "denoised", new)
     table = networks.plan_networks(train, synth | {"input": "denoised"})
