@@ -413,10 +413,7 @@ def count_faces_annotate(paths: list[str], times: list[list[float]]) -> list[lis
 
     from talkinghead.annotate import env
 
-    python = env.require()
-    environ = dict(
-        os.environ, PYTHONPATH=os.pathsep.join([str(env.SRC), os.environ.get("PYTHONPATH", "")])
-    )
+    python, environ = env.interpreter_and_environment()
     request = json.dumps({"paths": paths, "times": times})
     done = subprocess.run(
         [str(python), "-m", "talkinghead.videos"],

@@ -40,16 +40,23 @@ def require() -> Path:
     return path
 
 
+def interpreter_and_environment() -> tuple[Path, dict[str, str]]:
+    """The optional environment's interpreter (:func:`require`) and the process environment
+    that puts this package's source first on its path."""
+    python = require()
+    environ = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")])
+    )
+    return python, environ
+
+
 def run_detector(argv: list[str], threads: int | None = None, quiet: bool = False) -> None:
     """Run the detector's command line in the optional environment.
 
     ``threads=1`` pins it to one core (for speed per core). Its notes (several faces) go to
     stderr unless ``quiet``; its one-line refusals raise :class:`DetectorError`.
     """
-    python = require()
-    environ = dict(
-        os.environ, PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")])
-    )
+    python, environ = interpreter_and_environment()
     pin = None
     if threads == 1:
         core = min(os.sched_getaffinity(0))
