@@ -51,7 +51,7 @@ report:
 
 test:
 	tools/setup.sh envs/apt-slurm.txt
-	$(VENV)/bin/python -m pytest -ra
+	$(VENV)/bin/python -m pytest -ra -n $(CORES) --dist loadfile
 
 lint:
 	$(SNAKEMAKE) --lint

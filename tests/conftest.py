@@ -74,13 +74,33 @@ def run_snakemake(workdir: Path, *args: str, configfile: Path | None = None, tim
     return subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, timeout=timeout)
 
 
+def shared_session_folder(tmp_path_factory, name: str) -> Path:
+    """A folder made once per test run: under pytest-xdist (``make test``) one shared by every
+    worker, beside their own base folders; without it, the session's own."""
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        return tmp_path_factory.mktemp(name)
+    return tmp_path_factory.getbasetemp().parent / name
+
+
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory) -> Path:
-    """The whole DAG on config/tiny.yaml, once per test session; returns the work directory."""
-    work = tmp_path_factory.mktemp("tiny_run")
-    proc = run_snakemake(work, "--cores", "2", configfile=REPO / "config" / "tiny.yaml")
-    (work / "snakemake.out").write_text(proc.stdout + proc.stderr)
-    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-6000:]
+    """The whole DAG on config/tiny.yaml, once per test run (the first worker to ask runs it,
+    the others wait on its lock); returns the work directory."""
+    from filelock import FileLock
+
+    work = shared_session_folder(tmp_path_factory, "tiny_run")
+    with FileLock(str(work) + ".lock"):
+        done, failed = work / "snakemake.out", work / "snakemake.failed"
+        if failed.exists():
+            pytest.fail("the tiny run failed in another worker:\n" + failed.read_text()[-6000:])
+        if not done.exists():
+            work.mkdir(exist_ok=True)
+            proc = run_snakemake(work, "--cores", "2", configfile=REPO / "config" / "tiny.yaml")
+            output = proc.stdout + proc.stderr
+            if proc.returncode != 0:
+                failed.write_text(output)
+                pytest.fail(output[-6000:])
+            done.write_text(output)
     return work
 
 

@@ -78,7 +78,15 @@ def slurm_run(cluster, workdir: Path, args: list[str], timeout: float, **extra_e
     for name in ("TALKINGHEAD_SLURM_ACCOUNT", "TALKINGHEAD_SLURM_GPUS"):
         env.pop(name, None)
     profile_args = ["--workflow-profile", str(PROFILE), "--cores", str(cluster.cpus)]
-    return run_snakemake(workdir, [*profile_args, *args], env, timeout)
+    # this private cluster answers at once: poll it every second, not every 5-10 s as on a
+    # shared one (each level of the DAG waited that long)
+    polling = [
+        "--slurm-init-seconds-before-status-checks",
+        "1",
+        "--seconds-between-status-checks",
+        "1",
+    ]
+    return run_snakemake(workdir, [*profile_args, *polling, *args], env, timeout)
 
 
 def squeue_jobs(cluster) -> dict[str, dict[str, str]]:
