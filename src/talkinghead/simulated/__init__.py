@@ -21,8 +21,11 @@ Typical use::
 
 from talkinghead.simulated.affect import Couplings
 from talkinghead.simulated.corpus import (
+    ClipSpeech,
     clip_paths,
+    clip_speech,
     generate_clip,
+    generate_clip_truth,
     generate_corpus,
     measure_f0,
     rms_db,
@@ -52,6 +55,7 @@ __all__ = [
     "DEFAULT_SPEAKER",
     "EMOTION_RULES",
     "ClipPlan",
+    "ClipSpeech",
     "EmotionRule",
     "Prosody",
     "Couplings",
@@ -59,8 +63,10 @@ __all__ = [
     "clip_face",
     "clip_paths",
     "clip_seed",
+    "clip_speech",
     "face_at_couplings",
     "generate_clip",
+    "generate_clip_truth",
     "generate_corpus",
     "load_sentences",
     "measure_f0",

@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -161,9 +162,83 @@ def generate_clip(
     check_tts()
     width, height = int(size[0]), int(size[1])
     fps, sr = float(fps), int(sr)
-    rng = np.random.default_rng([plan.seed, 1])
+    speech = clip_speech(plan, fps, sr, mouth_lead_s)
+    n_frames = speech.n_frames
 
-    # Speech: Festival front end, prosodic timing, the shared affect, F0, resynthesis, loudness.
+    # Face: landmarks for every frame, then the rendered video.
+    photo, photo_points = face_mod.takeo()
+    layout = face_layout(photo_points, (width, height), face_height=face_height)
+    canvas, neutral = build_canvas(photo, photo_points, layout)
+    basis = face_mod.face_basis(neutral)
+    options = {"mouth_lead_s": mouth_lead_s, "blink_rate_hz": blink_rate_hz,
+               "head_motion": head_motion}  # fmt: skip
+    motion = _checked_face(plan, basis, speech.voice, (width, height), options)
+    landmarks = motion.landmarks
+    renderer = FaceRenderer(canvas, neutral)
+    depth = face_mod.POINT_DEPTH * basis.u
+    pivot = face_mod.head_pivot(basis)
+    anchor_depth = face_mod.anchor_depths(neutral, renderer.anchors, depth)
+    anchors = face_mod.project_head(renderer.anchors, anchor_depth, motion.head, pivot)
+
+    def frames():
+        for i in range(n_frames):
+            yield renderer.render(landmarks[i], anchors[i])
+
+    paths = clip_paths(root, plan)
+    _write_speech(paths, speech, sr)
+    training = plan.split == "train" if is_training is None else bool(is_training)
+    n_annot = min(annotate_frames, n_frames) if training else 0
+    annot_rng = np.random.default_rng([plan.seed, 2])
+    chosen = np.sort(annot_rng.choice(n_frames, size=n_annot, replace=False)) if n_annot else []
+    noisy = landmarks[chosen] + annot_rng.normal(0.0, annotator_noise_px, (n_annot, 68, 2))
+    noisy[..., 0] = np.clip(noisy[..., 0], 0, width - 1)
+    noisy[..., 1] = np.clip(noisy[..., 1], 0, height - 1)
+
+    def write_annotations(folder: Path) -> None:
+        for frame, pts in zip(chosen, noisy, strict=True):
+            write_pts(folder / f"{int(frame):05d}.pts", pts)
+
+    if n_annot:
+        replace_folder(paths["landmarks"], write_annotations)
+    elif paths["landmarks"].exists():
+        shutil.rmtree(paths["landmarks"])
+    write_npz(
+        paths["ground_truth"],
+        _truth_record(plan, speech, motion, neutral, (depth, pivot), chosen, sr),
+    )
+    write_video(paths["video"], frames(), fps, audio=(speech.audio, sr))
+    return {
+        "clip": plan.clip_id,
+        "emotion": plan.emotion,
+        "n_frames": n_frames,
+        "duration_s": n_frames / fps,
+        "n_annotated": n_annot,
+        "seconds": time.perf_counter() - started,
+    }
+
+
+@dataclass(frozen=True)
+class ClipSpeech:
+    """A clip's synthesised speech and what the face hears of it (:func:`clip_speech`):
+    ``audio`` ``(samples,)`` at the corpus rate, the phone ``timing``, ``voice`` (the ground
+    truth's voice fields, :data:`talkinghead.simulated.truth.VOICE_FIELDS`, as stored),
+    ``word_times`` ``(words, 2)`` s, ``stressed`` (the spoken stressed words' indices),
+    ``n_frames`` video frames at ``times`` ``(n_frames,)`` s."""
+
+    audio: np.ndarray
+    timing: object
+    voice: dict
+    word_times: np.ndarray
+    stressed: list
+    n_frames: int
+    times: np.ndarray
+
+
+def clip_speech(plan: ClipPlan, fps: float, sr: int, mouth_lead_s: float = 0.04) -> ClipSpeech:
+    """Synthesise a clip's speech (Festival front end, prosodic timing, the shared affect, F0,
+    resynthesis, loudness) and measure what its face hears at the frame times: the first half
+    of :func:`generate_clip`, from the clip's own speech stream (the same numbers)."""
+    rng = np.random.default_rng([plan.seed, 1])
     wave16, timing, shared_drift = diphone_speech(plan, fps, rng)
     n_spoken = int(timing.word.max()) + 1 if (timing.word >= 0).any() else 0
     word_times = np.array(
@@ -172,7 +247,7 @@ def generate_clip(
     ).reshape(-1, 2)  # fmt: skip
     audio = clip_audio(wave16, timing, plan, rng, fps, sr)
     n_frames = int(round(timing.ends[-1] * fps))
-    n_written, stressed = len(plan.words), spoken_stress(plan, timing)
+    stressed = spoken_stress(plan, timing)
 
     # What the face hears, at the frame times (centres of frames, the project's convention),
     # rounded as stored so that the face rebuilds exactly from the ground truth.
@@ -192,14 +267,12 @@ def generate_clip(
         "stressed_vowel_times": timing.stressed_vowel,
         "fps": np.array(fps),
     }
+    return ClipSpeech(audio, timing, voice, word_times, stressed, n_frames, times)
 
-    # Face: landmarks for every frame, then the rendered video.
-    photo, photo_points = face_mod.takeo()
-    layout = face_layout(photo_points, (width, height), face_height=face_height)
-    canvas, neutral = build_canvas(photo, photo_points, layout)
-    basis = face_mod.face_basis(neutral)
-    options = {"mouth_lead_s": mouth_lead_s, "blink_rate_hz": blink_rate_hz,
-               "head_motion": head_motion}  # fmt: skip
+
+def _checked_face(plan: ClipPlan, basis, voice: dict, size: tuple[int, int], options: dict):
+    """The clip's face motion (:func:`clip_face`); refused when a landmark leaves the frame."""
+    width, height = size
     motion = clip_face(plan, basis, voice, **options)
     landmarks = motion.landmarks
     inside = (landmarks[..., 0] >= 0) & (landmarks[..., 0] <= width - 1)
@@ -209,41 +282,25 @@ def generate_clip(
             f"{plan.clip_id}: landmarks leave the {width}x{height} frame (lower face_height "
             f"or head_motion)"
         )
-    renderer = FaceRenderer(canvas, neutral)
-    depth = face_mod.POINT_DEPTH * basis.u
-    pivot = face_mod.head_pivot(basis)
-    anchor_depth = face_mod.anchor_depths(neutral, renderer.anchors, depth)
-    anchors = face_mod.project_head(renderer.anchors, anchor_depth, motion.head, pivot)
+    return motion
 
-    def frames():
-        for i in range(n_frames):
-            yield renderer.render(landmarks[i], anchors[i])
 
-    paths = clip_paths(root, plan)
-    write_wav(paths["audio"], audio, sr)
+def _write_speech(paths: dict[str, Path], speech: ClipSpeech, sr: int) -> None:
+    write_wav(paths["audio"], speech.audio, sr)
+    timing = speech.timing
     write_htk_lab(paths["labels"], timing.names, timing.starts, timing.ends)
-    training = plan.split == "train" if is_training is None else bool(is_training)
-    n_annot = min(annotate_frames, n_frames) if training else 0
-    annot_rng = np.random.default_rng([plan.seed, 2])
-    chosen = np.sort(annot_rng.choice(n_frames, size=n_annot, replace=False)) if n_annot else []
-    noisy = landmarks[chosen] + annot_rng.normal(0.0, annotator_noise_px, (n_annot, 68, 2))
-    noisy[..., 0] = np.clip(noisy[..., 0], 0, width - 1)
-    noisy[..., 1] = np.clip(noisy[..., 1], 0, height - 1)
 
-    def write_annotations(folder: Path) -> None:
-        for frame, pts in zip(chosen, noisy, strict=True):
-            write_pts(folder / f"{int(frame):05d}.pts", pts)
 
-    if n_annot:
-        replace_folder(paths["landmarks"], write_annotations)
-    elif paths["landmarks"].exists():
-        shutil.rmtree(paths["landmarks"])
-    write_npz(
-        paths["ground_truth"],
-        voice
+def _truth_record(plan, speech: ClipSpeech, motion, neutral, depth_pivot, chosen, sr) -> dict:
+    """The fields of ``GroundTruth/<spk>/<clip>.npz``, in the order they are written."""
+    depth, pivot = depth_pivot
+    n_written = len(plan.words)
+    timing, stressed = speech.timing, speech.stressed
+    return (
+        speech.voice
         | face_truth(motion, plan.couplings)
         | {
-            "times": times.astype(np.float32),
+            "times": speech.times.astype(np.float32),
             "neutral_shape": neutral,
             "point_depth": depth,
             "head_pivot": pivot,
@@ -251,7 +308,7 @@ def generate_clip(
             "face_affect_level": np.array(plan.face_affect),
             "stressed_word_times": timing.stressed.astype(np.float32),
             "stressed_word_index": np.array(stressed, dtype=np.int32),
-            "word_times": word_times.astype(np.float32),
+            "word_times": speech.word_times.astype(np.float32),
             "stressed_words": np.array(
                 [plan.words[i] if i < n_written else "" for i in stressed], dtype=str
             ),
@@ -259,15 +316,52 @@ def generate_clip(
             "emotion": np.array(plan.emotion),
             "text": np.array(plan.text),
             "sr": np.array(sr),
-        },
+        }
     )
-    write_video(paths["video"], frames(), fps, audio=(audio, sr))
+
+
+def generate_clip_truth(
+    root: str | os.PathLike,
+    plan: ClipPlan,
+    *,
+    fps: float = 60.0,
+    size: tuple[int, int] = (320, 256),
+    sr: int = 44100,
+    mouth_lead_s: float = 0.04,
+    face_height: float = 0.5,
+    head_motion: float = 1.0,
+    blink_rate_hz: float = 0.3,
+) -> dict:
+    """The files of one clip that need no rendering: the wav, the HTK phone labels and the
+    ground truth, the same bytes as :func:`generate_clip` writes for the same plan and
+    options (no video, no annotations: ``annotated_frames`` is empty). For corpora that are
+    coded from the true landmarks (the learning curve, issue 27). Returns :func:`generate_clip`'s
+    summary (``n_annotated`` 0)."""
+    started = time.perf_counter()
+    _check_generate_args(fps, size, sr, 0, 0.0, face_height)
+    check_tts()
+    width, height = int(size[0]), int(size[1])
+    fps, sr = float(fps), int(sr)
+    speech = clip_speech(plan, fps, sr, mouth_lead_s)
+    photo, photo_points = face_mod.takeo()
+    layout = face_layout(photo_points, (width, height), face_height=face_height)
+    _, neutral = build_canvas(photo, photo_points, layout)
+    basis = face_mod.face_basis(neutral)
+    options = {"mouth_lead_s": mouth_lead_s, "blink_rate_hz": blink_rate_hz,
+               "head_motion": head_motion}  # fmt: skip
+    motion = _checked_face(plan, basis, speech.voice, (width, height), options)
+    depth = face_mod.POINT_DEPTH * basis.u
+    pivot = face_mod.head_pivot(basis)
+    paths = clip_paths(root, plan)
+    _write_speech(paths, speech, sr)
+    record = _truth_record(plan, speech, motion, neutral, (depth, pivot), [], sr)
+    write_npz(paths["ground_truth"], record)
     return {
         "clip": plan.clip_id,
         "emotion": plan.emotion,
-        "n_frames": n_frames,
-        "duration_s": n_frames / fps,
-        "n_annotated": n_annot,
+        "n_frames": speech.n_frames,
+        "duration_s": speech.n_frames / fps,
+        "n_annotated": 0,
         "seconds": time.perf_counter() - started,
     }
 
