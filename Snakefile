@@ -38,6 +38,7 @@ include: "workflow/rules/oracle.smk"
 include: "workflow/rules/sweep.smk"
 include: "workflow/rules/robust_table.smk"
 include: "workflow/rules/f0_ablation.smk"
+include: "workflow/rules/learning_curve.smk"
 include: "workflow/rules/stimuli.smk"
 include: "workflow/rules/synthesize.smk"
 

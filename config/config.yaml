@@ -121,6 +121,20 @@ coupling_sweep:
   seeds: [0, 1, 2]
   arch: BBF
 
+# issue 27's learning curve (its own target: snakemake --cores 2 learning_curve), fixed in
+# advance: BBF on both inputs trained on N clips, codes from the true landmarks, Table 1's
+# validation and test clips; the clips beyond the corpus's own are new ones of the same
+# generator, from whole corpora planned with corpus_seeds (their training split's clips)
+learning_curve:
+  grid:
+    - {n_train: 54, seeds: [0, 1, 2]}
+    - {n_train: 108, seeds: [0, 1, 2]}
+    - {n_train: 216, seeds: [0, 1, 2]}
+    - {n_train: 432, seeds: [0, 1]}
+  corpus_seeds: [1, 2, 3]
+  order_seed: 0
+  arch: BBF
+
 evaluate:
   bootstrap: 1000
   headline: corr_time

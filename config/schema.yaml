@@ -130,6 +130,42 @@ properties:
         enum: [FBF, BFF, BBF]
         default: BBF
     required: [coupling, seeds]
+  learning_curve:
+    type: object
+    additionalProperties: false
+    description: "The learning curve of issue 27 (target learning_curve; synthetic corpora only)."
+    properties:
+      grid:
+        type: array
+        minItems: 2
+        description: Each training-set size N and the training seeds at it.
+        items:
+          type: object
+          additionalProperties: false
+          properties:
+            n_train: {type: integer, minimum: 1}
+            seeds:
+              type: array
+              minItems: 1
+              items: {type: integer, minimum: 0}
+          required: [n_train, seeds]
+      corpus_seeds:
+        type: array
+        minItems: 1
+        items: {type: integer, minimum: 0}
+        description: >-
+          Seeds of the corpora planned for the new clips (one batch each; their training split's
+          clips); distinct, and never the corpus's synthetic.seed.
+      order_seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the stratified order whose first N clips are the N training clips.
+      arch:
+        type: string
+        enum: [FBF, BFF, BBF]
+        default: BBF
+    required: [grid, corpus_seeds]
   jobs:
     type: object
     additionalProperties: false

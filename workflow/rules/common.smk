@@ -557,3 +557,81 @@ def method_codes():
         "proposed": f"{RESULTS}/predictions/acoustic_{net}_s{SEEDS[0]}.npz",
         "phoneme": f"{RESULTS}/predictions/phonetic_{net}_s{SEEDS[0]}.npz",
     }
+
+
+LEARNING_CURVE = config.get("learning_curve", {})
+_LEARNING_CURVE_DESIGN = []
+
+
+def learning_curve_design():
+    """The learning curve's grid, its training clips and its new clips' jobs
+    (``talkinghead.learning_curve.design``), made once, when a learning-curve job is asked
+    for; a bad ``learning_curve`` section is one line naming the key."""
+    from talkinghead import learning_curve
+
+    if not _LEARNING_CURVE_DESIGN:
+        try:
+            made = learning_curve.design(
+                synthetic_settings(),
+                config["split"],
+                SPK,
+                LEARNING_CURVE,
+                config["jobs"]["clips_per_job"],
+            )
+        except savee.InputError as exc:
+            raise WorkflowError(f"config: {exc}") from None
+        _LEARNING_CURVE_DESIGN.append(made)
+    return _LEARNING_CURVE_DESIGN[0]
+
+
+def learning_curve_clip_plans(wildcards):
+    """The plans of one job's new clips (``{part}``: ``b<k>g<j>``)."""
+    parts = learning_curve_design().parts
+    if wildcards.part not in parts:
+        raise WorkflowError(f"learning curve: no job {wildcards.part!r} (has {sorted(parts)})")
+    return parts[wildcards.part]
+
+
+def learning_curve_split(wildcards):
+    """``{clip: train|val|test}`` of one learning-curve network (``{n}`` training clips, the
+    corpus's validation and test clips)."""
+    design = learning_curve_design()
+    n = int(wildcards.n)
+    if n not in design.train_clips:
+        raise WorkflowError(f"learning curve: N={n} is not in learning_curve.grid")
+    return {c: "train" for c in design.train_clips[n]} | {
+        c: SPLIT[c] for c in VAL_CLIPS + TEST_CLIPS
+    }
+
+
+def learning_curve_training_data(wildcards):
+    """Inputs of one learning-curve network: the corpus's features and true codes of its clips,
+    the new clips' jobs it needs, the corpus's feature statistics and chosen learning rate."""
+    design = learning_curve_design()
+    features = input_features(wildcards.inp)
+    split = learning_curve_split(wildcards)
+    own = [c for c in split if c not in design.part_of]
+    parts = sorted({design.part_of[c] for c in split if c in design.part_of})
+    out = {
+        "features": expand(f"{RESULTS}/features/{features}/{{clip}}.npy", clip=own),
+        "codes": f"{RESULTS}/learning_curve/codes",
+        "clips": expand(f"{RESULTS}/learning_curve/clips/{{part}}", part=parts),
+        "stats": f"{RESULTS}/features/{features}_stats.npz",
+    }
+    if TRAIN["select_lr"]:
+        out["lr"] = f"{RESULTS}/train/lr_{features}.tsv"
+    return out
+
+
+def learning_curve_results(wildcards=None):
+    """Every learning-curve network's predictions, in the design's run order (which the
+    script labels them by), the corpus's true codes and the oracle budget's ceilings."""
+    arch = LEARNING_CURVE.get("arch", "BBF")
+    runs = learning_curve_design().runs
+    return {
+        "predictions": [
+            f"{RESULTS}/learning_curve/n{n}/{inp}_{arch}_s{seed}.npz" for n, inp, seed in runs
+        ],
+        "codes": f"{RESULTS}/learning_curve/codes",
+        "ceilings": f"{RESULTS}/oracle/ceilings.tsv",
+    }
