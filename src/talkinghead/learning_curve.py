@@ -426,7 +426,7 @@ def curve_markdown(
         emotion = (f"{r['emotion_accuracy']:.2f} [{r['emotion_accuracy_ci_low']:.2f}, "
                    f"{r['emotion_accuracy_ci_high']:.2f}]")  # fmt: skip
         lines.append(f"| {int(r['n_train'])} | {r['input']} | {cells} | {emotion} "
-                     f"| {r['n_seeds']} | {r['n_clips']} |")  # fmt: skip
+                     f"| {int(r['n_seeds'])} | {int(r['n_clips'])} |")  # fmt: skip
     lines += ["", f"Oracle lines (the oracle budget's test rows); the stand-in on the true "
               f"codes: {true_accuracy:.2f}.", "", "| oracle | " + " | ".join(readings) + " |",
               "|---|" + "---|" * len(readings)]  # fmt: skip
@@ -449,6 +449,7 @@ def curve_markdown(
             f"{t['slope']:+.3f} [{t['slope_ci_low']:+.3f}, {t['slope_ci_high']:+.3f}] per "
             f"doubling of N ({t['at_largest']:+.3f} fitted at the largest N); {where} "
             f"(90 % of the bootstrap lines: {t['crossing_n_low']:.0f} .. "
-            f"{t['crossing_n_high']:.0f}; {100 * t['p_crossing']:.0f} % of them reach 0)."
+            f"{t['crossing_n_high']:.0f}; {100 * t['p_crossing']:.0f} % of them reach 0; the "
+            "interval assumes the straight line goes on, which the grid cannot show)."
         )
     return "\n".join(lines) + "\n"

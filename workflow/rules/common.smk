@@ -588,7 +588,9 @@ def learning_curve_clip_plans(wildcards):
     """The plans of one job's new clips (``{part}``: ``b<k>g<j>``)."""
     parts = learning_curve_design().parts
     if wildcards.part not in parts:
-        raise WorkflowError(f"learning curve: no job {wildcards.part!r} (has {sorted(parts)})")
+        raise WorkflowError(
+            f"learning curve: no job {wildcards.part!r} (has {sorted(parts)})"
+        )
     return parts[wildcards.part]
 
 
@@ -606,7 +608,8 @@ def learning_curve_split(wildcards):
 
 def learning_curve_training_data(wildcards):
     """Inputs of one learning-curve network: the corpus's features and true codes of its clips,
-    the new clips' jobs it needs, the corpus's feature statistics and chosen learning rate."""
+    the new clips' jobs it needs, the corpus's feature statistics and chosen learning rate.
+    """
     design = learning_curve_design()
     features = input_features(wildcards.inp)
     split = learning_curve_split(wildcards)
@@ -630,7 +633,8 @@ def learning_curve_results(wildcards=None):
     runs = learning_curve_design().runs
     return {
         "predictions": [
-            f"{RESULTS}/learning_curve/n{n}/{inp}_{arch}_s{seed}.npz" for n, inp, seed in runs
+            f"{RESULTS}/learning_curve/n{n}/{inp}_{arch}_s{seed}.npz"
+            for n, inp, seed in runs
         ],
         "codes": f"{RESULTS}/learning_curve/codes",
         "ceilings": f"{RESULTS}/oracle/ceilings.tsv",

@@ -13,12 +13,12 @@ if SYNTHETIC and LEARNING_CURVE:
             phones=f"{RESULTS}/features/phones.txt",
         output:
             directory(f"{RESULTS}/learning_curve/clips/{{part}}"),
-        wildcard_constraints:
-            part=r"b[0-9]+g[0-9]+",
         log:
             f"{LOGS}/learning_curve_clips/{{part}}.log",
         benchmark:
             f"{BENCH}/learning_curve_clips/{{part}}.tsv"
+        wildcard_constraints:
+            part=r"b[0-9]+g[0-9]+",
         conda:
             ENV
         threads: 1
@@ -58,12 +58,12 @@ if SYNTHETIC and LEARNING_CURVE:
             unpack(learning_curve_training_data),
         output:
             f"{RESULTS}/learning_curve/n{{n}}/{{inp}}_{{arch}}_s{{seed}}.npz",
-        wildcard_constraints:
-            n=r"[0-9]+",
         log:
             f"{LOGS}/learning_curve_train/n{{n}}_{{inp}}_{{arch}}_s{{seed}}.log",
         benchmark:
             f"{BENCH}/learning_curve_train/n{{n}}_{{inp}}_{{arch}}_s{{seed}}.tsv"
+        wildcard_constraints:
+            n=r"[0-9]+",
         priority: training_priority
         conda:
             ENV
