@@ -1,19 +1,21 @@
 """The corpus's clips coded from their true landmarks (the AAM's shape codes, no fitting), for
-the learning curve."""
-
-from pathlib import Path
+the learning curve, as one folder (all or nothing)."""
 
 import numpy as np
 
 from talkinghead import aam, dataset
-from talkinghead.io import write_npz
+from talkinghead.io import replace_folder, write_npz
 from talkinghead.runlog import rule_log
 
 with rule_log(snakemake) as log:
     model = aam.load_model(snakemake.input.model)
-    out = Path(snakemake.output[0])
-    for path in snakemake.input.truth:
-        with np.load(path) as truth:
-            codes = aam.shape_code_from_landmarks(model, np.asarray(truth["landmarks"], float))
-        write_npz(out / f"{dataset.clip_of(path)}.npz", {"codes": codes.astype(np.float32)})
+
+    def build(out):
+        for path in snakemake.input.truth:
+            with np.load(path) as truth:
+                shapes = np.asarray(truth["landmarks"], float)
+            codes = aam.shape_code_from_landmarks(model, shapes).astype(np.float32)
+            write_npz(out / f"{dataset.clip_of(path)}.npz", {"codes": codes})
+
+    replace_folder(snakemake.output[0], build)
     log.info("%d clips, %d shape components", len(snakemake.input.truth), model.n_shape)

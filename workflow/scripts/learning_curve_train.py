@@ -3,10 +3,9 @@ and test clips, codes from the true landmarks; its test clips predicted."""
 
 from pathlib import Path
 
-import numpy as np
-
 from talkinghead import dataset, training
 from talkinghead.errors import InputError
+from talkinghead.io import write_npz
 from talkinghead.runlog import rule_log
 from talkinghead.sweep import train_and_predict
 
@@ -14,7 +13,7 @@ with rule_log(snakemake) as log:
     wc, p, inputs = snakemake.wildcards, snakemake.params, snakemake.input
     features = {dataset.clip_of(f): f for f in inputs.features}
     codes = {c: str(Path(inputs.codes) / f"{c}.npz") for c in features}
-    for folder in map(Path, inputs.clips):  # the new clips this network trains on
+    for folder in map(Path, inputs.get("clips", [])):  # the new clips this network trains on
         for f in sorted((folder / p.features).glob("*.npy")):
             if dataset.clip_of(f) in p.split:
                 features[dataset.clip_of(f)] = str(f)
@@ -31,6 +30,6 @@ with rule_log(snakemake) as log:
         data, x_stats, p.train, wc.arch, p.width, int(wc.seed), lr, snakemake.threads,
         log.info, inp=p.features,
     )  # fmt: skip
-    np.savez(snakemake.output[0], **predicted)
+    write_npz(snakemake.output[0], predicted)
     log.info("N=%s (%d training clips) %s %s seed %s: lr %g, best epoch %d", wc.n,
              len(data["train"].clips), wc.inp, wc.arch, wc.seed, lr, best)  # fmt: skip
