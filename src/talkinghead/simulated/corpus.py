@@ -159,20 +159,13 @@ def generate_clip(
     """
     started = time.perf_counter()
     _check_generate_args(fps, size, sr, annotate_frames, annotator_noise_px, face_height)
-    check_tts()
     width, height = int(size[0]), int(size[1])
     fps, sr = float(fps), int(sr)
-    speech = clip_speech(plan, fps, sr, mouth_lead_s)
-    n_frames = speech.n_frames
-
-    # Face: landmarks for every frame, then the rendered video.
-    photo, photo_points = face_mod.takeo()
-    layout = face_layout(photo_points, (width, height), face_height=face_height)
-    canvas, neutral = build_canvas(photo, photo_points, layout)
-    basis = face_mod.face_basis(neutral)
     options = {"mouth_lead_s": mouth_lead_s, "blink_rate_hz": blink_rate_hz,
-               "head_motion": head_motion}  # fmt: skip
-    motion = _checked_face(plan, basis, speech.voice, (width, height), options)
+               "head_motion": head_motion, "face_height": face_height}  # fmt: skip
+    speech, canvas, neutral, basis, motion = _speech_and_face(plan, fps, (width, height), sr,
+                                                              options)  # fmt: skip
+    n_frames = speech.n_frames
     landmarks = motion.landmarks
     renderer = FaceRenderer(canvas, neutral)
     depth = face_mod.POINT_DEPTH * basis.u
@@ -207,12 +200,16 @@ def generate_clip(
         _truth_record(plan, speech, motion, neutral, (depth, pivot), chosen, sr),
     )
     write_video(paths["video"], frames(), fps, audio=(speech.audio, sr))
+    return _summary(plan, n_frames, fps, n_annot, started)
+
+
+def _summary(plan: ClipPlan, n_frames: int, fps: float, n_annotated: int, started: float) -> dict:
     return {
         "clip": plan.clip_id,
         "emotion": plan.emotion,
         "n_frames": n_frames,
         "duration_s": n_frames / fps,
-        "n_annotated": n_annot,
+        "n_annotated": n_annotated,
         "seconds": time.perf_counter() - started,
     }
 
@@ -270,10 +267,22 @@ def clip_speech(plan: ClipPlan, fps: float, sr: int, mouth_lead_s: float = 0.04)
     return ClipSpeech(audio, timing, voice, word_times, stressed, n_frames, times)
 
 
-def _checked_face(plan: ClipPlan, basis, voice: dict, size: tuple[int, int], options: dict):
-    """The clip's face motion (:func:`clip_face`); refused when a landmark leaves the frame."""
+def _speech_and_face(plan: ClipPlan, fps: float, size: tuple[int, int], sr: int, options: dict):
+    """``(speech, canvas, neutral, basis, motion)`` of a clip: :func:`clip_speech`, the
+    photograph laid out in the frame, and the face motion (:func:`clip_face`; ``options``: the
+    mouth lead, blink rate, head motion and face height), refused when a landmark leaves the
+    frame."""
+    check_tts()
     width, height = size
-    motion = clip_face(plan, basis, voice, **options)
+    speech = clip_speech(plan, fps, sr, options["mouth_lead_s"])
+
+    # Face: landmarks for every frame (then, in generate_clip, the rendered video).
+    photo, photo_points = face_mod.takeo()
+    layout = face_layout(photo_points, (width, height), face_height=options["face_height"])
+    canvas, neutral = build_canvas(photo, photo_points, layout)
+    basis = face_mod.face_basis(neutral)
+    motion = clip_face(plan, basis, speech.voice, **{k: v for k, v in options.items()
+                                                     if k != "face_height"})  # fmt: skip
     landmarks = motion.landmarks
     inside = (landmarks[..., 0] >= 0) & (landmarks[..., 0] <= width - 1)
     inside &= (landmarks[..., 1] >= 0) & (landmarks[..., 1] <= height - 1)
@@ -282,7 +291,7 @@ def _checked_face(plan: ClipPlan, basis, voice: dict, size: tuple[int, int], opt
             f"{plan.clip_id}: landmarks leave the {width}x{height} frame (lower face_height "
             f"or head_motion)"
         )
-    return motion
+    return speech, canvas, neutral, basis, motion
 
 
 def _write_speech(paths: dict[str, Path], speech: ClipSpeech, sr: int) -> None:
@@ -339,31 +348,18 @@ def generate_clip_truth(
     summary (``n_annotated`` 0)."""
     started = time.perf_counter()
     _check_generate_args(fps, size, sr, 0, 0.0, face_height)
-    check_tts()
-    width, height = int(size[0]), int(size[1])
     fps, sr = float(fps), int(sr)
-    speech = clip_speech(plan, fps, sr, mouth_lead_s)
-    photo, photo_points = face_mod.takeo()
-    layout = face_layout(photo_points, (width, height), face_height=face_height)
-    _, neutral = build_canvas(photo, photo_points, layout)
-    basis = face_mod.face_basis(neutral)
     options = {"mouth_lead_s": mouth_lead_s, "blink_rate_hz": blink_rate_hz,
-               "head_motion": head_motion}  # fmt: skip
-    motion = _checked_face(plan, basis, speech.voice, (width, height), options)
+               "head_motion": head_motion, "face_height": face_height}  # fmt: skip
+    speech, _, neutral, basis, motion = _speech_and_face(plan, fps, (int(size[0]), int(size[1])),
+                                                         sr, options)  # fmt: skip
     depth = face_mod.POINT_DEPTH * basis.u
     pivot = face_mod.head_pivot(basis)
     paths = clip_paths(root, plan)
     _write_speech(paths, speech, sr)
     record = _truth_record(plan, speech, motion, neutral, (depth, pivot), [], sr)
     write_npz(paths["ground_truth"], record)
-    return {
-        "clip": plan.clip_id,
-        "emotion": plan.emotion,
-        "n_frames": speech.n_frames,
-        "duration_s": speech.n_frames / fps,
-        "n_annotated": 0,
-        "seconds": time.perf_counter() - started,
-    }
+    return _summary(plan, speech.n_frames, fps, 0, started)
 
 
 def generate_corpus(
