@@ -441,15 +441,16 @@ def curve_markdown(
                      f"[{d.ci_low:+.3f}, {d.ci_high:+.3f}] | {d.verdict} |")  # fmt: skip
     lines += [""]
     for t in trends:
-        where = (f"the fitted line reaches 0 at N ≈ {t['crossing_n']:.0f}"
-                 if np.isfinite(t["crossing_n"]) else "the fitted line does not reach 0 "
+        again = " again" if t["crossed"] != "no" else ""  # crossed: 0 again is a crossing back
+        where = (f"the fitted line reaches 0{again} at N ≈ {t['crossing_n']:.0f}"
+                 if np.isfinite(t["crossing_n"]) else f"the fitted line does not reach 0{again} "
                  "at a larger N")  # fmt: skip
         lines.append(
             f"- {t['reading']}: lines crossed: {t['crossed']}; the difference changes by "
             f"{t['slope']:+.3f} [{t['slope_ci_low']:+.3f}, {t['slope_ci_high']:+.3f}] per "
             f"doubling of N ({t['at_largest']:+.3f} fitted at the largest N); {where} "
             f"(90 % of the bootstrap lines: {t['crossing_n_low']:.0f} .. "
-            f"{t['crossing_n_high']:.0f}; {100 * t['p_crossing']:.0f} % of them reach 0; the "
-            "interval assumes the straight line goes on, which the grid cannot show)."
+            f"{t['crossing_n_high']:.0f}; {100 * t['p_crossing']:.0f} % of them reach 0{again}; "
+            "the interval assumes the straight line goes on, which the grid cannot show)."
         )
     return "\n".join(lines) + "\n"
