@@ -39,7 +39,10 @@ properties:
         type: string
         description: >-
           kind videos only: optional CSV with the columns clip, emotion, transcript (either
-          label column may be empty or missing); "" or absent = no labels.
+          label column may be empty or missing); "" or absent = no labels. A column filled
+          for every usable clip feeds the parts that need it: transcripts the forced
+          alignment; emotions and transcripts together the comparative method, Table 1 and
+          the per-emotion tables (talkinghead.videos.LabelParts; docs/own-videos.md).
       min_clip_s:
         type: number
         minimum: 0

@@ -4,13 +4,16 @@
 #   snakemake --cores 2 --configfile config/videos.yaml
 # Set corpus.root to your folder (in a copy of this file) and media to your recordings' frame
 # rate: clips at another frame rate are left out, not resampled. Landmarks are placed
-# automatically (the optional environment: make annotate-env). Keys: config/README.md.
+# automatically (the optional environment: make annotate-env; landmarks.source: manual is
+# refused, a video folder has no hand annotations). Keys: config/README.md.
 corpus:
   name: own
   kind: videos
   root: /path/to/my/videos
   speaker: ME
-  # optional CSV with the columns clip, emotion, transcript ("" = none)
+  # optional CSV with the columns clip, emotion, transcript ("" = none). Transcripts for
+  # every clip add the forced alignment; emotions too, the comparative method and Table 1
+  # (docs/own-videos.md, "What the labels add")
   labels: ""
   # clips shorter than this (seconds) are left out
   min_clip_s: 1.0

@@ -5,12 +5,14 @@ whole DAG on the tiny corpus's videos, stripped of everything but the video file
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
@@ -88,19 +90,97 @@ def test_labels_csv_takes_codes_or_names_and_names_bad_lines(tmp_path):
         videos.read_labels(path, ["t1"])
 
 
-def test_without_labels_each_omission_says_why():
-    lines = dict(videos.omissions({}, ["t1", "t2"]))
-    assert "no emotion label" in lines["comparative method (phoneme-based networks)"]
-    assert "no transcript" in lines["forced alignment"]
-    assert set(lines) >= {
-        "realistic baseline",
-        "per-emotion tables (Table 1, voice profiles, oracle)",
+def matrix_labels(clips, emotions: bool, transcripts: bool) -> dict:
+    """Labels of ``clips`` with an emotion and/or a transcript for each (the other empty)."""
+    return {
+        c: {"emotion": "hn"[i % 2] if emotions else "", "transcript": "hi" if transcripts else ""}
+        for i, c in enumerate(clips)
     }
-    labelled = {c: {"emotion": "h", "transcript": "hi"} for c in ("t1", "t2")}
-    assert (
-        "no emotion label"
-        not in dict(videos.omissions(labelled, ["t1", "t2"]))["realistic baseline"]
-    )
+
+
+@pytest.mark.parametrize("emotions", [False, True])
+@pytest.mark.parametrize("transcripts", [False, True])
+def test_the_labels_matrix_decides_what_runs_and_each_omission_says_why(emotions, transcripts):
+    clips = ["t1", "t2", "t3"]
+    labels = matrix_labels(clips, emotions, transcripts)
+    parts = videos.label_parts(labels, clips)
+    assert (parts.emotions, parts.transcripts) == (emotions, transcripts)
+    assert parts.comparative == (emotions and transcripts)
+    lines = dict(videos.omissions(labels, clips))
+    comparative = {
+        "comparative method (phoneme-based networks)",
+        "phones-only and realistic baselines",
+        "Table 1 and its per-emotion breakdown",
+        "voice profiles (per emotion)",
+        "emotion stand-ins (objective measures, questionnaire)",
+    }
+    always = {"oracle budget, driver account, AAM ceiling row", "hand landmarks"}
+    expected = always | (set() if parts.comparative else comparative)
+    expected |= set() if transcripts else {"forced alignment"}
+    assert set(lines) == expected
+    for part in comparative & set(lines):  # the reason names exactly what is missing
+        assert ("no emotion label for every clip" in lines[part]) == (not emotions)
+        assert ("no transcript for every clip" in lines[part]) == (not transcripts)
+    if not transcripts:
+        assert lines["forced alignment"].endswith("no transcript for every clip (corpus.labels)")
+
+
+def test_a_label_missing_for_one_clip_counts_as_none():
+    clips = ["t1", "t2"]
+    labels = matrix_labels(clips, True, True)
+    labels["t2"] = {"emotion": "", "transcript": "hi"}
+    assert videos.label_parts(labels, clips) == videos.LabelParts(False, True)
+    del labels["t1"]
+    assert videos.label_parts(labels, clips) == videos.LabelParts(False, False)
+    assert videos.label_parts({}, []) == videos.LabelParts(False, False)
+
+
+def test_clips_with_emotions_are_named_as_savee_names_them():
+    labels = {"b": {"emotion": "h"}, "a": {"emotion": "n"}, "c": {"emotion": "h"}}
+    names = videos.emotion_names(labels, ["c", "b", "a"])
+    assert names == {"a": "n1", "b": "h1", "c": "h2"}
+    assert {savee.parse_clip_id(n).emotion for n in names.values()} == {"h", "n"}
+    rows = [
+        {"clip": "a", "file": "/v/a.mp4", "reason": ""},
+        {"clip": "x", "file": "/v/x.mp4", "reason": "no face found"},
+        {"clip": "b", "file": "/v/b.mp4", "reason": ""},
+    ]
+    renamed, relabelled = videos.rename_clips(rows, labels, {"a": "n1", "b": "h1"})
+    assert [r["clip"] for r in renamed] == ["n1", "x", "h1"]  # the left-out clip keeps its id
+    assert [r["file"] for r in renamed] == [r["file"] for r in rows]
+    assert relabelled == {"n1": {"emotion": "n"}, "h1": {"emotion": "h"}}
+    table = "\n".join(videos.renamed_table(renamed))
+    assert "| n1 | a.mp4 |" in table and "| h1 | b.mp4 |" in table and "x.mp4" not in table
+    assert videos.renamed_table(rows) == []  # clips under their files' names: no table
+    many = {f"c{i:03d}": {"emotion": "n"} for i in range(videos.MAX_PER_EMOTION + 1)}
+    with pytest.raises(InputError, match="100 clips of emotion 'neutral'.*at most 99"):
+        videos.emotion_names(many, list(many))
+
+
+def test_the_csvs_transcripts_are_what_the_aligner_reads(tmp_path):
+    from talkinghead import alignment
+
+    labels = {"h1": {"transcript": "Hello\tthere,  you"}, "n1": {"transcript": "Bye."}}
+    path = tmp_path / "transcripts.tsv"
+    path.write_text(videos.transcripts_text(labels, ["h1", "n1"]))
+    assert alignment.read_transcripts(path) == {"h1": "Hello there, you", "n1": "Bye."}
+
+
+def test_config_check_names_what_a_video_corpus_cannot_honour():
+    from talkinghead.configcheck import check_videos_config
+
+    config = {"corpus": {"kind": "videos", "transcripts": ""}, "landmarks": {"source": "manual"}}
+    check_videos_config(config, {})  # config.yaml's default manual: overridden, no refusal
+    check_videos_config(config, {"landmarks": {"source": "automatic"}})
+    with pytest.raises(InputError) as err:
+        check_videos_config(config, {"landmarks": {"source": "manual"}})
+    assert str(err.value).startswith("landmarks.source: manual, but corpus.kind videos has no")
+    assert "set landmarks.source: automatic" in str(err.value) and "\n" not in str(err.value)
+    config["corpus"]["transcripts"] = "my.tsv"
+    with pytest.raises(InputError, match="corpus.transcripts 'my.tsv' is not read for"):
+        check_videos_config(config, {})
+    config["corpus"]["kind"] = "savee"  # other corpora: nothing to refuse here
+    check_videos_config(config, {"landmarks": {"source": "manual"}})
 
 
 def test_split_without_emotions_is_seeded_and_complete():
@@ -262,17 +342,66 @@ def tiny_avis(tiny_run) -> list[Path]:
     return [tiny_run / f"results/tiny/corpus/AudioVisualClip/SYN/{n}.avi" for n in names]
 
 
+def planned_rules(proc) -> set[str]:
+    """The rules of the jobs a dry run (``-n``) lists in its job table."""
+    lines = (proc.stdout + proc.stderr).splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("job ")) + 2
+    rules = set()
+    for line in lines[start:]:
+        if not line.strip() or line.startswith("total"):
+            break
+        rules.add(line.split()[0])
+    return rules
+
+
+def test_workflow_refuses_an_explicit_manual_landmarks_source(tmp_path):
+    """Before the folder is even screened: one line naming the key and what to set."""
+    path = videos_config(tmp_path, tmp_path / "no-videos")
+    config = yaml.safe_load(path.read_text())
+    config["landmarks"] = {"source": "manual"}
+    path.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, "-n", configfile=path, timeout=300)
+    assert proc.returncode != 0
+    err = proc.stdout + proc.stderr
+    assert "config: landmarks.source: manual, but corpus.kind videos has no hand annotations" in err
+    assert "set landmarks.source: automatic or leave it out" in err
+    assert not (tmp_path / "results/own/videos/screen.tsv").exists()
+
+
+def tiny_labels_csv(
+    path: Path, files: dict[str, str], transcripts: Path, emotions: bool = True
+) -> Path:
+    """A labels CSV for the plain folder's ``files`` (file name -> the tiny corpus's clip
+    id): the emotion of the tiny clip's name (as a name, not a code; empty without
+    ``emotions``), its transcript."""
+    from talkinghead.alignment import read_transcripts
+
+    texts = read_transcripts(transcripts)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["clip", "emotion", "transcript"])
+        for name, clip in files.items():
+            emotion = savee.EMOTIONS[savee.parse_clip_id(clip).emotion] if emotions else ""
+            writer.writerow([name, emotion, texts[clip]])
+    return path
+
+
 @pytest.mark.slow
 @pytest.mark.annotate
 @needs_env
-def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis):
+def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
     """The tiny corpus's videos under plain names in a plain folder (no landmarks, labels,
     phone files or ground truth; one remuxed to Matroska), with a clip without sound and a
-    very short one beside them: the DAG runs to an exported model and the corpus report."""
+    very short one beside them, and a labels CSV (the tiny clips' emotions and transcripts):
+    the DAG runs the forced alignment, the comparative method, Table 1, the voice profiles
+    and the objective stand-ins beside the exported model and the corpus report. Dry runs
+    of the same folder then show the labels-free DAG and the transcripts-only one."""
     folder = tmp_path / "my videos"
     folder.mkdir()
+    files = {}
     for i, avi in enumerate(tiny_avis[:-1], start=1):
         shutil.copyfile(avi, folder / f"take {i}.avi")
+        files[f"take {i}.avi"] = avi.stem
     ff = ffmpeg_exe()
     last = str(tiny_avis[-1])
     for args, name in (([], "take9.mkv"), (["-an"], "silent.avi"), (["-t", "0.4"], "short.avi")):
@@ -280,34 +409,96 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis):
             [ff, "-v", "error", "-y", "-i", last, *args, "-c", "copy", str(folder / name)],
             check=True,
         )
+        files[name] = tiny_avis[-1].stem
     assert not any(p.suffix in (".pts", ".lab", ".npz", ".tsv") for p in folder.rglob("*"))
+    transcripts = tiny_run / "results/tiny/corpus/transcripts.tsv"
+    labels = tiny_labels_csv(tmp_path / "labels.csv", files, transcripts)
     config = yaml.safe_load((REPO / "config" / "tiny.yaml").read_text())
     config["corpus"] = {"name": "own", "kind": "videos", "root": str(folder), "speaker": "ME"}
+    config["corpus"]["labels"] = str(labels)
     config["split"] = {"seed": 0, "n_val": 1, "n_test": 1}
     config["aam"].update(export_frames=12, max_training_frames=40)
     config["train"].update(archs=["FBF"], select_lr=False, max_epochs=2)
     config["synthesize"] = {"input": "acoustic"}
+    config["stimuli"] = {"network": "FBF"}
     path = tmp_path / "own.yaml"
     path.write_text(yaml.safe_dump(config))
-    targets = ["results/own/model/model.json", "results/own/videos/report.md"]
+    results = tmp_path / "results/own"
+    targets = [
+        "results/own/model/model.json",
+        "results/own/videos/report.md",
+        "results/own/evaluate/table1.csv",
+        "results/own/oracle/voice_profile.tsv",
+        "results/own/questionnaire/objective.tsv",
+    ]
     proc = run_snakemake(tmp_path, *targets, "--cores", "2", configfile=path, timeout=1200)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-6000:]
-    results = tmp_path / "results/own"
     manifest = savee.read_manifest(results / "manifest.tsv")
-    assert sorted(manifest["clip"]) == ["take9"] + [f"take_{i}" for i in range(1, 9)]
-    assert (manifest["split"] == "train").sum() == 7 and set(manifest["emotion"]) == {""}
+    # named by emotion as SAVEE's clips (n1..n3 in the order of the files' names)
+    assert sorted(manifest["clip"]) == sorted(
+        ["a1", "d1", "f1", "h1", "sa1", "su1", "n1", "n2", "n3"]
+    )
+    by_file = {c: Path(v).name for c, v in zip(manifest["clip"], manifest["video"], strict=True)}
+    assert by_file["a1"] == "take 1.avi" and by_file["n1"] == "take9.mkv"
+    named = manifest["clip"].map(lambda c: savee.parse_clip_id(c).emotion)
+    assert (manifest["emotion"] == named).all() and "" not in set(manifest["emotion_name"])
+    assert (manifest["split"] == "train").sum() == 7
     excluded = (results / "videos/excluded.tsv").read_text().splitlines()
     assert sorted(line.split("\t")[0] for line in excluded[1:]) == ["short", "silent"]
     report = (results / "videos/report.md").read_text()
     assert "11 video files, 9 clips used, 2 left out" in report
-    assert "- forced alignment: it needs transcripts: no transcript for every clip" in report
+    assert "| n1 | take9.mkv |" in report
+    assert "- forced alignment" not in report and "- comparative method" not in report
+    assert "- hand landmarks: a video folder has none" in report
+    # the forced alignment of the CSV's transcripts gave every clip its phones
+    for clip in manifest["clip"]:
+        lab = (results / f"labels/{clip}.lab").read_text()
+        assert not lab.startswith("# excluded"), (clip, lab)
+    assert len((results / "features/phones.txt").read_text().split()) >= 10
     auto = json.loads((results / "landmarks/automatic.json").read_text())
     assert auto["images"] >= 10 and auto["manual_kept"] == 0
     trained = sorted(p.name for p in (results / "train").glob("*.pt"))
-    assert trained == ["acoustic_FBF_s0.pt", "acoustic_UUF_s0.pt"]  # no phoneme networks
+    assert trained == [
+        "acoustic_FBF_s0.pt",
+        "acoustic_UUF_s0.pt",
+        "phones_BBF_s0.pt",
+        "phonetic_FBF_s0.pt",
+    ]
+    table = pd.read_csv(results / "evaluate/table1.csv")
+    assert {"acoustic", "phonetic", "phones", "realistic", "label_only"} <= set(table["input"])
+    assert "ceiling" not in set(table["input"])
+    by_emotion = pd.read_csv(results / "evaluate/corr_per_emotion.csv")
+    assert len(by_emotion) > 0
+    profile = pd.read_csv(results / "oracle/voice_profile.tsv", sep="\t")
+    assert len(profile) >= 2
+    assert (results / "questionnaire/objective.tsv").stat().st_size > 0
     bundle = json.loads((results / "model/model.json").read_text())
     assert bundle["corpus"] == "own"
     from talkinghead.bundle import load_bundle
 
     loaded = load_bundle(results / "model")
     assert loaded.fps == 60.0 and loaded.sample_rate == 44100
+    train = manifest[manifest["split"] == "train"]
+    assert list(loaded.controls["emotions"]) == sorted(set(train["emotion_name"]))
+    # the default target adds the stimuli, the questionnaire and the reference comparison
+    pending = planned_rules(run_snakemake(tmp_path, "-n", configfile=path, timeout=300))
+    assert {"render_stimulus", "questionnaire", "frame_strips", "compare_reference"} <= pending
+    # the same folder without the CSV (the screen is cached: nothing is probed again)
+    config["corpus"]["labels"] = ""
+    path.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, "-n", "--forceall", configfile=path, timeout=300)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    bare = planned_rules(proc)
+    assert {"ingest_videos", "annotate_landmarks", "export_model"} <= bare
+    assert not bare & {"align_phones", "phone_set", "evaluate", "voice_profile", "objective"}
+    assert not any(r.startswith("phonetic_features") for r in bare)
+    # with transcripts only: the forced alignment, not the comparative method
+    only_text = tiny_labels_csv(tmp_path / "text.csv", files, transcripts, emotions=False)
+    config["corpus"]["labels"] = str(only_text)
+    path.write_text(yaml.safe_dump(config))
+    proc = run_snakemake(tmp_path, "-n", "--forceall", configfile=path, timeout=300)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    aligned = planned_rules(proc)
+    assert {"videos_transcripts", "align_phones", "phone_set"} <= aligned
+    assert not aligned & {"evaluate", "voice_profile", "objective", "realistic_inputs"}
+    assert not any(r.startswith("phonetic_features") for r in aligned)

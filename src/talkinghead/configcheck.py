@@ -10,6 +10,8 @@ is one :class:`~talkinghead.errors.InputError` naming the config key.
 :func:`check_removed_keys` names a key of an older configuration that is no longer read
 (:data:`REMOVED_KEYS`) and the key or rule that replaced it; the schema lets such keys through
 (``$defs/removed``) so that this one line, not a schema error, is what the user sees.
+
+:func:`check_videos_config` names a key that a corpus of one's own videos cannot honour.
 """
 
 from __future__ import annotations
@@ -66,6 +68,29 @@ def check_removed_keys(config: dict) -> None:
     for (section, key), instead in REMOVED_KEYS.items():
         if key in (config.get(section) or {}):
             raise InputError(f"{section}.{key} is no longer a config key: {instead}")
+
+
+def check_videos_config(config: dict, given: dict) -> None:
+    """``corpus.kind: videos``: raise :class:`InputError` naming a key that such a corpus
+    cannot honour. ``given`` is what the user's config files and ``--config`` set
+    (Snakemake's overwrite config, without ``config/config.yaml``'s defaults): an explicit
+    ``landmarks.source: manual`` (a video folder has no hand annotations; the AAM's frames
+    are annotated by the face mesh), or ``corpus.transcripts`` (the transcripts of a video
+    corpus are the ``corpus.labels`` CSV's ``transcript`` column)."""
+    if config["corpus"]["kind"] != "videos":
+        return
+    if (given.get("landmarks") or {}).get("source") == "manual":
+        raise InputError(
+            "landmarks.source: manual, but corpus.kind videos has no hand annotations: set "
+            "landmarks.source: automatic or leave it out (the face mesh annotates the AAM's "
+            "frames)"
+        )
+    if config["corpus"].get("transcripts"):
+        raise InputError(
+            f"corpus.transcripts {config['corpus']['transcripts']!r} is not read for "
+            "corpus.kind videos: give the transcripts in the corpus.labels CSV's transcript "
+            'column, and set corpus.transcripts: ""'
+        )
 
 
 def check_corpus_name(name: str) -> None:

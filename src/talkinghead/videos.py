@@ -4,6 +4,12 @@ The videos are read in place: any container ffmpeg reads, one frontal speaker, e
 clip named by its stem (characters other than letters, digits, ``-`` and ``_`` become ``_``).
 An optional CSV (``corpus.labels``; columns ``clip``, ``emotion``, ``transcript``) gives
 emotions and transcripts; without them the label-free parts of the workflow run alone.
+What each label column, filled for every usable clip, adds is :class:`LabelParts`: the
+transcripts feed the forced alignment (the phone labels); with the emotions too, the
+comparative method and what compares with it (Table 1, the baselines, the per-emotion
+tables, the emotion stand-ins). A corpus whose every clip has an emotion names its clips as
+SAVEE does (:func:`emotion_names`: ``h1``, ``n2``), since those parts read a clip's emotion
+from its name; the report names each clip's file. :func:`omissions` says what is left out.
 
 Before any job, :func:`screen_folder` probes every clip (duration, frame rate, sound) and
 counts faces on a few frames (the face mesh of the optional environment, as automatic
@@ -336,7 +342,8 @@ def excluded_table_text(rows: list[dict]) -> str:
 
 def report_text(rows: list[dict], left_out: list, manifest_path: str | os.PathLike) -> str:
     """The video corpus's report (Markdown): clips found, used and left out (with a count
-    per reason), the split, and each part of the paper left out with why."""
+    per reason), the split, the file of each clip named by emotion (:func:`renamed_table`),
+    and each part of the paper left out with why (``left_out``: :func:`omissions`)."""
     from talkinghead.savee import read_manifest
 
     manifest = read_manifest(manifest_path)
@@ -359,6 +366,7 @@ def report_text(rows: list[dict], left_out: list, manifest_path: str | os.PathLi
         "|---|---|",
         *(f"| {k} | {n} |" for k, n in sorted(kinds.items())),
         "",
+        *renamed_table(rows),
         "## Parts of the paper left out",
         "",
         *(f"- {part}: {why}." for part, why in left_out),
@@ -367,43 +375,153 @@ def report_text(rows: list[dict], left_out: list, manifest_path: str | os.PathLi
     return "\n".join(lines)
 
 
-def omissions(labels: dict[str, dict[str, str]], clips: list[str]) -> list[tuple[str, str]]:
-    """``(part, why)`` of every part of the paper's workflow a video corpus leaves out."""
-    emotions = labels_complete(labels, clips, "emotion")
-    transcripts = labels_complete(labels, clips, "transcript")
-    why_emotion = (
-        "no emotion label for every clip (corpus.labels)"
-        if not emotions
-        else "kind videos does not yet feed the CSV's emotions to the phoneme inputs"
+@dataclass(frozen=True)
+class LabelParts:
+    """Which labels the CSV gives for every usable clip, and so which parts of the paper's
+    workflow a video corpus runs (:func:`label_parts`).
+
+    ============  ===========  =========================================================
+    emotions      transcripts  runs, beside the proposed method (which needs no labels)
+    ============  ===========  =========================================================
+    no            no           nothing more
+    no            yes          the forced alignment (phone labels, the phone set)
+    yes           no           clips named by emotion: a split stratified by emotion,
+                               per-emotion mean codes in the model (``--emotion``)
+    yes           yes          all of the above, the comparative method, the phones-only
+                               and realistic baselines, Table 1 with its per-emotion
+                               breakdown, the voice profiles, the emotion stand-ins
+    ============  ===========  =========================================================
+
+    A label column counts only when it is filled for every usable clip: a part trained or
+    scored on some clips only would not be the paper's.
+    """
+
+    emotions: bool
+    transcripts: bool
+
+    @property
+    def comparative(self) -> bool:
+        """Whether the phoneme+emotion input (the comparative method) and what needs it run."""
+        return self.emotions and self.transcripts
+
+
+def label_parts(labels: dict[str, dict[str, str]], clips: list[str]) -> LabelParts:
+    """The :class:`LabelParts` of the usable ``clips`` under the CSV's ``labels``."""
+    return LabelParts(
+        emotions=labels_complete(labels, clips, "emotion"),
+        transcripts=labels_complete(labels, clips, "transcript"),
     )
-    why_text = (
-        "no transcript for every clip (corpus.labels)"
-        if not transcripts
-        else "kind videos does not yet align the CSV's transcripts"
-    )
+
+
+#: Clips of one emotion a corpus named by emotion may hold (SAVEE's names have two digits).
+MAX_PER_EMOTION = 99
+
+
+def emotion_names(labels: dict[str, dict[str, str]], clips: list[str]) -> dict[str, str]:
+    """Clip id -> its name by emotion, as SAVEE names clips (``h1``, ``h2``, ``n1``): the
+    emotion's code and the clip's number among that emotion's clips in clip-id order. The
+    comparative method, Table 1 and the per-emotion tables read a clip's emotion from its
+    name (:func:`talkinghead.savee.parse_clip_id`). One :class:`InputError` when an emotion
+    has more than :data:`MAX_PER_EMOTION` clips."""
+    count: dict[str, int] = {}
+    out = {}
+    for clip in sorted(clips):
+        code = labels[clip]["emotion"]
+        count[code] = count.get(code, 0) + 1
+        out[clip] = f"{code}{count[code]}"
+    over = {code: n for code, n in count.items() if n > MAX_PER_EMOTION}
+    if over:
+        code, n = sorted(over.items())[0]
+        raise InputError(
+            f"corpus.labels: {n} clips of emotion {EMOTIONS[code]!r}, but a corpus named by "
+            f"emotion holds at most {MAX_PER_EMOTION} of each (SAVEE's clip names); leave "
+            "the emotion column empty, or use fewer clips of that emotion"
+        )
+    return out
+
+
+def rename_clips(
+    rows: list[dict], labels: dict[str, dict[str, str]], names: dict[str, str]
+) -> tuple[list[dict], dict[str, dict[str, str]]]:
+    """The screen ``rows`` and ``labels`` with the usable clips under their ``names``
+    (:func:`emotion_names`); the clips left out keep their ids (each row keeps its file)."""
+    rows = [r if r["reason"] else {**r, "clip": names[r["clip"]]} for r in rows]
+    return rows, {names[c]: v for c, v in labels.items() if c in names}
+
+
+def transcripts_text(labels: dict[str, dict[str, str]], clips: list[str]) -> str:
+    """The ``clips``' transcripts as the aligner reads them (``clip<TAB>text``, see
+    :func:`talkinghead.alignment.read_transcripts`), white space as single spaces."""
+    lines = ["clip\ttext"]
+    lines += [f"{c}\t{' '.join(labels[c]['transcript'].split())}" for c in clips]
+    return "\n".join(lines) + "\n"
+
+
+def renamed_table(rows: list[dict]) -> list[str]:
+    """Markdown lines naming the file of each usable clip whose name is not its file's stem
+    (a corpus named by emotion); none when every clip keeps its file's name."""
+    renamed = [r for r in rows if not r["reason"] and r["clip"] != clip_id_of(r["file"])]
+    if not renamed:
+        return []
     return [
+        "## Clip names",
+        "",
+        "The CSV gives every clip an emotion, so the clips are named as SAVEE's are (the "
+        "emotion's code and a number, in the order of the files' names): the comparative "
+        "method, Table 1 and the per-emotion tables read a clip's emotion from its name.",
+        "",
+        "| clip | file |",
+        "|---|---|",
+        *(f"| {r['clip']} | {Path(r['file']).name} |" for r in renamed),
+        "",
+    ]
+
+
+def omissions(labels: dict[str, dict[str, str]], clips: list[str]) -> list[tuple[str, str]]:
+    """``(part, why)`` of every part of the paper's workflow a video corpus leaves out, by
+    which labels the CSV gives for every clip (:class:`LabelParts`)."""
+    parts = label_parts(labels, clips)
+    no_emotion = "no emotion label for every clip (corpus.labels)"
+    no_text = "no transcript for every clip (corpus.labels)"
+    gaps = [(no_emotion, parts.emotions), (no_text, parts.transcripts)]
+    missing = " and ".join(why for why, given in gaps if not given)
+    out = []
+    if not parts.comparative:
+        out += [
+            (
+                "comparative method (phoneme-based networks)",
+                f"its input is the phones and the emotion: {missing}",
+            ),
+            (
+                "phones-only and realistic baselines",
+                f"they are the comparative method's, on its phones: {missing}",
+            ),
+            (
+                "Table 1 and its per-emotion breakdown",
+                f"it compares the proposed method with the comparative one: {missing}",
+            ),
+            (
+                "voice profiles (per emotion)",
+                f"they need emotions and phone labels: {missing}",
+            ),
+            (
+                "emotion stand-ins (objective measures, questionnaire)",
+                f"they compare the proposed and the comparative method: {missing}",
+            ),
+        ]
+    if not parts.transcripts:
+        out.append(("forced alignment", f"it needs transcripts: {no_text}"))
+    out += [
         (
-            "comparative method (phoneme-based networks)",
-            f"it needs emotions and phones: {why_emotion}",
+            "oracle budget, driver account, AAM ceiling row",
+            "they need the true face and drivers, which only the simulated speaker has",
         ),
-        (
-            "realistic baseline",
-            f"it needs the comparative method and an emotion classifier: {why_emotion}",
-        ),
-        (
-            "emotion stand-ins (objective measures, questionnaire)",
-            f"they need emotions: {why_emotion}",
-        ),
-        (
-            "per-emotion tables (Table 1, voice profiles, oracle)",
-            f"they need emotions: {why_emotion}",
-        ),
-        ("forced alignment", f"it needs transcripts: {why_text}"),
         (
             "hand landmarks",
             "a video folder has none: landmarks.source is automatic (annotate_landmarks)",
         ),
     ]
+    return out
 
 
 def count_faces_annotate(paths: list[str], times: list[list[float]]) -> list[list[int]]:

@@ -75,17 +75,49 @@ def screened_videos():
     return rows, {c: labels[c] for c in usable if c in labels}
 
 
+def checked_videos_config():
+    """kind videos: a key it cannot honour (an explicit landmarks.source: manual, or
+    corpus.transcripts), one line, before the folder is screened."""
+    from talkinghead.configcheck import check_videos_config
+
+    try:
+        check_videos_config(config, workflow.config_settings.overwrite_config)
+    except savee.InputError as exc:
+        raise WorkflowError(f"config: {exc}") from None
+
+
+def named_videos(rows, labels):
+    """kind videos: the screen, the labels and the parts of the paper they feed
+    (``videos.label_parts``); where the CSV gives every usable clip an emotion, the clips
+    are named by it (``videos.emotion_names``: ``h1``, ``n2``, as SAVEE's)."""
+    usable = [r["clip"] for r in rows if not r["reason"]]
+    parts = videos.label_parts(labels, usable)
+    if parts.emotions:
+        try:
+            names = videos.emotion_names(labels, usable)
+        except savee.InputError as exc:
+            raise WorkflowError(f"config: {exc}") from None
+        rows, labels = videos.rename_clips(rows, labels, names)
+    return rows, labels, parts
+
+
 if VIDEOS:
-    VIDEO_SCREEN, VIDEO_LABELS = screened_videos()
+    checked_videos_config()
+    VIDEO_SCREEN, VIDEO_LABELS, VIDEO_PARTS = named_videos(*screened_videos())
     VIDEO_FILES = {r["clip"]: r["file"] for r in VIDEO_SCREEN if not r["reason"]}
-    # no hand annotations, no phone labels: automatic landmarks, the acoustic inputs only
+    # no hand annotations: automatic landmarks
     config.setdefault("landmarks", {})["source"] = "automatic"
-    config["train"]["inputs"] = [
-        i
-        for i in config["train"]["inputs"]
-        if networks.network_input(i).features != "phonetic"
-    ]
-    config["evaluate"]["realistic"] = False
+    if VIDEO_PARTS.transcripts:
+        # the CSV's transcripts (rule videos_transcripts) for the forced alignment
+        CORPUS["transcripts"] = f"{RESULTS}/videos/transcripts.tsv"
+    if not VIDEO_PARTS.comparative:
+        # without an emotion and a transcript for every clip: the acoustic inputs only
+        config["train"]["inputs"] = [
+            i
+            for i in config["train"]["inputs"]
+            if networks.network_input(i).features != "phonetic"
+        ]
+        config["evaluate"]["realistic"] = False
 
 
 def corpus_clip_ids():
@@ -292,10 +324,13 @@ def synth_targets():
 
 
 def videos_targets():
-    """kind videos: what needs no emotion labels nor phones, up to the exported model and
-    its demo, and the corpus report (its clips left out, the parts of the paper left out).
+    """kind videos: what the CSV's labels allow (``videos.LabelParts``): without labels, up
+    to the exported model and its demo, and the corpus report (its clips left out, the
+    parts of the paper left out); with transcripts, the forced alignment of every clip (the
+    phone set gathers it); with emotions too, the evaluation, the voice profiles and the
+    stimuli, as for SAVEE.
     """
-    return (
+    targets = (
         corpus_targets()
         + [f"{RESULTS}/videos/report.md"]
         + aam_targets()
@@ -304,6 +339,11 @@ def videos_targets():
         + train_targets()
         + synth_targets()
     )
+    if VIDEO_PARTS.transcripts:
+        targets.append(f"{RESULTS}/features/phones.txt")
+    if VIDEO_PARTS.comparative:
+        targets += eval_targets() + oracle_targets() + stimuli_targets()
+    return targets
 
 
 def all_targets():

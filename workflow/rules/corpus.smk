@@ -142,6 +142,28 @@ if VIDEOS:
         script:
             "../scripts/videos_report.py"
 
+    if VIDEO_PARTS.transcripts:
+
+        # the CSV's transcripts, under the clips' names, as the aligner (rule align_phones,
+        # corpus.transcripts) reads them
+        rule videos_transcripts:
+            output:
+                f"{RESULTS}/videos/transcripts.tsv",
+            log:
+                f"{LOGS}/videos_transcripts.log",
+            benchmark:
+                f"{BENCH}/videos_transcripts.tsv"
+            conda:
+                ENV
+            threads: 1
+            resources:
+                mem_mb=500,
+                runtime=5,
+            params:
+                text=videos.transcripts_text(VIDEO_LABELS, CLIPS),
+            script:
+                "../scripts/videos_transcripts.py"
+
 
 for group, clips in CLIP_GROUPS.items():
 
