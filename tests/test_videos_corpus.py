@@ -366,6 +366,15 @@ def test_workflow_refuses_an_explicit_manual_landmarks_source(tmp_path):
     assert "config: landmarks.source: manual, but corpus.kind videos has no hand annotations" in err
     assert "set landmarks.source: automatic or leave it out" in err
     assert not (tmp_path / "results/own/videos/screen.tsv").exists()
+    # the project's config/config.yaml given explicitly (its default manual) is no refusal:
+    # the workflow goes on to the folder, which is missing here
+    del config["landmarks"]
+    path.write_text(yaml.safe_dump(config))
+    default = str(REPO / "config" / "config.yaml")
+    proc = run_snakemake(tmp_path, "-n", "--configfile", default, str(path), timeout=300)
+    err = proc.stdout + proc.stderr
+    assert proc.returncode != 0 and "landmarks.source" not in err
+    assert "no-videos: video folder not found" in err
 
 
 def tiny_labels_csv(

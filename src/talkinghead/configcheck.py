@@ -72,8 +72,8 @@ def check_removed_keys(config: dict) -> None:
 
 def check_videos_config(config: dict, given: dict) -> None:
     """``corpus.kind: videos``: raise :class:`InputError` naming a key that such a corpus
-    cannot honour. ``given`` is what the user's config files and ``--config`` set
-    (Snakemake's overwrite config, without ``config/config.yaml``'s defaults): an explicit
+    cannot honour. ``given`` is what the user's config files and ``--config`` set (not the
+    project's ``config/config.yaml``, whose defaults say ``manual``): an explicit
     ``landmarks.source: manual`` (a video folder has no hand annotations; the AAM's frames
     are annotated by the face mesh), or ``corpus.transcripts`` (the transcripts of a video
     corpus are the ``corpus.labels`` CSV's ``transcript`` column)."""

@@ -75,13 +75,28 @@ def screened_videos():
     return rows, {c: labels[c] for c in usable if c in labels}
 
 
+def user_config():
+    """What the user's config files (``--configfile``, but the project's own
+    config/config.yaml, which sets every default) and ``--config`` set, merged."""
+    from snakemake.common.configfile import load_configfile
+    from snakemake.utils import update_config
+
+    default = (Path(workflow.basedir) / "config" / "config.yaml").resolve()
+    given = {}
+    for path in workflow.config_settings.configfiles:
+        if Path(path).resolve() != default:
+            update_config(given, load_configfile(path))
+    update_config(given, dict(workflow.config_settings.config or {}))
+    return given
+
+
 def checked_videos_config():
     """kind videos: a key it cannot honour (an explicit landmarks.source: manual, or
     corpus.transcripts), one line, before the folder is screened."""
     from talkinghead.configcheck import check_videos_config
 
     try:
-        check_videos_config(config, workflow.config_settings.overwrite_config)
+        check_videos_config(config, user_config())
     except savee.InputError as exc:
         raise WorkflowError(f"config: {exc}") from None
 
