@@ -166,6 +166,20 @@ def test_the_csvs_transcripts_are_what_the_aligner_reads(tmp_path):
     assert alignment.read_transcripts(path) == {"h1": "Hello there, you", "n1": "Bye."}
 
 
+def test_the_report_names_each_clip_the_aligner_gave_no_phones(tmp_path):
+    from talkinghead import phonetic
+
+    phonetic.write_lab(tmp_path / "h1.lab", [(0.0, 0.5, "sil"), (0.5, 1.0, "hh")])
+    (tmp_path / "n1.lab").write_text("# excluded: alignment failed: words not in the dict\n")
+    outcomes = {c: videos.alignment_outcome(tmp_path / f"{c}.lab") for c in ("h1", "n1")}
+    assert outcomes == {"h1": "", "n1": "alignment failed: words not in the dict"}
+    text = "\n".join(videos.alignment_lines(outcomes))
+    assert "1 of 2 clips aligned" in text and "- n1: alignment failed" in text
+    assert "h1:" not in text
+    assert "left out" not in "\n".join(videos.alignment_lines({"h1": ""}))
+    assert videos.alignment_lines({}) == []
+
+
 def test_config_check_names_what_a_video_corpus_cannot_honour():
     from talkinghead.configcheck import check_videos_config
 
@@ -457,6 +471,7 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
     report = (results / "videos/report.md").read_text()
     assert "11 video files, 9 clips used, 2 left out" in report
     assert "| n1 | take9.mkv |" in report
+    assert "9 of 9 clips aligned (labels/<clip>.lab)." in report
     assert "- forced alignment" not in report and "- comparative method" not in report
     assert "- hand landmarks: a video folder has none" in report
     # the forced alignment of the CSV's transcripts gave every clip its phones

@@ -340,10 +340,44 @@ def excluded_table_text(rows: list[dict]) -> str:
     return out.getvalue()
 
 
-def report_text(rows: list[dict], left_out: list, manifest_path: str | os.PathLike) -> str:
+def alignment_outcome(label_path: str | os.PathLike) -> str:
+    """Why the forced alignment gave a clip no phones (its label file's ``# excluded:``
+    line), or ``""`` when it gave some."""
+    from talkinghead.phonetic import read_labels
+
+    if read_labels(label_path):
+        return ""
+    text = Path(label_path).read_text(encoding="utf-8", errors="replace").strip()
+    return text.removeprefix("# excluded:").strip() or "no phone labels"
+
+
+def alignment_lines(outcomes: dict[str, str]) -> list[str]:
+    """Markdown lines of the forced alignment: clips aligned, and each clip without phones
+    with why (``outcomes``: clip -> :func:`alignment_outcome`); none without outcomes."""
+    if not outcomes:
+        return []
+    failed = {c: why for c, why in outcomes.items() if why}
+    lines = [
+        "## Forced alignment",
+        "",
+        f"{len(outcomes) - len(failed)} of {len(outcomes)} clips aligned (labels/<clip>.lab)"
+        + ("; left out of the phoneme input:" if failed else "."),
+        "",
+    ]
+    lines += [f"- {c}: {why}" for c, why in sorted(failed.items())]
+    return lines + ([""] if failed else [])
+
+
+def report_text(
+    rows: list[dict],
+    left_out: list,
+    manifest_path: str | os.PathLike,
+    alignment: dict[str, str] | None = None,
+) -> str:
     """The video corpus's report (Markdown): clips found, used and left out (with a count
     per reason), the split, the file of each clip named by emotion (:func:`renamed_table`),
-    and each part of the paper left out with why (``left_out``: :func:`omissions`)."""
+    the forced alignment's outcome (``alignment``: clip -> :func:`alignment_outcome`), and
+    each part of the paper left out with why (``left_out``: :func:`omissions`)."""
     from talkinghead.savee import read_manifest
 
     manifest = read_manifest(manifest_path)
@@ -367,6 +401,7 @@ def report_text(rows: list[dict], left_out: list, manifest_path: str | os.PathLi
         *(f"| {k} | {n} |" for k, n in sorted(kinds.items())),
         "",
         *renamed_table(rows),
+        *alignment_lines(alignment or {}),
         "## Parts of the paper left out",
         "",
         *(f"- {part}: {why}." for part, why in left_out),

@@ -123,6 +123,8 @@ if VIDEOS:
     rule videos_report:
         input:
             f"{RESULTS}/manifest.tsv",
+            # with transcripts: the forced alignment's outcome of every clip
+            labels=[label_path(c) for c in CLIPS] if VIDEO_PARTS.transcripts else [],
         output:
             excluded=f"{RESULTS}/videos/excluded.tsv",
             report=f"{RESULTS}/videos/report.md",

@@ -1,7 +1,8 @@
-"""The video corpus's report: the clips left out (one table) and the parts of the paper that
-a corpus without labels leaves out, each with the reason (issue 25 item 2)."""
+"""The video corpus's report: the clips left out (one table), the clips' names, the forced
+alignment's outcome, and the parts of the paper that the labels given leave out, each with
+the reason (issue 25 item 2)."""
 
-from talkinghead import videos
+from talkinghead import dataset, videos
 from talkinghead.io import write_text_atomic
 from talkinghead.runlog import rule_log
 
@@ -11,6 +12,8 @@ with rule_log(snakemake) as log:
     write_text_atomic(
         snakemake.output.excluded, videos.excluded_table_text(excluded), "excluded clips"
     )
-    text = videos.report_text(p.screen, p.omissions, snakemake.input[0])
+    labels = snakemake.input.labels
+    alignment = {dataset.clip_of(path): videos.alignment_outcome(path) for path in labels}
+    text = videos.report_text(p.screen, p.omissions, snakemake.input[0], alignment)
     write_text_atomic(snakemake.output.report, text, "video corpus report")
     log.info("%d of %d clips left out", len(excluded), len(p.screen))
