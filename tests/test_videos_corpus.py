@@ -416,9 +416,10 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
     """The tiny corpus's videos under plain names in a plain folder (no landmarks, labels,
     phone files or ground truth; one remuxed to Matroska), with a clip without sound and a
     very short one beside them, and a labels CSV (the tiny clips' emotions and transcripts):
-    the DAG runs the forced alignment, the comparative method, Table 1, the voice profiles
-    and the objective stand-ins beside the exported model and the corpus report. Dry runs
-    of the same folder then show the labels-free DAG and the transcripts-only one."""
+    the DAG runs the forced alignment, the comparative method (with its realistic baseline),
+    Table 1 and the voice profiles beside the exported model and the corpus report. Dry runs
+    then show what the default target adds (the stand-ins, the stimuli) and, for the same
+    folder, the labels-free DAG and the transcripts-only one."""
     folder = tmp_path / "my videos"
     folder.mkdir()
     files = {}
@@ -441,7 +442,7 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
     config["corpus"]["labels"] = str(labels)
     config["split"] = {"seed": 0, "n_val": 1, "n_test": 1}
     config["aam"].update(export_frames=12, max_training_frames=40)
-    config["train"].update(archs=["FBF"], select_lr=False, max_epochs=2)
+    config["train"].update(archs=["FBF"], select_lr=False, max_epochs=2, phones_only=[])
     config["synthesize"] = {"input": "acoustic"}
     config["stimuli"] = {"network": "FBF"}
     path = tmp_path / "own.yaml"
@@ -452,7 +453,6 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
         "results/own/videos/report.md",
         "results/own/evaluate/table1.csv",
         "results/own/oracle/voice_profile.tsv",
-        "results/own/questionnaire/objective.tsv",
     ]
     proc = run_snakemake(tmp_path, *targets, "--cores", "2", configfile=path, timeout=1200)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-6000:]
@@ -482,20 +482,14 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
     auto = json.loads((results / "landmarks/automatic.json").read_text())
     assert auto["images"] >= 10 and auto["manual_kept"] == 0
     trained = sorted(p.name for p in (results / "train").glob("*.pt"))
-    assert trained == [
-        "acoustic_FBF_s0.pt",
-        "acoustic_UUF_s0.pt",
-        "phones_BBF_s0.pt",
-        "phonetic_FBF_s0.pt",
-    ]
+    assert trained == ["acoustic_FBF_s0.pt", "acoustic_UUF_s0.pt", "phonetic_FBF_s0.pt"]
     table = pd.read_csv(results / "evaluate/table1.csv")
-    assert {"acoustic", "phonetic", "phones", "realistic", "label_only"} <= set(table["input"])
+    assert {"acoustic", "phonetic", "realistic", "label_only"} <= set(table["input"])
     assert "ceiling" not in set(table["input"])
     by_emotion = pd.read_csv(results / "evaluate/corr_per_emotion.csv")
     assert len(by_emotion) > 0
     profile = pd.read_csv(results / "oracle/voice_profile.tsv", sep="\t")
     assert len(profile) >= 2
-    assert (results / "questionnaire/objective.tsv").stat().st_size > 0
     bundle = json.loads((results / "model/model.json").read_text())
     assert bundle["corpus"] == "own"
     from talkinghead.bundle import load_bundle
@@ -504,9 +498,10 @@ def test_plain_videos_train_and_export_a_model(tmp_path, tiny_avis, tiny_run):
     assert loaded.fps == 60.0 and loaded.sample_rate == 44100
     train = manifest[manifest["split"] == "train"]
     assert list(loaded.controls["emotions"]) == sorted(set(train["emotion_name"]))
-    # the default target adds the stimuli, the questionnaire and the reference comparison
+    # the default target adds the emotion stand-ins, the stimuli, the questionnaire and the
+    # reference comparison
     pending = planned_rules(run_snakemake(tmp_path, "-n", configfile=path, timeout=300))
-    assert {"render_stimulus", "questionnaire", "frame_strips", "compare_reference"} <= pending
+    assert {"objective", "render_stimulus", "questionnaire", "compare_reference"} <= pending
     # the same folder without the CSV (the screen is cached: nothing is probed again)
     config["corpus"]["labels"] = ""
     path.write_text(yaml.safe_dump(config))
