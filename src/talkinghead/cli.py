@@ -136,13 +136,22 @@ def _common_outputs(p: argparse.ArgumentParser) -> None:
         "--face",
         metavar="PHOTO",
         help="animate this photo instead of the model's own face (its landmarks are found "
-        "automatically: needs `make annotate-env`; the video is the photo's size)",
+        "automatically: needs `make annotate-env`; the video is framed around the head, see "
+        "--face-frame)",
     )
     p.add_argument(
         "--face-index",
         type=int,
         metavar="N",
         help="with several faces in the photo, use the N-th largest (default 1)",
+    )
+    p.add_argument(
+        "--face-frame",
+        metavar="head|photo",
+        help="with --face: 'head' (default) frames the video around the head (hair, ears, the "
+        "top of the shoulders) at about the model's frame size, as fast as the model's own "
+        "face; 'photo' keeps the whole photo (at most 800 px a side): slower, the time grows "
+        "with its pixels",
     )
     p.add_argument(
         "--max-duration",
@@ -298,19 +307,32 @@ def _check_outputs(args, parser) -> None:
         raise InputError(f"{args.input}: no such file")
     if args.face_index is not None and not args.face:
         raise InputError("--face-index needs --face PHOTO")
+    if args.face_frame is not None:
+        from talkinghead.photo_face import check_face_frame
+
+        check_face_frame(args.face_frame)
+        if not args.face:
+            raise InputError("--face-frame needs --face PHOTO")
     if args.face and args.size:
         raise InputError("--size and --face: the photo sets the frame size; give one")
     check_outputs(_outputs(args))
 
 
-def _photo(args):
-    """The ``--face`` photo, checked and annotated (:mod:`talkinghead.photo_face`), or None."""
+def _photo(args, bundle):
+    """The ``--face`` photo, checked, annotated and framed (:mod:`talkinghead.photo_face`; the
+    head frame at most the ``bundle``'s AAM frame's pixel count), or None."""
     if not args.face:
         return None
     from talkinghead.photo_face import load_photo_face
 
     index = 1 if args.face_index is None else args.face_index
-    return load_photo_face(args.face, face_index=index, note=lambda line: _say(args, line))
+    return load_photo_face(
+        args.face,
+        face_index=index,
+        note=lambda line: _say(args, line),
+        frame=args.face_frame or "head",
+        pixels=int(bundle.aam.frame_size[0]) * int(bundle.aam.frame_size[1]),
+    )
 
 
 def _outputs(args) -> dict:
@@ -333,7 +355,7 @@ def _run_synthesize(args, parser) -> int:
     controls = from_args(args)
     bundle = load_bundle(args.model)
     check_controls(bundle, controls, args.causal)
-    photo = _photo(args)
+    photo = _photo(args, bundle)
     t0 = time.perf_counter()
     result = synthesize(
         args.input,
@@ -378,7 +400,7 @@ def _run_stream(args, parser) -> int:
     bundle = load_bundle(args.model)
     model, _ = bundle.network_for(causal=True)  # clear error if the bundle has none
     check_controls(bundle, controls, True)
-    photo = _photo(args)
+    photo = _photo(args, bundle)
     speech = load_speech(
         args.input,
         bundle.sample_rate,

@@ -37,6 +37,19 @@ of anyone instead of the speaker the AAM was built from:
    strength ramps from 0 to 1 over the first :data:`MOUTH_RAMP` IOD of extra opening and its
    edge is feathered (a Gaussian of :data:`MOUTH_FEATHER` pixels), so a photo with an open
    mouth keeps its own interior until the motion opens it further.
+6. **Framing** (:func:`head_box`, :func:`frame_head`; ``--face-frame head``, the default): the
+   landmarks are found on the photo at its own resolution, then the output frame is the box
+   around the head -- the 68 points' bounding box widened by :data:`HEAD_MARGINS` (0.55 face
+   widths each side for the ears, hair and the neck's sides; 0.75 face heights above the brows
+   for forehead and hair, 0.75 below the chin for neck and the top of the shoulders: the plate's
+   head ring reaches about 0.25-0.35 and 0.45 of them, so background stays outside it), moved
+   inside the photo where the face is near an edge (cut to the photo where it is larger), and
+   scaled down with area interpolation to at most the model's frame's pixel count
+   (:data:`HEAD_PIXELS`, 320x256 for the default corpus) and :data:`MAX_SIDE`, never up; the
+   points are cropped and scaled with the image. Drawing and H.264 grow with the frame's
+   pixels, so the photo then runs at about the model's own face's speed. ``--face-frame
+   photo`` keeps the whole photo (downscaled to :data:`MAX_SIDE`): slower, by up to its pixel
+   count over the model frame's (6x for a 800x600 photo against 320x256).
 """
 
 from __future__ import annotations
@@ -78,6 +91,14 @@ MOUTH_FEATHER = 0.8
 #: ``~/.cache/talkinghead``), one JSON file per photo content hash and face index.
 CACHE_VERSION = 1
 INNER_PAIRS = (np.array([61, 62, 63]), np.array([67, 66, 65]))
+#: ``--face-frame`` values: the box around the head (default) or the whole photo.
+FACE_FRAMES = ("head", "photo")
+#: Head box margins around the 68 points' bounding box: (each side, in its widths; above, below,
+#: in its heights). See the module docstring, item 6.
+HEAD_MARGINS = (0.55, 0.75, 0.75)
+#: The head frame's largest pixel count when the model's is not given: the default corpus's
+#: 320x256 frame.
+HEAD_PIXELS = 320 * 256
 
 
 @dataclass
@@ -89,6 +110,8 @@ class PhotoFace:
     points: np.ndarray
     source: str
     notes: list[str]
+    #: the head box ``(x0, y0, x1, y1)`` in the file's pixels; None: the whole photo
+    box: tuple[int, int, int, int] | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -121,6 +144,69 @@ def fit_photo(image: np.ndarray, max_side: int = MAX_SIDE) -> tuple[np.ndarray, 
         scale = size[0] / width  # (x and y scale alike up to rounding; x's is used)
     height, width = image.shape[:2]
     return np.ascontiguousarray(image[: height - height % 2, : width - width % 2]), scale
+
+
+def check_face_frame(frame: str) -> str:
+    """``frame`` when it is one of :data:`FACE_FRAMES`, else one :class:`InputError` line."""
+    if frame not in FACE_FRAMES:
+        raise InputError(
+            f"--face-frame {frame!r}: expected head (the output framed around the head, the "
+            "default) or photo (the whole photo, slower)"
+        )
+    return frame
+
+
+def _span(lo: float, hi: float, limit: int) -> tuple[int, int]:
+    """The integer interval of even length nearest ``[lo, hi]``, cut to ``limit`` pixels and
+    moved inside ``[0, limit]`` (about the same centre where it fits)."""
+    length = min(max(2, int(round(hi - lo))), limit)
+    length -= length % 2
+    start = int(round((lo + hi - length) / 2))
+    start = min(max(start, 0), limit - length)
+    return start, start + length
+
+
+def head_box(
+    points: np.ndarray, size: tuple[int, int], margins: tuple[float, float, float] = HEAD_MARGINS
+) -> tuple[int, int, int, int]:
+    """The head's box ``(x0, y0, x1, y1)`` (pixels, ``x1``/``y1`` exclusive) in an image of
+    ``size`` ``(H, W)`` around 68 ``points`` ``(68, 2)``: their bounding box widened by
+    ``margins`` (each side in box widths; above, below in box heights), with even sides, inside
+    the image (moved in where the face is near an edge, cut where the image is smaller)."""
+    height, width = size
+    if height < 2 or width < 2:
+        raise InputError(f"a {width}x{height} image is too small to frame")
+    p = np.asarray(points, dtype=float)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    span = np.maximum(hi - lo, 1.0)
+    side, above, below = margins
+    x0, x1 = _span(lo[0] - side * span[0], hi[0] + side * span[0], width)
+    y0, y1 = _span(lo[1] - above * span[1], hi[1] + below * span[1], height)
+    return x0, y0, x1, y1
+
+
+def frame_head(
+    image: np.ndarray,
+    points: np.ndarray,
+    pixels: int = HEAD_PIXELS,
+    max_side: int = MAX_SIDE,
+) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+    """``image`` ``(H, W, 3)`` cropped to :func:`head_box` of ``points`` ``(68, 2)`` and scaled
+    down (area interpolation, never up) to at most ``pixels`` pixels and ``max_side`` a side,
+    even sides; returns the frame, the points moved and scaled with it (pixel centres kept:
+    ``x' = (x - x0 + 0.5) w' / w - 0.5``) and the box in ``image``'s pixels."""
+    import cv2
+
+    x0, y0, x1, y1 = box = head_box(points, image.shape[:2])
+    crop = image[y0:y1, x0:x1]
+    h, w = crop.shape[:2]
+    k = min(1.0, float(np.sqrt(pixels / (w * h))), max_side / max(w, h))
+    new_w, new_h = (max(2, int(v * k) // 2 * 2) for v in (w, h))
+    moved = np.asarray(points, dtype=float) - [x0, y0]
+    if (new_w, new_h) != (w, h):
+        crop = cv2.resize(crop, (new_w, new_h), interpolation=cv2.INTER_AREA)
+        moved = (moved + 0.5) * [new_w / w, new_h / h] - 0.5
+    return np.ascontiguousarray(crop), moved, box
 
 
 def nose_balance(points: np.ndarray) -> float:
@@ -213,31 +299,50 @@ def load_photo_face(
     max_side: int = MAX_SIDE,
     cache: bool = True,
     note: Callable[[str], None] | None = None,
+    frame: str = "head",
+    pixels: int = HEAD_PIXELS,
 ) -> PhotoFace:
     """Read, check and annotate a photo for :class:`PhotoRenderer` (see the module docstring);
-    ``note(line)`` gets the downscaling and several-faces notes. Every refusal is one
+    ``frame``: ``"head"`` (the output framed around the head, at most ``pixels`` pixels:
+    :func:`frame_head`) or ``"photo"`` (the whole photo, downscaled to ``max_side``: slower);
+    ``note(line)`` gets the framing, downscaling and several-faces notes. Every refusal is one
     :class:`InputError` line, raised before any synthesis work."""
+    check_face_frame(frame)
     if face_index < 1:
         raise InputError(f"--face-index {face_index}: expected 1 or more (1 = the largest face)")
     where = str(path)
     original = read_photo(path)
-    image, scale = fit_photo(original, max_side)
+    height, width = original.shape[:2]
     notes = []
-    if scale < 1.0:
-        height, width = original.shape[:2]
-        notes.append(
-            f"{where}: {width}x{height} photo downscaled to {image.shape[1]}x{image.shape[0]} "
-            f"(longer side at most {max_side} px)"
-        )
+    if frame == "photo":
+        image, scale = fit_photo(original, max_side)
+        if scale < 1.0:
+            notes.append(
+                f"{where}: {width}x{height} photo downscaled to {image.shape[1]}x"
+                f"{image.shape[0]} (longer side at most {max_side} px)"
+            )
     points, several = cached_landmarks(path, face_index, cache)
     if several:
         notes.append(f"{where}: {several}")
     n_faces = int(m.group(1)) if (m := re.search(r"(\d+) faces found", several)) else 1
-    points = points * scale
+    box = None
+    if frame == "photo":
+        points = points * scale
+    else:
+        image, points, box = frame_head(original, points, pixels, max_side)
+        x0, y0, x1, y1 = box
+        scaled = (x1 - x0, y1 - y0) != image.shape[1::-1]
+        notes.insert(
+            0,
+            f"{where}: framed around the head: the {x1 - x0}x{y1 - y0} box at ({x0}, {y0}) of "
+            f"the {width}x{height} photo"
+            + (f", downscaled to {image.shape[1]}x{image.shape[0]}" if scaled else "")
+            + " (--face-frame photo: the whole photo, slower)",
+        )
     check_face(points, where, face_index, n_faces)
     for line in notes if note is not None else ():
         note(line)
-    return PhotoFace(image, points, where, notes)
+    return PhotoFace(image, points, where, notes, box)
 
 
 def rotation_scale(mean_shape: np.ndarray, points: np.ndarray) -> np.ndarray:
