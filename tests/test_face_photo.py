@@ -5,6 +5,7 @@ a real photo with its true landmarks, and -- marked ``annotate``, skipped withou
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -214,6 +215,11 @@ def test_the_head_frame_moves_and_scales_the_points_with_the_image():
     x0, y0, x1, y1 = box
     np.testing.assert_array_equal(same, big[y0:y1, x0:x1])
     np.testing.assert_allclose(shifted, moved - [x0, y0])
+    # a small model frame: not below the IOD floor
+    frame, framed, _ = photo_face.frame_head(big, moved, pixels=60 * 60)
+    assert frame.shape[0] * frame.shape[1] > 60 * 60
+    iod = interocular_distance(framed)
+    assert photo_face.HEAD_MIN_IOD * 0.98 < iod < photo_face.HEAD_MIN_IOD * 1.02
     # never scaled up
     small, _, (x0, y0, x1, y1) = photo_face.frame_head(image, points, pixels=10**6)
     np.testing.assert_array_equal(small, image[y0:y1, x0:x1])
@@ -234,13 +240,13 @@ def test_load_photo_face_frames_the_head_by_default(monkeypatch, tmp_path):
     Image.fromarray(big).save(path)
     _fake_detector(monkeypatch, moved)
     notes = []
-    head = photo_face.load_photo_face(path, note=notes.append, pixels=200 * 200)
-    assert head.size[0] * head.size[1] <= 200 * 200 and head.box is not None
+    head = photo_face.load_photo_face(path, note=notes.append, pixels=250 * 250)
+    assert head.size[0] * head.size[1] <= 250 * 250 and head.box is not None
     assert len(notes) == 1 and "framed around the head" in notes[0]
     assert "of the 2400x1800 photo, downscaled to" in notes[0] and "--face-frame photo" in notes[0]
     whole = photo_face.load_photo_face(path, frame="photo")
     assert max(whole.size) == photo_face.MAX_SIDE and whole.box is None
-    assert whole.size[0] * whole.size[1] > 8 * head.size[0] * head.size[1]
+    assert whole.size[0] * whole.size[1] > 7 * head.size[0] * head.size[1]
     np.testing.assert_allclose(whole.points, moved * photo_face.MAX_SIDE / 2400, rtol=1e-3)
     with pytest.raises(InputError, match=r"--face-frame 'wide': expected head .* or photo"):
         photo_face.load_photo_face(path, frame="wide")
@@ -399,8 +405,10 @@ def test_several_faces_name_the_one_used_and_the_option(photos):
     assert max(photo.size) == photo_face.MAX_SIDE
     head = photo_face.load_photo_face(photos["breakingbad"], face_index=2)
     assert head.size[0] * head.size[1] <= photo_face.HEAD_PIXELS
-    x0, y0, x1, y1 = head.box  # around face 2, on the right of the 1920x1080 photo
-    assert 1000 < x0 < x1 <= 1920 and 0 <= y0 < y1 <= 1080
+    (centre,) = [re.search(r"face 2 .* centred at \((\d+), (\d+)\)", n) for n in head.notes[1:]]
+    x0, y0, x1, y1 = head.box  # around face 2, inside the 1920x1080 photo
+    assert 0 <= x0 < int(centre[1]) < x1 <= 1920 and 0 <= y0 < int(centre[2]) < y1 <= 1080
+    assert x1 - x0 < 1920 / 3
     with pytest.raises(InputError, match="--face-index 3 asked, but only 2"):
         photo_face.load_photo_face(photos["breakingbad"], face_index=3)
 
@@ -444,8 +452,11 @@ def test_synthesize_and_stream_animate_a_real_photo(
         )
         assert status == 0, capsys.readouterr().err
         info = probe_video(video)
-        photo = photo_face.load_photo_face(photos[name])
+        pixels = int(np.prod(synth_bundle["face"].frame_size))  # the head frame's largest
+        photo = photo_face.load_photo_face(photos[name], pixels=pixels)
         assert info["size"][::-1] == photo.size
+        iod = interocular_distance(photo.points)  # (the small test model: the IOD floor holds)
+        assert photo.size[0] * photo.size[1] <= pixels or iod <= 1.02 * photo_face.HEAD_MIN_IOD
         with np.load(table) as data:
             landmarks = data["landmarks"]
             assert tuple(data["frame_size"]) == photo.size

@@ -45,8 +45,9 @@ of anyone instead of the speaker the AAM was built from:
    head ring reaches about 0.25-0.35 and 0.45 of them, so background stays outside it), moved
    inside the photo where the face is near an edge (cut to the photo where it is larger), and
    scaled down with area interpolation to at most the model's frame's pixel count
-   (:data:`HEAD_PIXELS`, 320x256 for the default corpus) and :data:`MAX_SIDE`, never up; the
-   points are cropped and scaled with the image. Drawing and H.264 grow with the frame's
+   (:data:`HEAD_PIXELS`, 320x256 for the default corpus; but not below :data:`HEAD_MIN_IOD`
+   between the eyes, which only a small model frame would ask) and :data:`MAX_SIDE`, never
+   up; the points are cropped and scaled with the image. Drawing and H.264 grow with the frame's
    pixels, so the photo then runs at about the model's own face's speed. ``--face-frame
    photo`` keeps the whole photo (downscaled to :data:`MAX_SIDE`): slower, by up to its pixel
    count over the model frame's (6x for a 800x600 photo against 320x256).
@@ -99,6 +100,9 @@ HEAD_MARGINS = (0.55, 0.75, 0.75)
 #: The head frame's largest pixel count when the model's is not given: the default corpus's
 #: 320x256 frame.
 HEAD_PIXELS = 320 * 256
+#: The head frame is not scaled down below this inter-ocular distance (pixels between the outer
+#: eye corners; twice :data:`MIN_IOD`), even to reach a small model frame's pixel count.
+HEAD_MIN_IOD = 2 * MIN_IOD
 
 
 @dataclass
@@ -192,15 +196,18 @@ def frame_head(
     max_side: int = MAX_SIDE,
 ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
     """``image`` ``(H, W, 3)`` cropped to :func:`head_box` of ``points`` ``(68, 2)`` and scaled
-    down (area interpolation, never up) to at most ``pixels`` pixels and ``max_side`` a side,
-    even sides; returns the frame, the points moved and scaled with it (pixel centres kept:
+    down (area interpolation, never up) to at most ``pixels`` pixels -- unless that takes the
+    face below :data:`HEAD_MIN_IOD` -- and at most ``max_side`` a side, even sides; returns the
+    frame, the points moved and scaled with it (pixel centres kept:
     ``x' = (x - x0 + 0.5) w' / w - 0.5``) and the box in ``image``'s pixels."""
     import cv2
 
     x0, y0, x1, y1 = box = head_box(points, image.shape[:2])
     crop = image[y0:y1, x0:x1]
     h, w = crop.shape[:2]
-    k = min(1.0, float(np.sqrt(pixels / (w * h))), max_side / max(w, h))
+    iod = max(float(interocular_distance(points)), 1e-9)
+    k = max(float(np.sqrt(pixels / (w * h))), HEAD_MIN_IOD / iod)
+    k = min(1.0, k, max_side / max(w, h))
     new_w, new_h = (max(2, int(v * k) // 2 * 2) for v in (w, h))
     moved = np.asarray(points, dtype=float) - [x0, y0]
     if (new_w, new_h) != (w, h):
