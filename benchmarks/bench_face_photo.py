@@ -14,7 +14,8 @@ Printed, per photo and framing:
 - **displacement**: the detector run again on 12 output frames (evenly spread, plus the widest
   mouth) against the retargeted targets of those frames, median in pixels and in IOD; beside
   it the same detections against the photo's own (unmoved) points, the size of the motion;
-  the same two over the mouth's 20 points; the largest target motion of any point (px);
+  the same two over the mouth's 20 points; the largest target motion of any point (px); the
+  detector takes the photo's face index on whole photos and the largest face on head frames;
 - **PSNR outside the head ring** (the convex hull of the photo's forehead and ring anchors)
   of every frame of the utterance against the (framed) photo (``inf``: bit-identical), and
   the part of the frame outside the ring;
@@ -150,8 +151,9 @@ def accuracy_row(name, frame, photo, bundle, codes, moving, folder: Path) -> str
     renderer = photo_face.PhotoRenderer(bundle.aam, photo)
     sub = folder / f"{name}-{frame}"
     sub.mkdir()
+    index = 1 if photo.box is not None else PHOTOS_INDEX[name]  # (the head frame: one face)
     disp, motion, disp_mouth, motion_mouth, largest, found = displacement(
-        renderer, moving, sub, PHOTOS_INDEX[name]
+        renderer, moving, sub, index
     )
     psnr, frac = psnr_outside(renderer, moving)
     t0 = time.perf_counter()

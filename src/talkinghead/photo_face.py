@@ -390,9 +390,10 @@ def mouth_layer(
     iod: float,
 ):
     """The mouth interior of ``shape`` ``(68, 2)`` in a frame of ``size`` ``(H, W)``:
-    ``(y0, x0, alpha (h, w), colour (h, w, 3))`` on a region starting at even coordinates
+    ``(y0, x0, alpha (h, w), teeth (h, w), colours)`` on a region starting at even coordinates
     with even sides (so I420 chroma blocks align), or None when it lies outside the frame.
-    ``colours`` = (interior, teeth) RGB; alpha is feathered, at most ``strength`` (0..1)."""
+    ``colours`` = (interior, teeth) RGB; alpha is feathered, at most ``strength`` (0..1);
+    ``teeth`` (0..1) is how far each pixel's colour lies from the interior's to the teeth's."""
     import cv2
 
     height, width = size
@@ -421,42 +422,42 @@ def mouth_layer(
     teeth = np.minimum(teeth, mask)
     alpha = cv2.GaussianBlur(mask, (0, 0), MOUTH_FEATHER) * np.float32(strength)
     teeth = cv2.GaussianBlur(teeth, (0, 0), MOUTH_FEATHER)
-    colour = colours[0] + teeth[..., None] * (colours[1] - colours[0])
-    return y0, x0, alpha, colour
+    return y0, x0, alpha, teeth, colours
 
 
 def _mix(planes: np.ndarray, alpha: np.ndarray, values: np.ndarray) -> None:
-    """``planes`` (uint8, in place) moved ``alpha`` of the way to ``values`` (same shape)."""
+    """``planes`` (uint8, in place) moved ``alpha`` of the way to ``values`` (broadcast)."""
     mixed = planes + alpha * (values - planes)
-    planes[:] = np.clip(np.rint(mixed), 0, 255).astype(np.uint8)
+    planes[:] = np.clip(np.rint(mixed), 0, 255)
 
 
 def mouth_fill(frame: np.ndarray, layer, yuv: bool = False) -> None:
     """Mix a :func:`mouth_layer` into ``frame`` (in place): RGB ``(H, W, 3)``, or with ``yuv``
-    planar I420 ``(H * 3 // 2, W)`` (luma per pixel, chroma per 2x2 block of alpha and
-    colour)."""
+    planar I420 ``(H * 3 // 2, W)`` (luma per pixel, chroma per 2x2 block: the block's mean
+    alpha, towards the alpha-weighted mean colour). The colour is linear in ``teeth``, so it is
+    mixed from the two colours' values per plane, float32."""
     if layer is None:
         return
     from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
 
-    y0, x0, alpha, colour = layer
+    y0, x0, alpha, teeth, colours = layer
     h, w = alpha.shape
+    base, top = (np.asarray(c, np.float64) for c in colours)
     if not yuv:
         roi = frame[y0 : y0 + h, x0 : x0 + w]
-        _mix(roi, alpha[..., None], colour)
+        _mix(roi, alpha[..., None], base + teeth[..., None] * (top - base).astype(np.float32))
         return
+    base = (base @ RGB_TO_YUV.T + YUV_OFFSET).astype(np.float32)
+    step = (top @ RGB_TO_YUV.T + YUV_OFFSET).astype(np.float32) - base
     height = frame.shape[0] * 2 // 3
     width = frame.shape[1]
-    values = colour @ RGB_TO_YUV.T + YUV_OFFSET
-    _mix(frame[y0 : y0 + h, x0 : x0 + w], alpha, values[..., 0])
+    _mix(frame[y0 : y0 + h, x0 : x0 + w], alpha, base[0] + teeth * step[0])
+    blocks = alpha.reshape(h // 2, 2, w // 2, 2).sum(axis=(1, 3))
+    toward = (alpha * teeth).reshape(h // 2, 2, w // 2, 2).sum(axis=(1, 3))
+    toward /= np.maximum(blocks, np.float32(1e-6))
     chroma = frame[height:].reshape(2, height // 2, width // 2)
-    weight = alpha.reshape(h // 2, 2, w // 2, 2)
-    block = (weight[..., None] * values.reshape(h // 2, 2, w // 2, 2, 3)).sum(axis=(1, 3))
-    mean_alpha = weight.mean(axis=(1, 3))
-    block = block / np.maximum(weight.sum(axis=(1, 3)), 1e-6)[..., None]
-    for c in (1, 2):
-        roi = chroma[c - 1, y0 // 2 : y0 // 2 + h // 2, x0 // 2 : x0 // 2 + w // 2]
-        _mix(roi, mean_alpha, block[..., c])
+    roi = chroma[:, y0 // 2 : y0 // 2 + h // 2, x0 // 2 : x0 // 2 + w // 2]
+    _mix(roi, blocks * np.float32(0.25), base[1:, None, None] + toward * step[1:, None, None])
 
 
 def photo_colours(image: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -561,6 +562,7 @@ class PhotoRenderer:
             self._yuv = (base, np.ascontiguousarray(base[:height][None]), chroma)
         shapes = self.landmarks(codes)
         dst = self.src.copy()
+        half_src = (self.src - 0.5) / 2.0  # (chroma sample positions: 2x2 block centres)
         for shape in shapes:
             dst[:N_POINTS] = shape
             dst[N_POINTS : self.n_follow] = plate.band_points(shape)
@@ -570,8 +572,7 @@ class PhotoRenderer:
                 height, width = self.photo.size
                 out_uv = frame[height:].reshape(2, height // 2, width // 2)
                 warp_planes(luma, self.src, dst, self.moving, frame[:height][None])
-                half_src, half_dst = (self.src - 0.5) / 2.0, (dst - 0.5) / 2.0
-                warp_planes(chroma, half_src, half_dst, self.moving, out_uv)
+                warp_planes(chroma, half_src, (dst - 0.5) / 2.0, self.moving, out_uv)
             else:
                 frame = self.photo.image.copy()
                 warp_planes(self.planes, self.src, dst, self.moving, np.moveaxis(frame, -1, 0))
