@@ -23,7 +23,8 @@ import yaml
 from bench_training import make_clips
 
 from talkinghead.models import build_model
-from talkinghead.training import TrainConfig, train
+from talkinghead.networks import INPUTS
+from talkinghead.training import TrainConfig, patience_of, train
 
 REPO = Path(__file__).resolve().parents[1]
 #: Input dims on the default corpus: 40 acoustic; phonetic 3*41+3+7; phones without the 7.
@@ -62,12 +63,14 @@ def main() -> None:
     parser.add_argument("--config", default=str(REPO / "config" / "config.yaml"))
     args = parser.parse_args()
     cfg = yaml.safe_load(Path(args.config).read_text())["train"]
-    seeds, low_epochs, high_epochs = len(cfg["seeds"]), cfg["patience"] + 1, cfg["max_epochs"]
-    print(f"load average before: {os.getloadavg()[0]:.2f}; {seeds} seeds; "
-          f"epochs per network {low_epochs}..{high_epochs}; CPU-seconds, one thread")  # fmt: skip
+    seeds, high_epochs = len(cfg["seeds"]), cfg["max_epochs"]
+    print(f"load average before: {os.getloadavg()[0]:.2f}; {seeds} seeds; epochs per network "
+          f"from patience + 1 to {high_epochs}; CPU-seconds, one thread")  # fmt: skip
     low = high = 0.0
     for inp, arch, width, delay in networks(cfg):
         t = cpu_per_epoch(inp, arch, width, delay, args.epochs)
+        # the fewest epochs early stopping allows: the patience of the input's feature set
+        low_epochs = patience_of(cfg, INPUTS[inp].hyper_features) + 1
         # + the untrained network's evaluation (about a third of an epoch)
         low += seeds * t * (low_epochs + 0.33)
         high += seeds * t * (high_epochs + 0.33)
