@@ -604,7 +604,9 @@ def photo_outputs(wanted: dict, renderer: PhotoRenderer | None, fps: float, size
 
 def head_crop(frame: np.ndarray, points: np.ndarray, side: int = 160) -> np.ndarray:
     """A square ``(side, side, 3)`` crop of ``frame`` about the face of ``points`` ``(68, 2)``
-    (centred on the points, 2.2 face heights wide, the frame's edge replicated), resized."""
+    (centred on the points, 2.2 face heights wide), resized; where the square reaches past the
+    frame (a head frame is narrower) it is white, not the frame's edge replicated, which drew
+    streaks from the edge pixels."""
     import cv2
 
     centre = points.mean(axis=0)
@@ -613,7 +615,12 @@ def head_crop(frame: np.ndarray, points: np.ndarray, side: int = 160) -> np.ndar
     k = side / (2 * half)
     matrix = np.array([[k, 0.0, side / 2 - k * centre[0]], [0.0, k, side / 2 - k * centre[1]]])
     return cv2.warpAffine(
-        frame, matrix, (side, side), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REPLICATE
+        frame,
+        matrix,
+        (side, side),
+        flags=cv2.INTER_AREA,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(255, 255, 255),
     )
 
 
