@@ -1,6 +1,7 @@
 # Helpers shared by the rule files (paths, the clip list, targets).
 import sys
 from argparse import Namespace
+from contextlib import contextmanager
 from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir) / "src"))
@@ -17,25 +18,32 @@ from talkinghead.simulated.affect import Couplings  # noqa: E402
 from talkinghead.simulated.plan import plan_from_config  # noqa: E402
 
 
+@contextmanager
+def one_line_errors(what="config"):
+    """Bad input found while the workflow is read (the library's ``InputError``) as
+    Snakemake's one-line ``WorkflowError``, prefixed with ``what`` (``config``, ``corpus``).
+    """
+    try:
+        yield
+    except savee.InputError as exc:
+        raise WorkflowError(f"{what}: {exc}") from None
+
+
 def checked_corpus(section):
     """The ``corpus`` section, its name checked before any path is made from it (and, first,
     no key of an older config that is no longer read: one line naming what replaced it).
     """
-    try:
+    with one_line_errors():
         check_removed_keys(config)
         check_corpus_name(section["name"])
-    except savee.InputError as exc:
-        raise WorkflowError(f"config: {exc}") from None
     return section
 
 
 def filled_couplings(affect):
     """The ``synthetic.affect`` section with every coupling: a key left out takes its default,
     which ``talkinghead.simulated.affect.Couplings`` alone writes."""
-    try:
+    with one_line_errors():
         return Couplings.from_config(affect).as_config()
-    except savee.InputError as exc:
-        raise WorkflowError(f"config: {exc}") from None
 
 
 CORPUS = checked_corpus(config["corpus"])
@@ -61,7 +69,7 @@ def screened_videos():
     in ``videos/screen.tsv``) with the CSV's labels; one line when too few clips are usable
     for the split, before any job."""
     split = config["split"]
-    try:
+    with one_line_errors("corpus"):
         table = f"{RESULTS}/videos/screen.tsv"
         rows = videos.screen_folder(
             ROOT, table, CORPUS.get("min_clip_s", 1.0), MEDIA["fps"]
@@ -70,8 +78,6 @@ def screened_videos():
         usable = videos.check_enough(rows, split["n_val"], split["n_test"], table=table)
         given = CORPUS.get("labels") or ""
         labels = videos.read_labels(given, [r["clip"] for r in rows]) if given else {}
-    except savee.InputError as exc:
-        raise WorkflowError(f"corpus: {exc}") from None
     return rows, {c: labels[c] for c in usable if c in labels}
 
 
@@ -95,10 +101,8 @@ def checked_videos_config():
     corpus.transcripts), one line, before the folder is screened."""
     from talkinghead.configcheck import check_videos_config
 
-    try:
+    with one_line_errors():
         check_videos_config(config, user_config())
-    except savee.InputError as exc:
-        raise WorkflowError(f"config: {exc}") from None
 
 
 def named_videos(rows, labels):
@@ -108,10 +112,8 @@ def named_videos(rows, labels):
     usable = [r["clip"] for r in rows if not r["reason"]]
     parts = videos.label_parts(labels, usable)
     if parts.emotions:
-        try:
+        with one_line_errors():
             names = videos.emotion_names(labels, usable)
-        except savee.InputError as exc:
-            raise WorkflowError(f"config: {exc}") from None
         rows, labels = videos.rename_clips(rows, labels, names)
     return rows, labels, parts
 
@@ -142,10 +144,8 @@ def corpus_clip_ids():
         return [p.clip_id for p in plan]
     if VIDEOS:
         return list(VIDEO_FILES)
-    try:
+    with one_line_errors("corpus"):
         return [c.clip_id for c in savee.discover_clips(ROOT, SPK)]
-    except savee.InputError as exc:
-        raise WorkflowError(f"corpus: {exc}") from None
 
 
 def checked_split(clips):
@@ -156,13 +156,11 @@ def checked_split(clips):
     emotion_of = None
     if VIDEOS:  # the CSV's emotions where given, else one group
         emotion_of = lambda c: VIDEO_LABELS.get(c, {}).get("emotion", "")
-    try:
+    with one_line_errors():
         found = savee.split_clips(
             clips, split["seed"], split["n_val"], split["n_test"], emotion_of
         )
         check_config(config, [c for c in clips if found[c] == "train"])
-    except savee.InputError as exc:
-        raise WorkflowError(f"config: {exc}") from None
     return found
 
 
@@ -625,7 +623,7 @@ def learning_curve_design():
     from talkinghead import learning_curve
 
     if not _LEARNING_CURVE_DESIGN:
-        try:
+        with one_line_errors():
             made = learning_curve.design(
                 synthetic_settings(),
                 config["split"],
@@ -633,8 +631,6 @@ def learning_curve_design():
                 LEARNING_CURVE,
                 config["jobs"]["clips_per_job"],
             )
-        except savee.InputError as exc:
-            raise WorkflowError(f"config: {exc}") from None
         _LEARNING_CURVE_DESIGN.append(made)
     return _LEARNING_CURVE_DESIGN[0]
 
