@@ -25,8 +25,28 @@ clip-averaged cross-correlation, positive: the mouth is late), ``mouth_loudness_
 right). The row ``true`` scores the corpus's own true codes of the same clips (kal's voice)
 for reference. Machine measures, not human judgements. Seeded by the corpus plan; deterministic.
 
+Arousal contrast (issue 27 item 4, the measure fixed before any result was seen): each
+held-out clip's plan is planned again at the shared affect levels
+:data:`talkinghead.voice_transfer.AROUSAL_LEVELS` (-1 and +1: one standard deviation below and
+above the emotion's typical intensity; :func:`talkinghead.voice_transfer.plan_at_affect`, the
+generator's own draws with only the affect changed), spoken by each voice and run through each
+model. The face's change is the clip-mean decoded shape at +1 minus that at -1 (the frame counts
+differ: more affect is faster speech in most emotions), its size the root mean square over the
+68 points, in inter-ocular distances of the AAM's mean shape
+(:func:`~talkinghead.voice_transfer.arousal_change`). The true change is the same measure on
+the generator's true landmarks of the same two plans (kal's voice, through
+:func:`talkinghead.simulated.generate_clip_truth`), projected on the same AAM shape model and
+decoded the same way, so that both live in the space the model can express. Per voice and
+model: the median over the sentence pairs of the model's change, of the true change, of their
+``ratio`` (target: at least 0.5) and of the ``gain`` (the signed projection of the model's
+change on the true one, 1: the true change), each with a 95 % bootstrap interval over the
+pairs. ``--extra`` adds checkpoints (e.g. the F0 ablation's ``train/f0log_BBF_s0.pt``,
+offline inputs the bundle cannot carry: their features are made here as the workflow makes
+them).
+
 Run: ``.venv/bin/python benchmarks/bench_voice_transfer.py --results results/synthetic
---out voice_transfer.tsv`` (about a minute and a half on one core).
+--out voice_transfer.tsv --contrast-out arousal_contrast.tsv`` (about five minutes on one
+core; ``--no-contrast``: the voice-transfer table alone, a minute and a half).
 """
 
 from __future__ import annotations
@@ -42,6 +62,7 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -52,14 +73,22 @@ import yaml  # noqa: E402
 from talkinghead import aam, acoustic, dataset, objective, savee  # noqa: E402
 from talkinghead import evaluation as ev  # noqa: E402
 from talkinghead import voice_transfer as vt  # noqa: E402
-from talkinghead.bundle import export_bundle, load_bundle  # noqa: E402
+from talkinghead.aam.encoding import shape_code_from_landmarks  # noqa: E402
+from talkinghead.blockwise import blockwise_features  # noqa: E402
+from talkinghead.bundle import export_bundle, feature_settings, load_bundle  # noqa: E402
+from talkinghead.f0_ablation import f0_input_features  # noqa: E402
 from talkinghead.frames import frame_count, frame_times  # noqa: E402
-from talkinghead.simulated import plan_from_config  # noqa: E402
+from talkinghead.landmarks import interocular_distance  # noqa: E402
+from talkinghead.simulated import generate_clip_truth, plan_from_config  # noqa: E402
 from talkinghead.synthesize import speech_codes  # noqa: E402
-from talkinghead.training import fit_stats  # noqa: E402
+from talkinghead.training import fit_stats, load_checkpoint, predict_codes  # noqa: E402
 
 COLUMNS = ["voice", "model", "network", "n_clips", "emotion_accuracy", "emotion_posterior",
            "lag_ms", "mouth_loudness_corr", "recognised"]  # fmt: skip
+CONTRAST = ("change_iod", "true_change_iod", "ratio", "gain")
+CONTRAST_COLUMNS = ["voice", "model", "network", "n_pairs"] + [
+    f"{m}{end}" for m in CONTRAST for end in ("", "_lo", "_hi")
+]
 
 
 def read_split(path: Path) -> dict[str, str]:
@@ -90,6 +119,42 @@ def loudness(signal: np.ndarray, sr: int, n_frames: int, fps: float) -> np.ndarr
     return rows[:, acoustic.FEATURE_NAMES.index("e")].astype(np.float64)
 
 
+def checkpoint_codes(path: Path, sr: int, fps: float):
+    """``codes(audio)`` of an F0-ablation checkpoint (``f0log``, ``f0norm``: 41 inputs the bundle
+    cannot carry): the paper rows at its settings, then its F0 column set
+    (:func:`talkinghead.f0_ablation.f0_input_features`), through the network."""
+    model, meta = load_checkpoint(path)
+    settings = feature_settings(meta)
+
+    def codes(audio: np.ndarray) -> np.ndarray:
+        n = max(1, frame_count(audio.size, sr, fps, rounding="ceil"))
+        rows = blockwise_features(np.asarray(audio, np.float32), sr, n, fps, settings)
+        rows = f0_input_features(rows, meta["input"])
+        (out,) = predict_codes(model, [rows], meta["input_stats"], meta["code_stats"])
+        return out.astype(np.float32)
+
+    return codes
+
+
+def true_level_landmarks(plans, face_model, root: Path, fps: float, sr: int):
+    """The generator's true faces of ``plans`` (the ``(low, high)`` plans of each clip),
+    projected on ``face_model``'s shape model and decoded at its mean placement:
+    ``{clip: (low (F1, 68, 2), high (F2, 68, 2))}``."""
+    out = {}
+    for clip, pair in plans.items():
+        marks = []
+        for k, plan in enumerate(pair):
+            folder = root / f"level{k}"
+            generate_clip_truth(folder, plan, fps=fps, sr=sr)
+            with np.load(folder / "GroundTruth" / plan.speaker / f"{clip}.npz") as truth:
+                shape = shape_code_from_landmarks(face_model, truth["landmarks"])
+            codes = np.zeros((len(shape), face_model.n_code))
+            codes[:, : face_model.n_shape] = shape
+            marks.append(aam.decode_landmarks(face_model, codes))
+        out[clip] = (marks[0], marks[1])
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--results", type=Path, default=Path("results/synthetic"))
@@ -103,6 +168,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--voices", default=",".join(vt.VOICES))
     parser.add_argument("--splits", default="val,test")
     parser.add_argument("--out", type=Path, default=None, help="TSV of the table")
+    parser.add_argument(
+        "--extra",
+        default="",
+        help="more checkpoints, relative to --results, comma-separated (e.g. the F0 ablation's)",
+    )
+    parser.add_argument("--no-contrast", action="store_true", help="skip the arousal contrast")
+    parser.add_argument("--contrast-out", type=Path, default=None, help="TSV of the contrast")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.voices.split(",")) - set(vt.VOICES))
     if unknown:
@@ -138,12 +210,36 @@ def main(argv: list[str] | None = None) -> int:
                       network_name=Path(network).stem)  # fmt: skip
         models[label] = load_bundle(Path(tmp.name) / label)
     models["robust"] = after
+    fps, sr = after.fps, after.sample_rate
+    # label -> (network name, codes(audio), the AAM its codes decode with)
+    predictors = {
+        label: (b.manifest["network_name"], partial(speech_codes, b, sr=sr), b.aam)
+        for label, b in models.items()
+    }
     for label, b in models.items():
         print(f"model {label}: {b.manifest['network_name']} "
               f"(features {b.features.get('variant', 'paper')})")  # fmt: skip
-    fps, sr = after.fps, after.sample_rate
+    for extra in filter(None, args.extra.split(",")):
+        path = args.results / extra
+        predictors[path.stem] = (path.stem, checkpoint_codes(path, sr, fps), after.aam)
+        print(f"model {path.stem}: {extra}")
 
-    rows = []
+    levels = {}
+    if not args.no_contrast:
+        seed = int(cfg["synthetic"]["seed"])
+        levels = {p.clip_id: tuple(vt.plan_at_affect(p, a, seed) for a in vt.AROUSAL_LEVELS)
+                  for p in plans}  # fmt: skip
+        true_levels = true_level_landmarks(levels, after.aam, Path(tmp.name) / "truth", fps, sr)
+        iod = float(
+            interocular_distance(aam.decode_landmarks(after.aam, np.zeros(after.aam.n_code)))[0]
+        )
+        print(
+            f"arousal contrast: affect {vt.AROUSAL_LEVELS}, {len(levels)} sentence pairs, "
+            f"mean-shape IOD {iod:.2f} px ({time.perf_counter() - started:.0f} s)",
+            flush=True,
+        )
+
+    rows, contrast = [], []
     voices = args.voices.split(",")
     for voice in voices:
         why = vt.voice_missing(voice)
@@ -159,12 +255,18 @@ def main(argv: list[str] | None = None) -> int:
             short = {c: loud[c][: len(y)] for c, y in true.items()}
             score = vt.transfer_scores(true, marks, short, emotions, classifier, fps)
             rows.append({"voice": voice, "model": "true", "network": "corpus codes"} | score)
-        for label, bundle in models.items():
-            pred = {c: speech_codes(bundle, a, sr) for c, a in audio.items()}
-            marks = {c: aam.decode_landmarks(bundle.aam, y) for c, y in pred.items()}
+        spoken = {c: [vt.speak(q, voice, fps=fps, sr=sr) for q in pair]
+                  for c, pair in levels.items()}  # fmt: skip
+        for label, (name, codes_of, face_model) in predictors.items():
+            pred = {c: codes_of(a) for c, a in audio.items()}
+            marks = {c: aam.decode_landmarks(face_model, y) for c, y in pred.items()}
             score = vt.transfer_scores(pred, marks, loud, emotions, classifier, fps)
-            name = bundle.manifest["network_name"]
             rows.append({"voice": voice, "model": label, "network": name} | score)
+            if spoken:
+                pairs = {c: tuple(aam.decode_landmarks(face_model, codes_of(a)) for a in pair)
+                         for c, pair in spoken.items()}  # fmt: skip
+                result = vt.arousal_contrast(pairs, true_levels, iod)
+                contrast.append({"voice": voice, "model": label, "network": name} | result)
         print(f"voice {voice}: done ({time.perf_counter() - started:.0f} s)", flush=True)
     table = pd.DataFrame(rows, columns=COLUMNS)
     print(
@@ -174,9 +276,28 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         table.to_csv(args.out, sep="\t", index=False, float_format="%.4f")
+    if contrast:
+        frame = pd.DataFrame(contrast, columns=CONTRAST_COLUMNS)
+        print(f"\nArousal contrast, affect {vt.AROUSAL_LEVELS[0]:+g} against "
+              f"{vt.AROUSAL_LEVELS[1]:+g}: median over {len(levels)} sentence pairs "
+              "[95 % bootstrap interval]; changes in IOD; target ratio >= 0.5\n")  # fmt: skip
+        print(contrast_markdown(frame))
+        if args.contrast_out is not None:
+            args.contrast_out.parent.mkdir(parents=True, exist_ok=True)
+            frame.to_csv(args.contrast_out, sep="\t", index=False, float_format="%.5f")
     print(f"\n{time.perf_counter() - started:.0f} s")
     tmp.cleanup()
     return 0
+
+
+def contrast_markdown(frame: pd.DataFrame) -> str:
+    """The contrast table with each median and its interval in one cell."""
+    shown = frame[["voice", "model", "network", "n_pairs"]].copy()
+    for m in CONTRAST:
+        digits = 4 if m.endswith("iod") else 2
+        shown[m] = [f"{r[m]:.{digits}f} [{r[m + '_lo']:.{digits}f}, {r[m + '_hi']:.{digits}f}]"
+                    for _, r in frame.iterrows()]  # fmt: skip
+    return shown.to_markdown(index=False)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,18 @@ import pytest
 from talkinghead import augment, objective
 from talkinghead.audio import load_audio
 from talkinghead.errors import InputError
-from talkinghead.simulated import clip_paths, generate_clip, plan_clip, speech
+from talkinghead.simulated import clip_paths, generate_clip, plan_clip, plan_corpus, speech
+from talkinghead.simulated.prosody import AFFECT_VOICE
 from talkinghead.voice_transfer import (
     TRAINING_VOICE,
     VOICES,
     Voice,
+    arousal_change,
+    arousal_contrast,
+    change_size,
     level_to,
+    median_interval,
+    plan_at_affect,
     speak,
     transfer_scores,
     voice_missing,
@@ -116,3 +122,72 @@ def test_unseen_voice_speaks_whole_frames_at_the_training_level(voice):
     assert abs(ratio_db) < 3.0
     assert not np.allclose(audio[: min(audio.size, kal.size)], kal[: min(audio.size, kal.size)])
     assert np.array_equal(audio, speak(plan, voice, fps=FPS, sr=SR))  # deterministic
+
+
+def _shapes(n_frames: int, shift: np.ndarray, seed: int) -> np.ndarray:
+    """(F, 68, 2) frames of a fixed face moved by ``shift`` (68, 2), plus per-frame motion that
+    averages to exactly 0 over the frames (each frame's offset is repeated with its sign
+    flipped)."""
+    rng = np.random.default_rng(seed)
+    base = np.stack([np.linspace(0, 100, 68), np.linspace(0, 50, 68)], axis=1)
+    half = rng.normal(0.0, 2.0, (n_frames // 2, 68, 2))
+    return base + shift + np.concatenate([half, -half])
+
+
+def test_arousal_contrast_recovers_known_ratios_and_gains():
+    iod = 10.0
+    true = np.zeros((68, 2))
+    true[48:65] = (3.0, 4.0)  # 17 mouth points move 5 px = 0.5 IOD: RMS over 68 points 0.25
+    delta = arousal_change(_shapes(40, 0.0, 1), _shapes(52, true, 2), iod)
+    assert np.allclose(delta, true / iod)
+    assert change_size(delta) == pytest.approx(0.25)
+    across = np.zeros((68, 2))
+    across[48:65] = (4.0, -3.0)  # the same size at right angles to the true change
+    truth = {c: (_shapes(40, 0.0, k), _shapes(52, true, k + 9)) for k, c in enumerate("abc")}
+    cases = {"half": 0.5 * true, "across": across, "opposite": -true}
+    expect = {"half": (0.5, 0.5), "across": (1.0, 0.0), "opposite": (1.0, -1.0)}
+    for name, move in cases.items():
+        pairs = {c: (_shapes(44, 0.0, k + 20), _shapes(36, move, k + 30))
+                 for k, c in enumerate("abc")}  # fmt: skip
+        out = arousal_contrast(pairs, truth, iod, n_boot=200)
+        ratio, gain = expect[name]
+        assert out["n_pairs"] == 3
+        assert out["true_change_iod"] == pytest.approx(0.25)
+        assert out["ratio"] == pytest.approx(ratio) and out["gain"] == pytest.approx(
+            gain, abs=1e-12
+        )
+        assert out["ratio_lo"] == pytest.approx(ratio) and out["ratio_hi"] == pytest.approx(ratio)
+    with pytest.raises(InputError, match="no sentence pair"):
+        arousal_contrast({"z": truth["a"]}, truth, iod)
+    with pytest.raises(InputError, match="iod > 0"):
+        arousal_change(truth["a"][0], truth["a"][1], 0.0)
+
+
+def test_median_interval_brackets_the_median():
+    values = np.array([1.0, 2.0, 3.0, 4.0, 100.0, np.nan])
+    median, low, high = median_interval(values, n_boot=500)
+    assert median == 3.0 and 1.0 <= low <= median <= high <= 100.0
+    assert median_interval(np.array([np.nan]))[0] != median_interval(np.array([np.nan]))[0]
+
+
+def test_plan_at_affect_changes_only_the_affect_and_what_it_moves():
+    plans = plan_corpus(n_per_emotion=2, n_neutral=2, seed=4, n_val=1, n_test=1)
+    for plan in plans:
+        assert plan_at_affect(plan, plan.affect, 4) == plan
+        high = plan_at_affect(plan, plan.affect + 1.0, 4)
+        spread = AFFECT_VOICE[plan.emotion]
+        a, b = plan.prosody, high.prosody
+        assert high.affect == pytest.approx(plan.affect + 1.0)
+        assert 12 * np.log2(b.f0_mean_hz / a.f0_mean_hz) == pytest.approx(spread.f0_st)
+        assert b.gain_db - a.gain_db == pytest.approx(spread.gain_db)
+        assert np.log(a.duration_stretch / b.duration_stretch) == pytest.approx(spread.rate)
+        assert b.tilt - a.tilt == pytest.approx(spread.tilt)
+        same = ("accent_st", "stress_gain_db", "stress_stretch", "terminal_st", "lead_s")
+        assert all(getattr(a, k) == getattr(b, k) for k in same)
+        rest = ("text", "stressed_words", "face_affect", "seed", "split", "couplings", "group")
+        assert all(getattr(plan, k) == getattr(high, k) for k in rest)
+    with pytest.raises(InputError, match="not a plan of corpus seed 5"):
+        plan_at_affect(plans[0], 0.0, 5)
+    other = plan_clip(TEXT, "anger", seed=4, lead_silence_s=1.0)
+    with pytest.raises(InputError, match="default silences"):
+        plan_at_affect(other, 0.0, 4)

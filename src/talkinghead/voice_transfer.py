@@ -22,10 +22,16 @@ diphone, ``festvox-kdlpc16k``) and ``slt`` (US female HMM voice, ``festvox-us-sl
 :func:`transfer_scores` gives, for one voice and one model, the emotion recognisability of the
 predicted codes and the mouth-sync lag and mouth-loudness correlation
 (:func:`talkinghead.objective.objective_table`).
+
+The arousal contrast (issue 27 item 4): :func:`plan_at_affect` plans a corpus clip again at
+another shared affect level (the generator's own draws, only the affect changed), and
+:func:`arousal_contrast` compares the face's change between two levels
+(:func:`arousal_change`, :func:`contrast_gain`) with the true faces' change.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import shutil
 import subprocess
@@ -40,7 +46,7 @@ import soundfile as sf
 from talkinghead import augment, objective
 from talkinghead.audio import resample
 from talkinghead.errors import InputError
-from talkinghead.simulated import ClipPlan, sound, speech
+from talkinghead.simulated import ClipPlan, plan_clip, sound, speech
 from talkinghead.simulated.prosody import (
     NEUTRAL_F0_HZ,
     Timing,
@@ -217,3 +223,101 @@ def transfer_scores(
         "mouth_loudness_corr": float(row["mouth_energy_corr"]),
         "recognised": ",".join(c for c in sorted(predicted) if predicted[c] == emotions[c]),
     }
+
+
+#: The arousal contrast's low and high shared affect levels (units of within-category affect,
+#: :mod:`talkinghead.simulated.affect`): one standard deviation below and above the emotion's
+#: typical intensity. For sadness and disgust more affect is lower and quieter speech.
+AROUSAL_LEVELS = (-1.0, 1.0)
+
+
+def plan_at_affect(plan: ClipPlan, affect: float, corpus_seed: int) -> ClipPlan:
+    """Corpus clip ``plan`` (of corpus seed ``corpus_seed``, the default silences) planned at
+    shared affect level ``affect``: the same text, stress, random draws and face affect, only
+    the affect (and the prosody it moves) changed, through
+    :func:`talkinghead.simulated.plan_clip`. A plan it cannot reproduce at its own affect
+    (another seed or silences): :class:`InputError`."""
+
+    def at(level: float) -> ClipPlan:
+        other = plan_clip(plan.text, plan.emotion_code, number=plan.number,
+                          speaker=plan.speaker, seed=corpus_seed, split=plan.split,
+                          couplings=plan.couplings, affect=level)  # fmt: skip
+        return dataclasses.replace(other, group=plan.group)
+
+    if at(plan.affect) != plan:
+        raise InputError(
+            f"{plan.clip_id}: not a plan of corpus seed {corpus_seed} with the default silences"
+        )
+    return at(float(affect))
+
+
+def arousal_change(low: np.ndarray, high: np.ndarray, iod: float) -> np.ndarray:
+    """The face's change between two renditions: the clip-mean shape of ``high`` ``(F2, 68,
+    2)`` minus that of ``low`` ``(F1, 68, 2)`` (frame counts may differ), in units of ``iod``
+    (the inter-ocular distance, same units as the points): ``(68, 2)``."""
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    if low.ndim != 3 or high.ndim != 3 or low.shape[1:] != high.shape[1:] or not (iod > 0):
+        raise InputError(
+            f"arousal_change: need (F, P, 2) shapes and iod > 0, got {low.shape}, "
+            f"{high.shape}, iod={iod}"
+        )
+    return (high.mean(axis=0) - low.mean(axis=0)) / float(iod)
+
+
+def change_size(delta: np.ndarray) -> float:
+    """Size of a change ``(P, 2)``: root mean square over the points of their displacement."""
+    return float(np.sqrt(np.mean(np.sum(np.asarray(delta, dtype=float) ** 2, axis=-1))))
+
+
+def contrast_gain(delta: np.ndarray, true_delta: np.ndarray) -> float:
+    """Signed share of the true change ``true_delta`` that ``delta`` makes (both ``(P, 2)``):
+    the projection ``<delta, true> / <true, true>`` (1: the true change, 0: none or at right
+    angles, negative: the opposite way); NaN when the true change is 0."""
+    t = np.asarray(true_delta, dtype=float).ravel()
+    norm = float(t @ t)
+    return float(np.asarray(delta, dtype=float).ravel() @ t / norm) if norm > 0 else math.nan
+
+
+def median_interval(
+    values: np.ndarray, n_boot: int = 2000, seed: int = 0, ci: float = 0.95
+) -> tuple[float, float, float]:
+    """Median of ``values`` and its percentile bootstrap interval: ``(median, low, high)``."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    medians = np.median(v[np.random.default_rng(seed).integers(0, v.size, (n_boot, v.size))], 1)
+    tail = (1.0 - ci) / 2.0
+    low, high = np.quantile(medians, [tail, 1.0 - tail])
+    return float(np.median(v)), float(low), float(high)
+
+
+def arousal_contrast(
+    pairs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    true_pairs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    iod: float,
+    n_boot: int = 2000,
+) -> dict[str, float]:
+    """One voice through one model against the truth, over the sentence pairs both hold:
+    ``pairs[clip]`` and ``true_pairs[clip]`` are the ``(low, high)`` landmarks ``(F, 68, 2)``
+    at the two affect levels. Per pair the change's size (:func:`arousal_change`,
+    :func:`change_size`, IOD), the ``ratio`` of the model's to the truth's and the ``gain``
+    (:func:`contrast_gain`); each reported as the median over pairs with its 95 % bootstrap
+    interval (``_lo``, ``_hi``). ``n_pairs``: the pairs used."""
+    clips = sorted(set(pairs) & set(true_pairs))
+    if not clips:
+        raise InputError("arousal_contrast: no sentence pair in both the model's and the truth's")
+    model = {c: arousal_change(*pairs[c], iod) for c in clips}
+    true = {c: arousal_change(*true_pairs[c], iod) for c in clips}
+    size = np.array([change_size(model[c]) for c in clips])
+    true_size = np.array([change_size(true[c]) for c in clips])
+    per_pair = {
+        "change_iod": size,
+        "true_change_iod": true_size,
+        "ratio": np.where(true_size > 0, size / np.where(true_size > 0, true_size, 1), np.nan),
+        "gain": np.array([contrast_gain(model[c], true[c]) for c in clips]),
+    }
+    out: dict[str, float] = {"n_pairs": len(clips)}
+    for name, values in per_pair.items():
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = median_interval(values, n_boot)
+    return out
