@@ -136,6 +136,15 @@ def checkpoint_codes(path: Path, sr: int, fps: float):
     return codes
 
 
+def with_prefix(codes_of, lead: np.ndarray, sr: int, fps: float):
+    """``codes_of`` run on ``lead`` (whole frames of audio) followed by the clip, the lead's
+    frames dropped."""
+    n_lead = lead.size * fps / sr
+    if abs(n_lead - round(n_lead)) > 1e-6:
+        raise ValueError(f"the prefix is {n_lead} frames, not whole frames")
+    return lambda audio: codes_of(np.concatenate([lead, audio]))[int(round(n_lead)) :]
+
+
 def true_level_landmarks(plans, face_model, root: Path, fps: float, sr: int):
     """The generator's true faces of ``plans`` (the ``(low, high)`` plans of each clip),
     projected on ``face_model``'s shape model and decoded at its mean placement:
@@ -174,6 +183,12 @@ def main(argv: list[str] | None = None) -> int:
         help="more checkpoints, relative to --results, comma-separated (e.g. the F0 ablation's)",
     )
     parser.add_argument("--no-contrast", action="store_true", help="skip the arousal contrast")
+    parser.add_argument(
+        "--prefix",
+        default="",
+        help="a training clip each voice speaks before every clip, its frames dropped (context "
+        "for the robust features' running normalisation, as in training's sessions)",
+    )
     parser.add_argument("--contrast-out", type=Path, default=None, help="TSV of the contrast")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.voices.split(",")) - set(vt.VOICES))
@@ -224,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
         predictors[path.stem] = (path.stem, checkpoint_codes(path, sr, fps), after.aam)
         print(f"model {path.stem}: {extra}")
 
+    every = {p.clip_id: p for p in plan_from_config(cfg["synthetic"], cfg["split"])}
+    if args.prefix and split.get(args.prefix) != "train":
+        parser.error(f"--prefix {args.prefix}: not a training clip of {args.results}")
     levels = {}
     if not args.no_contrast:
         seed = int(cfg["synthetic"]["seed"])
@@ -257,7 +275,11 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"voice": voice, "model": "true", "network": "corpus codes"} | score)
         spoken = {c: [vt.speak(q, voice, fps=fps, sr=sr) for q in pair]
                   for c, pair in levels.items()}  # fmt: skip
-        for label, (name, codes_of, face_model) in predictors.items():
+        if args.prefix:
+            lead = vt.speak(every[args.prefix], voice, fps=fps, sr=sr)
+            print(f"prefix {args.prefix}: {lead.size / sr:.2f} s of {voice}", flush=True)
+        for label, (name, plain, face_model) in predictors.items():
+            codes_of = with_prefix(plain, lead, sr, fps) if args.prefix else plain
             pred = {c: codes_of(a) for c, a in audio.items()}
             marks = {c: aam.decode_landmarks(face_model, y) for c, y in pred.items()}
             score = vt.transfer_scores(pred, marks, loud, emotions, classifier, fps)
