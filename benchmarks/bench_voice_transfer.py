@@ -190,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         "for the robust features' running normalisation, as in training's sessions)",
     )
     parser.add_argument("--contrast-out", type=Path, default=None, help="TSV of the contrast")
+    parser.add_argument("--pairs-out", type=Path, default=None, help="TSV of every pair")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.voices.split(",")) - set(vt.VOICES))
     if unknown:
@@ -257,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
 
-    rows, contrast = [], []
+    rows, contrast, per_pair = [], [], []
     voices = args.voices.split(",")
     for voice in voices:
         why = vt.voice_missing(voice)
@@ -289,6 +290,8 @@ def main(argv: list[str] | None = None) -> int:
                          for c, pair in spoken.items()}  # fmt: skip
                 result = vt.arousal_contrast(pairs, true_levels, iod)
                 contrast.append({"voice": voice, "model": label, "network": name} | result)
+                each = pd.DataFrame(vt.pair_changes(pairs, true_levels, iod))
+                per_pair.append(each.assign(voice=voice, model=label, network=name))
         print(f"voice {voice}: done ({time.perf_counter() - started:.0f} s)", flush=True)
     table = pd.DataFrame(rows, columns=COLUMNS)
     print(
@@ -307,6 +310,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.contrast_out is not None:
             args.contrast_out.parent.mkdir(parents=True, exist_ok=True)
             frame.to_csv(args.contrast_out, sep="\t", index=False, float_format="%.5f")
+        if args.pairs_out is not None:
+            args.pairs_out.parent.mkdir(parents=True, exist_ok=True)
+            every_pair = pd.concat(per_pair)
+            every_pair["split"] = every_pair["clip"].map(split)
+            first = ["voice", "model", "network", "clip", "split"]
+            every_pair = every_pair[first + [c for c in every_pair if c not in first]]
+            every_pair.to_csv(args.pairs_out, sep="\t", index=False, float_format="%.6f")
     print(f"\n{time.perf_counter() - started:.0f} s")
     tmp.cleanup()
     return 0

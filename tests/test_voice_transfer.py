@@ -19,6 +19,7 @@ from talkinghead.voice_transfer import (
     change_size,
     level_to,
     median_interval,
+    pair_changes,
     plan_at_affect,
     speak,
     transfer_scores,
@@ -157,6 +158,10 @@ def test_arousal_contrast_recovers_known_ratios_and_gains():
             gain, abs=1e-12
         )
         assert out["ratio_lo"] == pytest.approx(ratio) and out["ratio_hi"] == pytest.approx(ratio)
+    still = {"a": (truth["a"][0], truth["a"][0])} | {c: truth[c] for c in "bc"}
+    each = pair_changes(truth, still, iod)
+    assert list(each["clip"]) == ["a", "b", "c"] and np.isnan(each["ratio"][0])
+    assert np.isnan(each["gain"][0]) and each["ratio"][1:] == pytest.approx([1.0, 1.0])
     with pytest.raises(InputError, match="no sentence pair"):
         arousal_contrast({"z": truth["a"]}, truth, iod)
     with pytest.raises(InputError, match="iod > 0"):

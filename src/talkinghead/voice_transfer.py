@@ -292,18 +292,16 @@ def median_interval(
     return float(np.median(v)), float(low), float(high)
 
 
-def arousal_contrast(
+def pair_changes(
     pairs: Mapping[str, tuple[np.ndarray, np.ndarray]],
     true_pairs: Mapping[str, tuple[np.ndarray, np.ndarray]],
     iod: float,
-    n_boot: int = 2000,
-) -> dict[str, float]:
-    """One voice through one model against the truth, over the sentence pairs both hold:
-    ``pairs[clip]`` and ``true_pairs[clip]`` are the ``(low, high)`` landmarks ``(F, 68, 2)``
-    at the two affect levels. Per pair the change's size (:func:`arousal_change`,
-    :func:`change_size`, IOD), the ``ratio`` of the model's to the truth's and the ``gain``
-    (:func:`contrast_gain`); each reported as the median over pairs with its 95 % bootstrap
-    interval (``_lo``, ``_hi``). ``n_pairs``: the pairs used."""
+) -> dict[str, np.ndarray]:
+    """Per sentence pair that both hold (``clip``, sorted): the model's and the truth's change
+    sizes (``change_iod``, ``true_change_iod``: :func:`arousal_change`, :func:`change_size`),
+    their ``ratio`` (NaN where the truth does not move) and the ``gain``
+    (:func:`contrast_gain`). ``pairs[clip]``, ``true_pairs[clip]``: the ``(low, high)``
+    landmarks ``(F, 68, 2)`` at the two affect levels."""
     clips = sorted(set(pairs) & set(true_pairs))
     if not clips:
         raise InputError("arousal_contrast: no sentence pair in both the model's and the truth's")
@@ -311,13 +309,29 @@ def arousal_contrast(
     true = {c: arousal_change(*true_pairs[c], iod) for c in clips}
     size = np.array([change_size(model[c]) for c in clips])
     true_size = np.array([change_size(true[c]) for c in clips])
-    per_pair = {
+    moved = true_size > 0
+    return {
+        "clip": np.array(clips),
         "change_iod": size,
         "true_change_iod": true_size,
-        "ratio": np.where(true_size > 0, size / np.where(true_size > 0, true_size, 1), np.nan),
+        "ratio": np.where(moved, size / np.where(moved, true_size, 1.0), np.nan),
         "gain": np.array([contrast_gain(model[c], true[c]) for c in clips]),
     }
-    out: dict[str, float] = {"n_pairs": len(clips)}
+
+
+def arousal_contrast(
+    pairs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    true_pairs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    iod: float,
+    n_boot: int = 2000,
+) -> dict[str, float]:
+    """One voice through one model against the truth (:func:`pair_changes`): each of
+    ``change_iod``, ``true_change_iod``, ``ratio`` and ``gain`` as the median over the sentence
+    pairs with its 95 % bootstrap interval (``_lo``, ``_hi``: :func:`median_interval`);
+    ``n_pairs``: the pairs used."""
+    per_pair = pair_changes(pairs, true_pairs, iod)
+    out: dict[str, float] = {"n_pairs": len(per_pair["clip"])}
     for name, values in per_pair.items():
-        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = median_interval(values, n_boot)
+        if name != "clip":
+            out[name], out[f"{name}_lo"], out[f"{name}_hi"] = median_interval(values, n_boot)
     return out
