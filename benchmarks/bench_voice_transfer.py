@@ -42,11 +42,14 @@ model: the median over the sentence pairs of the model's change, of the true cha
 change on the true one, 1: the true change), each with a 95 % bootstrap interval over the
 pairs. ``--extra`` adds checkpoints (e.g. the F0 ablation's ``train/f0log_BBF_s0.pt``,
 offline inputs the bundle cannot carry: their features are made here as the workflow makes
-them).
+them). ``--prefix CLIP`` has each voice speak that training clip before every clip and drops
+its frames (context for the robust features' running normalisation, which otherwise starts
+afresh on each 3 s clip).
 
 Run: ``.venv/bin/python benchmarks/bench_voice_transfer.py --results results/synthetic
---out voice_transfer.tsv --contrast-out arousal_contrast.tsv`` (about five minutes on one
-core; ``--no-contrast``: the voice-transfer table alone, a minute and a half).
+--out voice_transfer.tsv --contrast-out arousal_contrast.tsv --pairs-out arousal_pairs.tsv``
+(six to nine minutes on one core of a loaded machine; ``--no-contrast``: the voice-transfer
+table alone, a minute and a half).
 """
 
 from __future__ import annotations
@@ -202,7 +205,10 @@ def main(argv: list[str] | None = None) -> int:
     cfg = yaml.safe_load(args.config.read_text())
     split = read_split(args.results / "split.tsv")
     splits = set(args.splits.split(","))
-    plans = [p for p in plan_from_config(cfg["synthetic"], cfg["split"]) if p.split in splits]
+    every = {p.clip_id: p for p in plan_from_config(cfg["synthetic"], cfg["split"])}
+    plans = [p for p in every.values() if p.split in splits]
+    if args.prefix and split.get(args.prefix) != "train":
+        parser.error(f"--prefix {args.prefix}: not a training clip of {args.results}")
     for p in plans:
         if split.get(p.clip_id) != p.split:
             sys.exit(f"{p.clip_id}: the config's split differs from {args.results}/split.tsv")
@@ -240,9 +246,6 @@ def main(argv: list[str] | None = None) -> int:
         predictors[path.stem] = (path.stem, checkpoint_codes(path, sr, fps), after.aam)
         print(f"model {path.stem}: {extra}")
 
-    every = {p.clip_id: p for p in plan_from_config(cfg["synthetic"], cfg["split"])}
-    if args.prefix and split.get(args.prefix) != "train":
-        parser.error(f"--prefix {args.prefix}: not a training clip of {args.results}")
     levels = {}
     if not args.no_contrast:
         seed = int(cfg["synthetic"]["seed"])
