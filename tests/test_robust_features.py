@@ -122,7 +122,8 @@ def test_a_session_carries_the_normalisation_from_clip_to_clip(speechlike):
     ]
     rows = acoustic.session_features(clips, FPS, **ROBUST)
     local = [acoustic.acoustic_features(*c, normalise=False, **ROBUST) for c in clips]
-    joined = acoustic.RunningNorm(FPS)(np.concatenate(local))
+    # (the training sessions: the normalisation without the start gate)
+    joined = acoustic.RunningNorm(FPS, start_gate=False)(np.concatenate(local))
     np.testing.assert_array_equal(np.concatenate(rows), joined)
     # the second clip is not normalised as if heard alone
     assert np.abs(rows[1] - _features(signals[1], **ROBUST)).max() > 0.1
@@ -172,3 +173,42 @@ def test_rendition_keys_and_table_follow_the_outputs():
     drawn = renditions.draw_session(None, 0, 1, 0)
     row = renditions.table_row(0, 1, ["a1", "a2"], drawn).split("\t")
     assert row[:3] == ["0", "1", "a1,a2"] and len(row) == len(header)
+
+
+def _noise_then_speech(speechlike, seed: int) -> np.ndarray:
+    """0.5 s of a -60 dBFS white noise floor, then speech-like bursts over the same floor."""
+    rng = np.random.default_rng(seed)
+    speech = speechlike(rng, 2.0)
+    speech = 0.3 * speech / np.abs(speech).max()
+    signal = np.concatenate([np.zeros(SR // 2, np.float32), speech])
+    return (signal + 1e-3 * rng.standard_normal(signal.size)).astype(np.float32)
+
+
+def test_the_start_gate_keeps_a_leading_noise_floor_silent(speechlike):
+    """Issue 26 item 5: a recording that opens on its noise floor (every real one) set the
+    running peak with its first frame, so its leading pause passed the gate as speech."""
+    signal = _noise_then_speech(speechlike, 7)
+    local = _features(signal, variant="robust", normalise=False, window_s=1 / 30)
+    silent = acoustic.SILENT_ROW.astype(np.float32)
+    lead = int(0.45 * FPS)  # frames whose windows hold the noise floor only
+    gated = acoustic.RunningNorm(FPS)(local)
+    legacy = acoustic.RunningNorm(FPS, start_gate=False)(local)
+    assert np.all(gated[:lead] == silent)
+    assert not np.any(np.all(legacy[:lead] == silent, axis=1))  # the old start: "speech"
+    speech = ~np.all(gated == silent, axis=1)
+    assert speech[lead:].mean() > 0.3  # the words still pass the gate
+    # the whole-signal features are the gated ones, and chunking does not change them
+    np.testing.assert_array_equal(gated, _features(signal, **ROBUST))
+    norm = acoustic.RunningNorm(FPS)
+    pieces = [norm(local[a : a + 5]) for a in range(0, len(local), 5)]
+    np.testing.assert_array_equal(np.concatenate(pieces), gated)
+
+
+def test_the_start_gate_changes_nothing_after_digital_silence(speechlike):
+    """A recording that opens on digital silence (or with a word) starts as before."""
+    rng = np.random.default_rng(8)
+    signal = np.concatenate([np.zeros(SR // 2, np.float32), speechlike(rng, 2.0)])
+    local = _features(signal, variant="robust", normalise=False, window_s=1 / 30)
+    np.testing.assert_array_equal(
+        acoustic.RunningNorm(FPS)(local), acoustic.RunningNorm(FPS, start_gate=False)(local)
+    )

@@ -93,6 +93,14 @@ the default). The same 40 columns, made independent of the recording path:
   the floor; every other frame (pauses, hiss, dither, digital silence) is the one fixed
   :data:`SILENT_ROW` -- a noise gate in the feature domain, so a pause looks the same whatever
   the recording's noise floor. Row t uses rows 0..t only.
+- the start of a recording (``RunningNorm(start_gate=True)``, what synthesis and streaming
+  use): the running peak starts at the first frame's level, so a recording that opens on a
+  noise floor above the power floor (room noise, hiss: every real recording) would pass the
+  gate with its leading pause, normalised as speech at the running level; the start gate
+  keeps every frame silent until one rises :data:`ROBUST_START_RISE_DB` above the quietest
+  frame so far (the first word), then the gate above takes over. The workflow's training
+  sessions (:func:`session_features`) run without it (``start_gate=False``), so the trained
+  networks' features are unchanged; it matters only at the start of a recording.
 """
 
 from __future__ import annotations
@@ -129,6 +137,10 @@ ROBUST_LEVEL_RANGE_DB = 25.0
 ROBUST_SPEECH_RANGE_DB = 30.0
 ROBUST_ABOVE_FLOOR_DB = 3.0
 ROBUST_PEAK_DECAY_DB_S = 1.0
+#: Robust set, start of a recording (:class:`RunningNorm` ``start_gate``): no frame is speech
+#: until one lies this many dB above the quietest frame so far (the noise floor before the
+#: first word would otherwise set the running peak and pass the gate as speech).
+ROBUST_START_RISE_DB = 10.0
 #: Robust set: time constant of the running mean and variance, s (cumulative until then).
 ROBUST_TIME_CONSTANT_S = 10.0
 #: Robust set: voiced frames whose F0 median is the speaker reference, in seconds of voicing.
@@ -396,10 +408,12 @@ class RunningNorm:
     calls: ``norm(rows)`` maps local rows ``(F, 40)`` (from ``acoustic_features(...,
     variant="robust", normalise=False)``, F0 in Hz) to normalised rows, row by row, each from
     the statistics of the rows before it and itself. Feeding a sequence in pieces gives the
-    same rows as feeding it whole (the streaming mode relies on it).
+    same rows as feeding it whole (the streaming mode relies on it). ``start_gate`` (module
+    docstring): no frame is speech before the first one :data:`ROBUST_START_RISE_DB` above
+    the quietest so far; without it, the first frame above the floor starts the statistics.
     """
 
-    def __init__(self, fps: float = 60.0):
+    def __init__(self, fps: float = 60.0, start_gate: bool = True):
         if not fps > 0:
             raise InputError(f"RunningNorm: fps must be positive, got {fps!r}")
         self.max_count = max(1.0, ROBUST_TIME_CONSTANT_S * float(fps))
@@ -410,6 +424,10 @@ class RunningNorm:
         self.speech_range = ROBUST_SPEECH_RANGE_DB * db
         self.decay = ROBUST_PEAK_DECAY_DB_S * db / float(fps)
         self.level_range = ROBUST_LEVEL_RANGE_DB * db
+        self.start_rise = ROBUST_START_RISE_DB * db
+        self.start_gate = bool(start_gate)
+        self.started = False  # a frame has counted as speech
+        self.quietest = np.inf  # lowest energy before that
         self.peak = -np.inf
         self.count = 0.0
         self.mean = np.zeros(N_CEPS + 1)  # c1..c12 and e
@@ -426,6 +444,11 @@ class RunningNorm:
             e = row[n]
             self.peak = max(e, self.peak - self.decay)
             speech = e > self.above_floor and e > self.peak - self.speech_range
+            if not self.started:
+                self.quietest = min(self.quietest, e)
+                if self.start_gate and e < self.quietest + self.start_rise:
+                    speech = False
+                self.started = speech
             if speech:
                 self.count = min(self.count + 1.0, self.max_count)
                 alpha = 1.0 / self.count
@@ -529,7 +552,8 @@ def session_features(
     :class:`RunningNorm` carried from clip to clip (as over the sentences of one long
     recording); the paper's set is per clip anyway. A list of ``(F_i, 40)`` float32."""
     settings = _settings(settings, overrides, AcousticSettings.keys(), "session_features")
-    norm = RunningNorm(fps) if settings.robust else None
+    # (the trained networks' features: the running normalisation without the start gate)
+    norm = RunningNorm(fps, start_gate=False) if settings.robust else None
     out = []
     for signal, sr, times in clips:
         rows = acoustic_features(signal, sr, times, settings, normalise=False)
