@@ -14,7 +14,8 @@ level is the RMS (dBFS) of the 33.3 ms window at its centre (at the model's rate
 than :data:`PAUSE_BELOW_DB` (25) dB below the speech level, a *pause* frame when it lies in a run
 of quiet frames at least :data:`PAUSE_MIN_S` (150 ms) long, a *speech* frame when it is not
 quiet. Short quiet runs (stop closures) count as neither. Also printed: the opening over the pause
-before the first word (``lead``) and over the later pauses. The start of a recording is kept (no
+before the first word (``lead``: pause frames before the first 50 ms of speech) and over the
+later pauses. The start of a recording is kept (no
 frames are excluded): a live stream starts there, and the running normalisation's start is one
 of the suspects.
 
@@ -89,6 +90,16 @@ def frame_classes(levels_db: np.ndarray, fps: float) -> tuple[np.ndarray, np.nda
             pause[i:j] = True
         i = j
     return pause, ~quiet
+
+
+def first_word(speech: np.ndarray, min_s: float = 0.05, fps: float = 60.0) -> int:
+    """Index of the first frame of the first run of speech frames at least ``min_s`` long
+    (the number of frames when there is none)."""
+    run = max(1, int(round(min_s * fps)))
+    for i in range(len(speech) - run + 1):
+        if speech[i : i + run].all():
+            return i
+    return len(speech)
 
 
 def opening_ratio(opening: np.ndarray, pause: np.ndarray, speech: np.ndarray) -> dict:
@@ -173,7 +184,7 @@ def measure(bundle, voices: dict, modes) -> list[dict]:
                 p, s = frame_classes(levels, bundle.fps)
                 pauses.append(p)
                 speech.append(s)
-                leads.append(p & (np.cumsum(s) == 0))  # the pause before the first word
+                leads.append(p & (np.arange(p.size) < first_word(s)))
             pause, talk, lead = (np.concatenate(v) for v in (pauses, speech, leads))
             opening = np.concatenate(opening)
             r = opening_ratio(opening, pause, talk)

@@ -62,3 +62,9 @@ def test_the_telephone_version_is_8k_and_band_limited():
     at = lambda f: spectrum[np.argmin(np.abs(freqs - f))]  # noqa: E731
     assert at(100) < 0.05 * at(1000)
     np.testing.assert_array_equal(np.round(out * 32768), out * 32768)  # 16-bit
+
+
+def test_the_first_word_is_the_first_50_ms_of_speech():
+    speech = np.array([1, 0, 0, 0, 1, 1, 1, 1, 0], bool)  # a lone edge frame is no word
+    assert bench.first_word(speech, 0.05, FPS) == 4
+    assert bench.first_word(np.zeros(5, bool), 0.05, FPS) == 5
