@@ -204,11 +204,20 @@ def test_the_start_gate_keeps_a_leading_noise_floor_silent(speechlike):
     np.testing.assert_array_equal(np.concatenate(pieces), gated)
 
 
-def test_the_start_gate_changes_nothing_after_digital_silence(speechlike):
-    """A recording that opens on digital silence (or with a word) starts as before."""
+def test_a_noise_floor_after_a_decoders_leading_zeros_is_gated_too(speechlike):
+    """30 ms of digital zeros (a decoder's priming), then the noise floor, then speech."""
+    noisy = _noise_then_speech(speechlike, 9)
+    signal = np.concatenate([np.zeros(int(0.03 * SR), np.float32), noisy])
+    rows = _features(signal, **ROBUST)
+    lead = int(0.47 * FPS)
+    assert np.all(rows[:lead] == acoustic.SILENT_ROW.astype(np.float32))
+
+
+def test_a_word_after_digital_silence_starts_at_most_two_frames_later(speechlike):
     rng = np.random.default_rng(8)
     signal = np.concatenate([np.zeros(SR // 2, np.float32), speechlike(rng, 2.0)])
     local = _features(signal, variant="robust", normalise=False, window_s=1 / 30)
-    np.testing.assert_array_equal(
-        acoustic.RunningNorm(FPS)(local), acoustic.RunningNorm(FPS, start_gate=False)(local)
-    )
+    silent = acoustic.SILENT_ROW.astype(np.float32)
+    gated = ~np.all(acoustic.RunningNorm(FPS)(local) == silent, axis=1)
+    legacy = ~np.all(acoustic.RunningNorm(FPS, start_gate=False)(local) == silent, axis=1)
+    assert legacy.any() and 0 <= np.argmax(gated) - np.argmax(legacy) <= 2

@@ -98,10 +98,10 @@ the default). The same 40 columns, made independent of the recording path:
   noise floor above the power floor (room noise, hiss: every real recording) would pass the
   gate with its leading pause, normalised as speech at the running level; the start gate
   keeps every frame silent until one rises :data:`ROBUST_START_RISE_DB` above the quietest
-  frame so far (the first word), then the gate above takes over. A recording that opens on
-  digital silence or dither (at the floor) starts as without it: the floor gates those
-  frames already, and a fixed rise above the floor would make the first word's onset depend
-  on the recording level. The workflow's training
+  frame above the floor so far (the first word), then the gate above takes over. Frames at
+  the floor (digital silence, dither: a decoder's leading zeros) do not count as the quietest,
+  so a noise floor after them is gated too; a word straight after digital silence starts a
+  frame or two later (its onset frames within the rise of its first one). The workflow's training
   sessions (:func:`session_features`) run without it (``start_gate=False``), so the trained
   networks' features are unchanged; it matters only at the start of a recording.
 """
@@ -140,10 +140,10 @@ ROBUST_LEVEL_RANGE_DB = 25.0
 ROBUST_SPEECH_RANGE_DB = 30.0
 ROBUST_ABOVE_FLOOR_DB = 3.0
 ROBUST_PEAK_DECAY_DB_S = 1.0
-#: Robust set, start of a recording (:class:`RunningNorm` ``start_gate``): while every frame so
-#: far lies above the floor (a noise floor, not digital silence), no frame is speech until one
-#: lies this many dB above the quietest (the noise floor before the first word would otherwise
-#: set the running peak and pass the gate as speech).
+#: Robust set, start of a recording (:class:`RunningNorm` ``start_gate``): no frame is speech
+#: until one lies this many dB above the quietest frame above the floor so far (the noise
+#: floor before the first word would otherwise set the running peak and pass the gate as
+#: speech).
 ROBUST_START_RISE_DB = 10.0
 #: Robust set: time constant of the running mean and variance, s (cumulative until then).
 ROBUST_TIME_CONSTANT_S = 10.0
@@ -413,9 +413,9 @@ class RunningNorm:
     variant="robust", normalise=False)``, F0 in Hz) to normalised rows, row by row, each from
     the statistics of the rows before it and itself. Feeding a sequence in pieces gives the
     same rows as feeding it whole (the streaming mode relies on it). ``start_gate`` (module
-    docstring): on a noise floor, no frame is speech before the first one
-    :data:`ROBUST_START_RISE_DB` above the quietest so far; without it (and after digital
-    silence), the first frame above the floor starts the statistics.
+    docstring): no frame is speech before the first one :data:`ROBUST_START_RISE_DB` above
+    the quietest frame above the floor so far; without it, the first frame above the floor
+    starts the statistics.
     """
 
     def __init__(self, fps: float = 60.0, start_gate: bool = True):
@@ -450,9 +450,9 @@ class RunningNorm:
             self.peak = max(e, self.peak - self.decay)
             speech = e > self.above_floor and e > self.peak - self.speech_range
             if not self.started:
-                self.quietest = min(self.quietest, e)
-                noise_floor = self.quietest > self.above_floor  # no digital silence yet
-                if self.start_gate and noise_floor and e < self.quietest + self.start_rise:
+                if e > self.above_floor:  # (digital silence and dither do not count)
+                    self.quietest = min(self.quietest, e)
+                if self.start_gate and e < self.quietest + self.start_rise:
                     speech = False
                 self.started = speech
             if speech:
