@@ -355,8 +355,11 @@ def _plate_textures(model: FaceModel, scene: dict, yuv: bool) -> list[tuple]:
 
 
 def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
-    """Frames of the plate renderer (see :func:`iter_decode`)."""
-    from talkinghead.warp import warp_planes
+    """Frames of the plate renderer (see :func:`iter_decode`): per frame the cached base
+    (:func:`_plate_base`) copied, then per group the texture of the frame's code and one
+    compiled call (:func:`talkinghead.warp.plate_face`) that warps the moving part of the
+    plate, measures the colour offset on the band and pastes and blends the face."""
+    from talkinghead.warp import plate_face
 
     scene = plate_scene(model, size, yuv)
     # per group: a buffer of its texture planes then its feather planes, its slice of the
@@ -366,41 +369,55 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
         scene["groups"], _plate_textures(model, scene, yuv), strict=True
     ):
         buffer = np.concatenate([np.empty(len(part[0]), np.float32), group.feather.ravel()])
-        work.append((group, buffer, buffer[: len(part[0])], part, band_model, src))
+        planes = buffer.reshape(-1, *group.feather.shape[1:])
+        points = tuple(np.ascontiguousarray(p, dtype=np.float64) for p in (src, group.ref_points))
+        work.append((group, planes, buffer[: len(part[0])], part, band_model, points))
     product = np.empty(max(len(texture) for _, _, texture, *_ in work), np.float32)
     weights = codes[:, model.n_shape :].astype(np.float32)
     anchors = slice(scene["n_follow"], scene["n_follow"] + len(scene["offsets"]))
-    solid, edge = scene["solid"], scene["edge"]
+    solid, edge, moving = (
+        np.ascontiguousarray(scene[k], dtype=np.int64) for k in ("solid", "edge", "moving")
+    )
     chunk = 256  # frames whose mesh points and band pixels are placed at once (long inputs lazy)
     for i in range(len(codes)):
         k = i % chunk
         if k == 0:
             part = slice(i, i + chunk)
             extended = extended_points(model, scene, shapes[part])
-            # per group: the pixels nearest the band's positions in each frame
-            bands = [
-                plate.nearest_pixels(
-                    np.matmul(group.band_map, group_points(group, shapes[part])),
-                    group.plate.shape[1:],
+            # per group: the mesh points, the shapes and the pixels nearest the band's
+            # positions (rows, then columns) in each frame of the chunk
+            placed = []
+            for group, *_ in work:
+                shape_g = np.ascontiguousarray(group_points(group, shapes[part]))
+                band = plate.nearest_pixels(
+                    np.matmul(group.band_map, shape_g), group.plate.shape[1:]
                 )
-                for group, *_ in work
-            ]
-        dst = extended[k]
-        frame = _plate_base(model, scene, dst[anchors], size, yuv).copy()
-        for (group, buffer, texture, (part_mean, part_modes), band_model, src), band in zip(
-            work, bands, strict=True
-        ):
-            out = group_view(frame, group, size)
+                dst_g = np.ascontiguousarray(group_points(group, extended))
+                placed.append((dst_g, shape_g, np.ascontiguousarray(np.stack(band, axis=1))))
+        frame = _plate_base(model, scene, extended[k, anchors], size, yuv).copy()
+        for (group, planes, texture, (part_mean, part_modes), band_model, (src, ref)), (
+            dst_g,
+            shape_g,
+            band,
+        ) in zip(work, placed, strict=True):
             _texture(weights[i], part_mean, part_modes, product[: len(texture)], texture)
-            warp_planes(group.plate, src, group_points(group, dst), scene["moving"], out)
             # the colour offset that brings the face to the warped plate on the band
             # (the face's own mean there is linear in the code)
             face_mean = band_model[0] + weights[i] @ band_model[1]
-            offset = out[:, band[0][k], band[1][k]].mean(axis=1, dtype=np.float32) - face_mean
-            shape = group_points(group, shapes[i])
-            planes = buffer.reshape(-1, *group.feather.shape[1:])
-            warp_planes(planes[:-1], group.ref_points, shape, solid, out)
-            warp_planes(planes, group.ref_points, shape, edge, out, blend=True, offsets=offset)
+            plate_face(
+                group.plate,
+                src,
+                dst_g[k],
+                moving,
+                group_view(frame, group, size),
+                planes,
+                ref,
+                shape_g[k],
+                solid,
+                edge,
+                band[k],
+                face_mean,
+            )
         yield frame
 
 
