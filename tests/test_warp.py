@@ -8,7 +8,7 @@ import pytest
 from talkinghead import aam
 from talkinghead.simulated.warped_photos import warped_photos
 from talkinghead.video import probe_video, read_video, rgb_to_yuv420, write_video, yuv420_to_rgb
-from talkinghead.warp import warp_planes, warp_triangles
+from talkinghead.warp import plate_face, warp_planes, warp_triangles
 
 # a square split into 4 triangles around its centre, and a grid of points inside it
 SQUARE = np.array([[10.0, 10.0], [50.0, 10.0], [50.0, 50.0], [10.0, 50.0], [30.0, 30.0]])
@@ -100,6 +100,39 @@ def test_blend_mixes_the_warped_value_in_by_alpha_with_a_fading_offset():
             blend=True,
             offsets=[1.0, 2.0],
         )
+
+
+@pytest.mark.parametrize("n_channels", [1, 2, 3])
+def test_plate_face_in_one_call_writes_the_bytes_of_its_steps(n_channels):
+    """The decoder's one compiled call per frame (plate warp, band offset, paste, blend) gives
+    the bytes of the same steps done one warp_planes call at a time, the band's mean taken by
+    numpy: random images, meshes moved at random, band sizes up to the decoder's 400 pixels."""
+    rng = np.random.default_rng(n_channels)
+    grid = np.array([[x, y] for y in (2.0, 21.0, 40.0, 61.0) for x in (2.0, 23.0, 41.0, 61.0)])
+    mesh = np.array(
+        [[a, a + 1, a + 5] for a in (0, 1, 2, 4, 5, 6, 8, 9, 10)]
+        + [[a, a + 5, a + 4] for a in (0, 1, 2, 4, 5, 6, 8, 9, 10)]
+    )
+    for trial in range(6):
+        plate = rng.integers(0, 256, (n_channels, 64, 64), dtype=np.uint8)
+        planes = np.concatenate(
+            [rng.uniform(0, 255, (n_channels, 64, 64)), rng.uniform(0, 1, (1, 64, 64))]
+        ).astype(np.float32)
+        planes[-1, 20:44, 20:44] = 1.0  # an opaque inside, as the face's
+        dst = grid + np.r_[0.0, 0.0, 0.0, 0.0, rng.uniform(-3, 3, 8), 0.0, 0.0, 0.0, 0.0][:16, None]
+        shape = grid + rng.uniform(-2.5, 2.5, grid.shape)
+        moving, solid, edge = mesh[::2], mesh[5:9], mesh[np.r_[1:5, 9:18]]
+        band = rng.integers(0, 64, (2, int(rng.integers(1, 401)))).astype(np.intp)
+        face_mean = rng.uniform(50, 200, n_channels).astype(np.float32)
+        start = rng.integers(0, 256, (n_channels, 64, 64), dtype=np.uint8)
+        expected = start.copy()
+        warp_planes(plate, grid, dst, moving, expected)
+        offset = expected[:, band[0], band[1]].mean(axis=1, dtype=np.float32) - face_mean
+        warp_planes(planes[:-1], grid, shape, solid, expected)
+        warp_planes(planes, grid, shape, edge, expected, blend=True, offsets=offset)
+        got = start.copy()
+        plate_face(plate, grid, dst, moving, got, planes, grid, shape, solid, edge, band, face_mean)
+        np.testing.assert_array_equal(got, expected, err_msg=f"trial {trial}")
 
 
 def test_yuv420_round_trip_and_conversions():

@@ -273,7 +273,17 @@ def plate_face(
     if band.shape[1] > 65793:  # (the band's sums must stay exact integers in float32)
         raise ValueError(f"at most 65,793 band pixels, got {band.shape[1]}")
     _plate_face_kernel(
-        plate, src_points, dst_points, moving, out, planes, ref_points, shape, solid, edge, band,
+        plate,
+        src_points,
+        dst_points,
+        moving,
+        out,
+        planes,
+        ref_points,
+        shape,
+        solid,
+        edge,
+        band,
         face_mean,
     )
     return out

@@ -394,7 +394,15 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
                 )
                 dst_g = np.ascontiguousarray(group_points(group, extended))
                 placed.append((dst_g, shape_g, np.ascontiguousarray(np.stack(band, axis=1))))
-        frame = _plate_base(model, scene, extended[k, anchors], size, yuv).copy()
+            # the frames whose anchors match the cached base's (the test _plate_base makes)
+            cached = scene["base"]
+            if cached is not None:
+                deviation = np.abs(extended[:, anchors] - cached[0]).max(axis=(1, 2))
+                unmoved = deviation <= 1e-6
+        if cached is not None and scene["base"] is cached and unmoved[k]:
+            frame = cached[1].copy()
+        else:
+            frame = _plate_base(model, scene, extended[k, anchors], size, yuv).copy()
         for (group, planes, texture, (part_mean, part_modes), band_model, (src, ref)), (
             dst_g,
             shape_g,
