@@ -113,7 +113,7 @@ def test_plate_face_in_one_call_writes_the_bytes_of_its_steps(n_channels):
         [[a, a + 1, a + 5] for a in (0, 1, 2, 4, 5, 6, 8, 9, 10)]
         + [[a, a + 5, a + 4] for a in (0, 1, 2, 4, 5, 6, 8, 9, 10)]
     )
-    for trial in range(6):
+    for trial in range(20):
         plate = rng.integers(0, 256, (n_channels, 64, 64), dtype=np.uint8)
         planes = np.concatenate(
             [rng.uniform(0, 255, (n_channels, 64, 64)), rng.uniform(0, 1, (1, 64, 64))]
