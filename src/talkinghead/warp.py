@@ -220,6 +220,23 @@ def warp_planes(
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def _band_offsets(out, band_y, band_x, face_mean):
+    """``out[:, band_y, band_x].mean(axis=1, dtype=np.float32) - face_mean``: ``(C,)``, bit
+    for bit (the sum of fewer than 65,794 uint8 values is an integer float32 holds exactly,
+    whatever the order of summation; then the same float32 division and difference). Its own
+    compiled call, not fastmath: inlined into a fastmath kernel, the division's float32
+    rounding was dropped."""
+    n_channels, n = out.shape[0], band_y.shape[0]
+    offsets = np.empty(n_channels, np.float32)
+    for c in range(n_channels):
+        total = 0
+        for j in range(n):
+            total += np.int64(out[c, band_y[j], band_x[j]])
+        offsets[c] = np.float32(np.float32(total) / np.float32(n)) - face_mean[c]
+    return offsets
+
+
 def plate_face(
     plate: np.ndarray,
     src_points: np.ndarray,
@@ -234,7 +251,7 @@ def plate_face(
     band: np.ndarray,
     face_mean: np.ndarray,
 ) -> np.ndarray:
-    """One frame's moving part of the plate renderer, in three compiled calls and no per-call
+    """One frame's moving part of the plate renderer, in four compiled calls and no per-call
     checks (the decoder's prepared, contiguous arrays only). Into ``out`` ``(C, h, w)`` uint8:
     ``plate`` ``(C, hs, ws)`` uint8 warped from ``src_points`` to ``dst_points`` ``(P, 2)``
     over the triangles ``moving``; then the colour offset ``(C,)`` that matches the face to
@@ -246,9 +263,9 @@ def plate_face(
     time. Returns ``out``."""
     no_offsets = np.zeros(out.shape[0], np.float32)
     _warp_kernel(plate, src_points, dst_points, moving, out, False, no_offsets)
-    # the offset in numpy, as warp_planes' callers take it (a compiled mean inlined into a
-    # fastmath kernel lost its float32 rounding, and some pixels changed by one level)
-    offsets = out[:, band[0], band[1]].mean(axis=1, dtype=np.float32) - face_mean
+    if band.shape[1] > 65793:  # (the band's sums must stay exact integers in float32)
+        raise ValueError(f"at most 65,793 band pixels, got {band.shape[1]}")
+    offsets = _band_offsets(out, band[0], band[1], face_mean)
     _warp_kernel(planes[:-1], ref_points, shape, solid, out, False, no_offsets)
     _warp_kernel(planes, ref_points, shape, edge, out, True, offsets)
     return out
