@@ -104,7 +104,7 @@ def test_blend_mixes_the_warped_value_in_by_alpha_with_a_fading_offset():
 
 @pytest.mark.parametrize("n_channels", [1, 2, 3])
 def test_plate_face_in_one_call_writes_the_bytes_of_its_steps(n_channels):
-    """The decoder's one compiled call per frame (plate warp, band offset, paste, blend) gives
+    """The decoder's one call per frame and group (plate warp, band offset, paste, blend) gives
     the bytes of the same steps done one warp_planes call at a time, the band's mean taken by
     numpy: random images, meshes moved at random, band sizes up to the decoder's 400 pixels."""
     rng = np.random.default_rng(n_channels)
