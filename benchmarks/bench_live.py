@@ -22,7 +22,11 @@ Printed per run: median, 95th percentile and max latency over the frames after t
 second, frames received, the server's CPU use as a share of its core, the load average.
 Target (issue 26): p95 <= 150 ms end to end on one core with 10 ms chunks.
 
-Run: ``.venv/bin/python benchmarks/bench_live.py [--clients 1 2] [--browser] [--max-lag-ms 250]``
+``--model results/synthetic/model`` serves a trained bundle instead (the reproduced one), the
+same measure.
+
+Run: ``.venv/bin/python benchmarks/bench_live.py [--clients 1 2] [--browser] [--max-lag-ms 250]
+[--model DIR]``
 """
 
 from __future__ import annotations
@@ -158,6 +162,12 @@ def main() -> None:
     parser.add_argument("--browser", action="store_true", help="also a headless Chromium run")
     parser.add_argument("--cpu", type=int, default=0, help="the CPU the server is pinned to")
     parser.add_argument(
+        "--model",
+        type=Path,
+        help="a bundle folder to serve (e.g. results/synthetic/model after make reproduce) "
+        "instead of the benchmark's random-weight one",
+    )
+    parser.add_argument(
         "--max-lag-ms",
         type=float,
         default=0.0,
@@ -169,7 +179,7 @@ def main() -> None:
     signal = np.concatenate([speech, np.zeros(SR, np.float32)]).astype(np.float32)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        bundle = make_bundle(folder / "model", speech)
+        bundle = args.model if args.model else make_bundle(folder / "model", speech)
         proc, port = start_server(bundle, args.cpu, args.max_lag_ms / 1000.0)
         try:
             for n in args.clients:
