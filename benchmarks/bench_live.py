@@ -175,7 +175,7 @@ def main() -> None:
         "latency; 250 shows the live default, which drops audio when behind)",
     )
     args = parser.parse_args()
-    speech = load_utterance()
+    speech, _ = load_utterance()
     signal = np.concatenate([speech, np.zeros(SR, np.float32)]).astype(np.float32)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
