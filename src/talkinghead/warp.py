@@ -261,10 +261,10 @@ def plate_face(
     ``shape`` ``(68, 2)``: pasted over ``solid``, blended over ``edge`` (:func:`warp_planes`
     with ``blend=True``). The same bytes as those steps done one :func:`warp_planes` call at a
     time. Returns ``out``."""
-    no_offsets = np.zeros(out.shape[0], np.float32)
-    _warp_kernel(plate, src_points, dst_points, moving, out, False, no_offsets)
     if band.shape[1] > 65793:  # (the band's sums must stay exact integers in float32)
         raise ValueError(f"at most 65,793 band pixels, got {band.shape[1]}")
+    no_offsets = np.zeros(out.shape[0], np.float32)
+    _warp_kernel(plate, src_points, dst_points, moving, out, False, no_offsets)
     offsets = _band_offsets(out, band[0], band[1], face_mean)
     _warp_kernel(planes[:-1], ref_points, shape, solid, out, False, no_offsets)
     _warp_kernel(planes, ref_points, shape, edge, out, True, offsets)

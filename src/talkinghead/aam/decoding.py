@@ -284,12 +284,18 @@ def group_view(frame: np.ndarray, group: _Group, size: tuple[int, int]) -> np.nd
     return frame[height:].reshape(2, height // 2, width // 2)
 
 
+def _same_anchors(cached: tuple, anchors: np.ndarray) -> np.ndarray:
+    """Whether ``anchors`` ``(..., K, 2)`` are those of the cached base (within 1e-6 px): one
+    bool per leading index."""
+    return np.abs(anchors - cached[0]).max(axis=(-2, -1)) <= 1e-6
+
+
 def _plate_base(model: FaceModel, scene: dict, anchors: np.ndarray, size, yuv) -> np.ndarray:
     """The plate warped over the triangles without a face point (anchors and border only), and
     unmoved under the face (the triangles deep inside it, covered by the face in every frame) --
     the same for every frame whose anchors stay put (the mean placement): cached."""
     cached = scene["base"]
-    if cached is not None and np.abs(cached[0] - anchors).max() <= 1e-6:
+    if cached is not None and _same_anchors(cached, anchors):
         return cached[1]
     from talkinghead.warp import warp_planes
 
@@ -394,11 +400,10 @@ def _iter_plate(model, codes, shapes, size, yuv) -> Iterator[np.ndarray]:
                 )
                 dst_g = np.ascontiguousarray(group_points(group, extended))
                 placed.append((dst_g, shape_g, np.ascontiguousarray(np.stack(band, axis=1))))
-            # the frames whose anchors match the cached base's (the test _plate_base makes)
+            # the frames whose anchors match the cached base's (_plate_base's test, per chunk)
             cached = scene["base"]
             if cached is not None:
-                deviation = np.abs(extended[:, anchors] - cached[0]).max(axis=(1, 2))
-                unmoved = deviation <= 1e-6
+                unmoved = _same_anchors(cached, extended[:, anchors])
         if cached is not None and scene["base"] is cached and unmoved[k]:
             frame = cached[1].copy()
         else:
