@@ -31,7 +31,7 @@ over time) is undefined; it is taken as 0 here, so constant predictions score
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -180,15 +180,17 @@ def bootstrap_ci(
     n_boot: int = 1000,
     seed: int = 0,
     ci: float = 0.95,
+    statistic: Callable[..., np.ndarray] = np.mean,
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean over clips (clips resampled with replacement)."""
+    """Percentile bootstrap interval of the mean over clips (clips resampled with replacement);
+    ``statistic`` (called with ``axis=1`` on the resamples) for another, e.g. ``np.median``."""
     values = np.asarray(per_clip_values, dtype=np.float64)
     if values.ndim != 1 or len(values) == 0 or not np.all(np.isfinite(values)):
         raise InputError(f"bootstrap_ci: need a non-empty 1-d finite array, got {values.shape}")
     if not 0.0 < ci < 1.0 or n_boot < 1:
         raise InputError(f"bootstrap_ci: ci={ci} must lie in (0, 1), n_boot={n_boot} >= 1")
     rng = np.random.default_rng(seed)
-    samples = values[rng.integers(0, len(values), size=(n_boot, len(values)))].mean(axis=1)
+    samples = statistic(values[rng.integers(0, len(values), size=(n_boot, len(values)))], axis=1)
     tail = (1.0 - ci) / 2.0
     low, high = np.quantile(samples, [tail, 1.0 - tail])
     return float(low), float(high)

@@ -46,6 +46,7 @@ import soundfile as sf
 from talkinghead import augment, objective
 from talkinghead.audio import resample
 from talkinghead.errors import InputError
+from talkinghead.metrics import bootstrap_ci
 from talkinghead.simulated import ClipPlan, plan_clip, sound, speech
 from talkinghead.simulated.prosody import (
     NEUTRAL_F0_HZ,
@@ -286,10 +287,8 @@ def median_interval(
     v = v[np.isfinite(v)]
     if v.size == 0:
         return math.nan, math.nan, math.nan
-    medians = np.median(v[np.random.default_rng(seed).integers(0, v.size, (n_boot, v.size))], 1)
-    tail = (1.0 - ci) / 2.0
-    low, high = np.quantile(medians, [tail, 1.0 - tail])
-    return float(np.median(v)), float(low), float(high)
+    low, high = bootstrap_ci(v, n_boot, seed, ci, statistic=np.median)
+    return float(np.median(v)), low, high
 
 
 def pair_changes(
