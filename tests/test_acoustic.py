@@ -325,3 +325,21 @@ def test_the_corpus_measures_f0_through_the_one_f0_path():
     measured = measure_f0(x, sr, times)
     np.testing.assert_array_equal(measured, expected)
     assert np.all(measured[times < 0.2] == 0) and np.median(measured[times > 0.5]) > 100
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_resample_keeps_scipys_output_with_its_filter_designed_once(dtype):
+    from math import gcd
+
+    from scipy.signal import resample_poly
+
+    from talkinghead.audio import resample
+
+    x = np.random.default_rng(3).standard_normal(4411).astype(dtype)
+    for sr_in, sr_out in ((44100, 16000), (8000, 16000), (48000, 16000), (16000, 22050)):
+        g = gcd(sr_in, sr_out)
+        expected = resample_poly(x, sr_out // g, sr_in // g).astype(np.float32)
+        for _ in range(2):  # the second call uses the cached filter
+            assert resample(x, sr_in, sr_out).tobytes() == expected.tobytes()
+    ints = (x * 1000).astype(np.int16)  # integer input: scipy's own path
+    assert resample(ints, 8000, 16000).shape == (8822,)

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import os
 import subprocess
+from functools import lru_cache
 from math import gcd
 from pathlib import Path
 
 import numpy as np
 import soundfile as sf
-from scipy.signal import resample_poly
+from scipy.signal import firwin, resample_poly
 
 from talkinghead.errors import InputError
 
@@ -35,12 +36,30 @@ def to_mono(signal: np.ndarray) -> np.ndarray:
     return signal.mean(axis=1) if signal.ndim == 2 else signal
 
 
+@lru_cache(maxsize=32)
+def _resample_filter(up: int, down: int, dtype: str) -> np.ndarray:
+    """The low-pass filter :func:`scipy.signal.resample_poly` designs for ``up / down`` (its
+    default Kaiser window, cut-off and length), in ``dtype``: designed once per ratio, since
+    the live streamer resamples a short buffer many times a second. Read-only."""
+    max_rate = max(up, down)
+    taps = firwin(2 * 10 * max_rate + 1, 1.0 / max_rate, window=("kaiser", 5.0))
+    taps = taps.astype(dtype)
+    taps.setflags(write=False)
+    return taps
+
+
 def resample(signal: np.ndarray, sr_in: int, sr_out: int) -> np.ndarray:
-    """Resample a mono signal from ``sr_in`` to ``sr_out`` Hz (polyphase, anti-aliased)."""
+    """Resample a mono signal from ``sr_in`` to ``sr_out`` Hz (polyphase, anti-aliased:
+    :func:`scipy.signal.resample_poly` with its default filter, designed once per ratio)."""
     if sr_in == sr_out:
         return np.asarray(signal, dtype=np.float32)
     g = gcd(int(sr_in), int(sr_out))
-    return resample_poly(signal, sr_out // g, sr_in // g).astype(np.float32)
+    up, down = int(sr_out) // g, int(sr_in) // g
+    signal = np.asarray(signal)
+    if signal.dtype.kind != "f":  # (the filter takes the signal's float type)
+        return resample_poly(signal, up, down).astype(np.float32)
+    taps = _resample_filter(up, down, signal.dtype.str)
+    return resample_poly(signal, up, down, window=taps).astype(np.float32)
 
 
 def _decode_with_ffmpeg(
