@@ -30,14 +30,18 @@ def speech(speechlike):
     return np.concatenate([silence, speechlike(np.random.default_rng(2), 1.5), silence])
 
 
-def run(bundle, scenario, **config):
-    """Run ``await scenario(client, app)`` against a fresh app on a test server."""
+def run(bundle, scenario, warm=False, **config):
+    """Run ``await scenario(client, app)`` against a fresh app on a test server (``warm``:
+    after :func:`talkinghead.serve.app.warm_up`, as ``serve`` does)."""
     from talkinghead.serve import ServeConfig, make_app
+    from talkinghead.serve.app import warm_up
 
     config.setdefault("max_lag_s", 0.0)  # (the test clients send faster than real time)
 
     async def main():
         app = make_app(bundle, ServeConfig(**config))
+        if warm:
+            warm_up(app)
         async with TestClient(TestServer(app)) as client:
             result = await scenario(client, app)
         return result, app
@@ -125,6 +129,29 @@ def test_a_stream_gives_frames_that_follow_the_speech(bundle, speech):
 
     expected = [f.index for f in stream_signal(Streamer(bundle, low_latency=True), speech, CHUNK)]
     assert len(expected) == len(fields)
+
+
+def test_the_warm_up_before_listening_leaves_the_clients_streams_as_they_were(bundle, speech):
+    async def scenario(client, app):
+        ws = await client.ws_connect("/ws")
+        frames, _ = await _stream(ws, speech[: SR // 2 + SR // 4])
+        await ws.close()
+        return frames
+
+    for controls in ({}, {"controls": {"blinks": "natural", "expression": 1.5}}):
+        cold, _ = run(bundle, scenario, **_serve_controls(controls))
+        warm, app = run(bundle, scenario, warm=True, **_serve_controls(controls))
+        assert len(warm) == len(cold) > 0 and warm == cold
+        assert app[STATE].clients == set()
+
+
+def _serve_controls(values: dict) -> dict:
+    """ServeConfig keywords for the start-up controls ``values["controls"]`` (if any)."""
+    if not values:
+        return {}
+    from talkinghead.controls import Controls
+
+    return {"controls": Controls().updated(values["controls"])}
 
 
 def test_controls_change_the_face_mid_stream(bundle, speech):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import asyncio
 import sys
 
-from talkinghead.serve.app import ServeConfig, make_app
+from talkinghead.serve.app import ServeConfig, make_app, warm_up
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
@@ -57,6 +57,7 @@ def serve(
             flush=True,
         )
     app = make_app(bundle, config)
+    warm_up(app)
 
     async def run():
         runner = web.AppRunner(app, handle_signals=False, access_log=None)

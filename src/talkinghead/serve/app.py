@@ -119,6 +119,25 @@ def make_app(bundle, config: ServeConfig | None = None) -> web.Application:
     return app
 
 
+def warm_up(app: web.Application) -> None:
+    """Run one short silent stream through a :class:`~talkinghead.streaming.Streamer` as the
+    clients' are made, so that loading numba's compiled warps and torch's first call (about a
+    second of CPU) happens before the server listens, not inside the first client's stream."""
+    from talkinghead.streaming import Streamer
+
+    state = app[STATE]
+    streamer = Streamer(
+        state.bundle,
+        render=True,
+        frame_size=state.frame_size,
+        low_latency=state.config.low_latency,
+        controls=state.config.controls,
+    )
+    silence = np.zeros(int(round(0.2 * streamer.sample_rate)), np.float32)
+    streamer.push(silence)
+    streamer.flush()
+
+
 async def _cleanup(app: web.Application) -> None:
     app[STATE].executor.shutdown(wait=True)
     shutil.rmtree(app[STATE].tmp, ignore_errors=True)
