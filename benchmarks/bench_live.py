@@ -5,7 +5,8 @@ workflow's input delay of 2 frames, a 320x256 AAM; ``benchmarks/bench_synthesize
 Audio: CMU ARCTIC ``arctic_a0007`` (the pysptk sample, 4.0 s) at 44.1 kHz, then 1 s of digital
 silence, in 10 ms chunks, paced in real time.
 
-The server runs in its own process pinned to one CPU (``sched_setaffinity``), low-latency
+The server runs in its own process pinned to one CPU (``sched_setaffinity``; ``--cpu``), the
+clients and Chromium on the others (as a browser on the user's own machine would), low-latency
 mode, frames rendered at 320x256, no chunk dropped however far behind it falls
 (``--max-lag-ms 0``, the default here: the figures are the pipeline's own). Two ways to
 feed it:
@@ -181,6 +182,13 @@ def main() -> None:
         folder = Path(tmp)
         bundle = args.model if args.model else make_bundle(folder / "model", speech)
         proc, port = start_server(bundle, args.cpu, args.max_lag_ms / 1000.0)
+        others = os.sched_getaffinity(0) - {args.cpu}
+        if others:  # the clients (and Chromium, their child) off the server's core
+            os.sched_setaffinity(0, others)
+        print(
+            f"server on CPU {args.cpu}; clients on CPU(s) "
+            f"{', '.join(map(str, sorted(others))) or 'the same one (a one-CPU machine)'}"
+        )
         try:
             for n in args.clients:
                 c0, t0 = cpu_of(proc.pid), time.perf_counter()
