@@ -33,6 +33,7 @@ F0_HOP_S = 0.005
 F0_MAX_SR = 16000
 F0_METHODS = ("swipe", "rapt")
 F0_MODES = ("raw", "log_interp")
+F0_IMPLS = ("sptk", "numpy")
 
 
 def f0_analysis_rate(sr: int, method: str = _D.f0_method) -> int:
@@ -52,18 +53,29 @@ def f0_track(
     f0_max: float = _D.f0_max,
     hop_s: float = F0_HOP_S,
     scale: float = 1.0,
+    impl: str = "sptk",
 ) -> tuple[np.ndarray, float]:
     """Raw SPTK F0 track of a whole signal: ``(track (K,) Hz with 0 unvoiced, period s)``, frame
     ``k`` at ``k * period`` seconds from the first sample, analysed at
     :func:`f0_analysis_rate`. ``scale``: SWIPE' analyses ``signal * scale`` (RAPT always the
-    16-bit-scaled signal)."""
+    16-bit-scaled signal). ``impl``: SWIPE' by ``pysptk`` (``"sptk"``) or by
+    :func:`talkinghead.swipe.swipe` (``"numpy"``: the same track, without SPTK's fixed cost per
+    call); RAPT is always SPTK's."""
+    if impl not in F0_IMPLS:
+        raise InputError(f"f0 impl must be one of {F0_IMPLS}, got {impl!r}")
     f0_sr = f0_analysis_rate(sr, method)
     x = resample(signal, sr, f0_sr).astype(np.float64) if f0_sr != sr else signal
     hop = max(1, int(round(hop_s * f0_sr)))
     if method == "swipe":
         if scale != 1.0:
             x = np.asarray(x, dtype=np.float64) * scale
-        track = pysptk.swipe(x, f0_sr, hop, min=f0_min, max=f0_max, otype="f0")
+        if impl == "numpy":
+            from talkinghead.swipe import swipe  # numba: imported only when asked for
+
+            x = np.asarray(x)  # pysptk's wrapper hands its track back in the input's dtype
+            track = swipe(x.astype(np.float64), f0_sr, hop, f0_min, f0_max).astype(x.dtype)
+        else:
+            track = pysptk.swipe(x, f0_sr, hop, min=f0_min, max=f0_max, otype="f0")
     else:
         xi = np.clip(x * INT16_SCALE, -INT16_SCALE, INT16_SCALE - 1).astype(np.float32)
         try:

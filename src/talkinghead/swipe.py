@@ -200,7 +200,7 @@ def _queries(f: np.ndarray, f_erbs: np.ndarray) -> tuple[np.ndarray, ...]:
         his.append(hi)
     hi_arr = np.minimum(np.array(his, dtype=np.int64), f.size - 1)  # see the module notes
     qa, qb, qa3, qb3, qhh = (np.zeros(f_erbs.size) for _ in range(5))
-    for k, (h_i, val) in enumerate(zip(hi_arr.tolist(), f_erbs.tolist())):
+    for k, (h_i, val) in enumerate(zip(hi_arr.tolist(), f_erbs.tolist(), strict=True)):
         xh, xl = float(f[h_i]), float(f[h_i - 1])
         h = xh - xl
         a = (xh - val) / h
@@ -220,6 +220,8 @@ def _plan(sr: int, hop: int, f0_min: float, f0_max: float) -> _Plan:
     nyquist16 = sr * 8.0
     f0_max = min(f0_max, nyquist)
     n_ws = int(_round(_log2(nyquist16 / f0_min) - _log2(nyquist16 / f0_max)) + 1)
+    if n_ws < 2:  # SPTK would read past its window list
+        raise InputError(f"swipe needs an F0 range of at least ~1.5x, got {f0_min}-{f0_max} Hz")
     ws = [int(math.pow(2, _round(_log2(nyquist16 / f0_min))) / math.pow(2, i)) for i in range(n_ws)]
     n_pc = int(math.ceil((_log2(f0_max) - _log2(f0_min)) / _DLOG2P))
     pc = np.zeros(n_pc)
@@ -434,9 +436,9 @@ def _loudness(
         for k in range(1, w2 - 1):
             uk = (a[k + 1] - a[k]) / dx[k] - (a[k] - a[k - 1]) / dx[k - 1]
             u[k] = (6 * uk / dx2[k] - sig[k] * u[k - 1]) / p[k]
-        y2[w2 - 1] = ((3.0 / dx[w2 - 2]) * (2.0 - (a[w2 - 1] - a[w2 - 2]) / dx[w2 - 2]) - 0.5 * u[w2 - 2]) / (
-            0.5 * y2d[w2 - 2] + 1.0
-        )
+        y2[w2 - 1] = (
+            (3.0 / dx[w2 - 2]) * (2.0 - (a[w2 - 1] - a[w2 - 2]) / dx[w2 - 2]) - 0.5 * u[w2 - 2]
+        ) / (0.5 * y2d[w2 - 2] + 1.0)
         for k in range(w2 - 2, -1, -1):
             y2[k] = y2d[k] * y2[k + 1] + u[k]
         # splinv at the ERB bins (its cubic term is a product, as in SPTK), sqrt, NaN -> 0
