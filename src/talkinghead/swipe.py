@@ -12,10 +12,15 @@ FFT, the time-interpolation steps and the tables of the final parabolic search. 
 per call (SPTK's FFT, the clamped cubic spline through the magnitudes, the kernel products)
 runs in numba kernels (no fast-math, so that no operation is reordered).
 
-Departures from SPTK, both where SPTK reads past the end of an array (undefined behaviour):
-a signal shorter than half the largest window is read as zero beyond its end, and ERB bins
-above the last FFT bin (only for an ``f0_min`` close to the Nyquist rate's limits) are taken
-from the spline's last interval.
+Departures from SPTK, both where SPTK reads past the end of an array (undefined behaviour,
+seen with valgrind; SPTK's tracks then depend on what lies in memory there, and differ from
+process to process):
+
+- a signal shorter than half the largest window (1024 samples at 16 kHz for ``f0_min`` 60 Hz)
+  is read as zeros beyond its end (SPTK's first loudness frame reads past it);
+- ERB bins above the last FFT bin of a window (``f0_min`` sets where the ERB bins end: at
+  16 kHz, 60 Hz is clear of it, 70 Hz is not; :attr:`_Plan.beyond_grid` tells) take the
+  spline's last interval (SPTK reads one magnitude, frequency and curvature past its arrays).
 """
 
 from __future__ import annotations
@@ -93,6 +98,7 @@ class _Plan:
     search_v: np.ndarray  # (n_pc, search) abscissae of the parabolic search, per maxi
     search_v2: np.ndarray  # (n_pc, search) their squares (pow(v, 2))
     search_f0: np.ndarray  # (n_pc, search) the F0 (Hz) each search step gives
+    beyond_grid: bool  # some ERB bin lies above a window's last FFT bin (see the module notes)
 
 
 def _primes(n: int) -> np.ndarray:
@@ -191,14 +197,17 @@ def _bilook(f: np.ndarray, key: float, lo: int) -> int:
 
 
 def _queries(f: np.ndarray, f_erbs: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Per ERB bin: the spline interval (``hi``) and ``splinv``'s signal-independent terms."""
+    """Per ERB bin: the spline interval (``hi``) and ``splinv``'s signal-independent terms; and
+    whether some bin lies above the grid's last point."""
     his = []
     hi = _bisect(f, float(f_erbs[0]))
     his.append(hi)
     for val in f_erbs[1:].tolist():
         hi = _bilook(f, val, hi)
         his.append(hi)
-    hi_arr = np.minimum(np.array(his, dtype=np.int64), f.size - 1)  # see the module notes
+    hi_arr = np.array(his, dtype=np.int64)
+    beyond = bool(hi_arr.max() >= f.size)
+    hi_arr = np.minimum(hi_arr, f.size - 1)  # see the module notes
     qa, qb, qa3, qb3, qhh = (np.zeros(f_erbs.size) for _ in range(5))
     for k, (h_i, val) in enumerate(zip(hi_arr.tolist(), f_erbs.tolist(), strict=True)):
         xh, xl = float(f[h_i]), float(f[h_i - 1])
@@ -208,7 +217,7 @@ def _queries(f: np.ndarray, f_erbs: np.ndarray) -> tuple[np.ndarray, ...]:
         qa[k], qb[k] = a, b
         qa3[k], qb3[k] = a * a * a - a, b * b * b - b
         qhh[k] = h * h
-    return hi_arr, qa, qb, qa3, qb3, qhh
+    return hi_arr, qa, qb, qa3, qb3, qhh, beyond
 
 
 @lru_cache(maxsize=_CACHE_SIZE)
@@ -236,6 +245,7 @@ def _plan(sr: int, hop: int, f0_min: float, f0_max: float) -> _Plan:
     f_erbs = np.array([_erb2hz(e0 + (i * _DERBS)) for i in range(n_erb)])
     n_primes = int(math.floor(f_erbs[-1] / pc[0] - 0.75))
     windows = []
+    beyond_grid = False
     for n, w in enumerate(ws):
         w2 = w // 2
         if n == 0:
@@ -249,7 +259,8 @@ def _plan(sr: int, hop: int, f0_min: float, f0_max: float) -> _Plan:
         f = np.array([i * fstep for i in range(w2)])
         hann = np.array([0.5 - (0.5 * math.cos(2.0 * math.pi * (i / w))) for i in range(w)])
         dx, dx2, sig, p, y2d = _spline_constants(f)
-        hi_arr, qa, qb, qa3, qb3, qhh = _queries(f, f_erbs)
+        hi_arr, qa, qb, qa3, qb3, qhh, beyond = _queries(f, f_erbs)
+        beyond_grid = beyond_grid or beyond
         windows.append(
             _Window(
                 w=w,
@@ -285,7 +296,7 @@ def _plan(sr: int, hop: int, f0_min: float, f0_max: float) -> _Plan:
             sv[m, i] = v
             sv2[m, i] = math.pow(v, 2)
             sf0[m, i] = math.pow(2, log2pc + (i * _POLYV))
-    return _Plan(sr, hop, dt, pc, tuple(windows), lu, ntc_pow, sv, sv2, sf0)
+    return _Plan(sr, hop, dt, pc, tuple(windows), lu, ntc_pow, sv, sv2, sf0, beyond_grid)
 
 
 def _fit_constants(pc: np.ndarray) -> tuple[tuple[tuple[float, ...], ...], tuple]:
@@ -494,6 +505,39 @@ def _interp_steps(n_out: int, dt: float, dtp: float) -> tuple[np.ndarray, np.nda
     return ks, tds
 
 
+def _window_loudness(win: _Window, xs: np.ndarray) -> np.ndarray:
+    """:func:`_loudness` of ``xs`` (divided by 32768 already), one window: ``(n_erb, frames)``."""
+    return _loudness(
+        xs,
+        win.w,
+        win.hann,
+        win.sintbl,
+        win.dx,
+        win.dx2,
+        win.sig,
+        win.p,
+        win.y2d,
+        win.hi,
+        win.qa,
+        win.qb,
+        win.qa3,
+        win.qb3,
+        win.qhh,
+    )
+
+
+def _strength_matrix(plan: _Plan, xs: np.ndarray, n_out: int) -> np.ndarray:
+    """SPTK's pitch-strength matrix ``S``: ``(n_pc, n_out)``, each window's ``Sadd`` in turn."""
+    s = np.zeros((plan.pc.size, n_out))
+    for win in plan.windows:
+        sl = _strength(win.kernels, _window_loudness(win, xs))
+        ks, tds = _interp_steps(n_out, plan.dt, win.dtp)
+        cur, prev = sl[:, ks], sl[:, ks - 1]
+        rows = slice(win.lo, win.lo + win.mu.size)
+        s[rows] += (cur + (tds * (cur - prev)) / win.dtp) * win.mu[:, None]
+    return s
+
+
 def _pitch(plan: _Plan, s: np.ndarray, threshold: float) -> np.ndarray:
     """SPTK ``pitch``: the candidate of most strength per frame, refined by a parabola."""
     n_pc, n_out = s.shape
@@ -555,28 +599,4 @@ def swipe(
     if n_out == 0:
         return np.zeros(0)
     plan = _plan(int(sr), int(hop), float(f0_min), float(f0_max))
-    s = np.zeros((plan.pc.size, n_out))
-    for win in plan.windows:
-        lt = _loudness(
-            xs,
-            win.w,
-            win.hann,
-            win.sintbl,
-            win.dx,
-            win.dx2,
-            win.sig,
-            win.p,
-            win.y2d,
-            win.hi,
-            win.qa,
-            win.qb,
-            win.qa3,
-            win.qb3,
-            win.qhh,
-        )
-        sl = _strength(win.kernels, lt)
-        ks, tds = _interp_steps(n_out, plan.dt, win.dtp)
-        cur, prev = sl[:, ks], sl[:, ks - 1]
-        rows = slice(win.lo, win.lo + win.mu.size)
-        s[rows] += (cur + (tds * (cur - prev)) / win.dtp) * win.mu[:, None]
-    return _pitch(plan, s, float(threshold))
+    return _pitch(plan, _strength_matrix(plan, xs, n_out), float(threshold))
