@@ -325,8 +325,10 @@ def _fit_constants(pc: np.ndarray) -> tuple[tuple[tuple[float, ...], ...], tuple
 
 
 @numba.njit(cache=True, nogil=True)
-def _fft(x: np.ndarray, y: np.ndarray, m: int, tbl: np.ndarray, tsize: int) -> None:
-    """SPTK's radix-2 ``fft`` in place on ``x + iy`` (length ``m``), table of size ``tsize``."""
+def _fft_frames(x: np.ndarray, y: np.ndarray, tbl: np.ndarray, tsize: int) -> None:
+    """SPTK's radix-2 ``fft`` in place on ``x + iy``, ``(m, frames)``: one transform per column
+    (the columns are the innermost loop, so that the same operations run side by side)."""
+    m, nf = x.shape
     lf = tsize // m
     lmx = m
     while True:
@@ -337,68 +339,45 @@ def _fft(x: np.ndarray, y: np.ndarray, m: int, tbl: np.ndarray, tsize: int) -> N
         s = 0
         c = tsize // 4
         for j in range(lmx):
-            pos = j
-            for _ in range(m // lix):
-                t1 = x[pos] - x[pos + lmx]
-                t2 = y[pos] - y[pos + lmx]
-                x[pos] += x[pos + lmx]
-                y[pos] += y[pos + lmx]
-                x[pos + lmx] = tbl[c] * t1 + tbl[s] * t2
-                y[pos + lmx] = tbl[c] * t2 - tbl[s] * t1
-                pos += lix
+            cv = tbl[c]
+            sv = tbl[s]
+            for pos in range(j, j + m - lix + 1, lix):
+                xa, xb, ya, yb = x[pos], x[pos + lmx], y[pos], y[pos + lmx]
+                for f in range(nf):
+                    t1 = xa[f] - xb[f]
+                    t2 = ya[f] - yb[f]
+                    xa[f] += xb[f]
+                    ya[f] += yb[f]
+                    xb[f] = cv * t1 + sv * t2
+                    yb[f] = cv * t2 - sv * t1
             s += lf
             c += lf
         lf += lf
     for pos in range(0, m, 2):
-        t1 = x[pos] - x[pos + 1]
-        t2 = y[pos] - y[pos + 1]
-        x[pos] += x[pos + 1]
-        y[pos] += y[pos + 1]
-        x[pos + 1] = t1
-        y[pos + 1] = t2
+        xa, xb, ya, yb = x[pos], x[pos + 1], y[pos], y[pos + 1]
+        for f in range(nf):
+            t1 = xa[f] - xb[f]
+            t2 = ya[f] - yb[f]
+            xa[f] += xb[f]
+            ya[f] += yb[f]
+            xb[f] = t1
+            yb[f] = t2
     j = 0
     mv2 = m // 2
     for lmx in range(m - 1):
-        li = lmx - j
-        if li < 0:
-            t1 = x[lmx]
-            t2 = y[lmx]
-            x[lmx] = x[j]
-            y[lmx] = y[j]
-            x[j] = t1
-            y[j] = t2
+        if lmx < j:
+            for f in range(nf):
+                t1 = x[lmx, f]
+                t2 = y[lmx, f]
+                x[lmx, f] = x[j, f]
+                y[lmx, f] = y[j, f]
+                x[j, f] = t1
+                y[j, f] = t2
         li = mv2
         while li <= j:
             j -= li
             li //= 2
         j += li
-
-
-@numba.njit(cache=True, nogil=True)
-def _magnitudes(frame: np.ndarray, tbl: np.ndarray, out: np.ndarray) -> None:
-    """|FFT| of the real ``frame`` (length m) at bins 0 .. m/2 - 1 by SPTK's ``fftr``."""
-    m = frame.size
-    mv2 = m // 2
-    x = np.empty(mv2)
-    y = np.empty(mv2)
-    for i in range(mv2):
-        x[i] = frame[2 * i]
-        y[i] = frame[2 * i + 1]
-    _fft(x, y, mv2, tbl, m)
-    c = m // 4
-    s = 0
-    re0 = x[0] + y[0]
-    out[0] = math.sqrt(re0 * re0)
-    jj = mv2 - 2
-    for p in range(1, mv2):
-        s += 1
-        c += 1
-        yt = y[p] + y[p + jj]
-        xt = x[p] - x[p + jj]
-        re = (x[p] + x[p + jj] + tbl[c] * yt - tbl[s] * xt) * 0.5
-        im = (y[p + jj] - y[p] + tbl[s] * yt + tbl[c] * xt) * 0.5
-        out[p] = math.sqrt(re * re + im * im)
-        jj -= 2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -420,65 +399,98 @@ def _loudness(
     qhh: np.ndarray,
 ) -> np.ndarray:
     """SPTK ``loudness``: normalised ERB loudness ``(n_erb, frames)`` (transposed), frames
-    ``ceil(N / (w/2)) + 1`` at hop w/2, the first centred on sample 0."""
+    ``ceil(N / (w/2)) + 1`` at hop w/2, the first centred on sample 0. Per frame: SPTK's
+    ``fftr`` of the Hann-windowed frame, |X| at bins 0 .. w/2 - 1, ``vector.c``'s clamped
+    cubic spline through them, queried at the ERB bins, sqrt (NaN -> 0), unit norm."""
     n = x.size
     w2 = w // 2
-    n_frames = (n + w2 - 1) // w2 + 1
+    nf = (n + w2 - 1) // w2 + 1
     n_erb = hi.size
-    lt = np.zeros((n_erb, n_frames))
-    fi = np.zeros(w)
-    a = np.empty(w2)
-    u = np.empty(w2)
-    y2 = np.empty(w2)
-    offset = 0
-    for i in range(n_frames):
-        if i == 0:
-            for j in range(w):
-                src = j - w2
-                fi[j] = x[src] * hann[j] if 0 <= src < n else 0.0
+    # fftr's even/odd split: re[i] = frame[2i], im[i] = frame[2i + 1]
+    re = np.zeros((w2, nf))
+    im = np.zeros((w2, nf))
+    for f in range(nf):
+        start = -w2 if f == 0 else (f - 1) * w2
+        for i in range(w2):
+            for half in range(2):
+                j = 2 * i + half
+                src = start + j
+                v = x[src] * hann[j] if 0 <= src < n else 0.0
+                if half == 0:
+                    re[i, f] = v
+                else:
+                    im[i, f] = v
+    _fft_frames(re, im, tbl, w)
+    a = np.empty((w2, nf))
+    for f in range(nf):
+        r0 = re[0, f] + im[0, f]
+        a[0, f] = math.sqrt(r0 * r0)
+    c = w // 4
+    s = 0
+    for pp in range(1, w2):
+        s += 1
+        c += 1
+        q = w2 - pp
+        cv = tbl[c]
+        sv = tbl[s]
+        for f in range(nf):
+            yt = im[pp, f] + im[q, f]
+            xt = re[pp, f] - re[q, f]
+            vr = (re[pp, f] + re[q, f] + cv * yt - sv * xt) * 0.5
+            vi = (im[q, f] - im[pp, f] + sv * yt + cv * xt) * 0.5
+            a[pp, f] = math.sqrt(vr * vr + vi * vi)
+    # the clamped cubic spline (vector.c spline, after Numerical Recipes)
+    u = np.empty((w2, nf))
+    y2 = np.empty((w2, nf))
+    for f in range(nf):
+        u[0, f] = (3.0 / dx[0]) * ((a[1, f] - a[0, f]) / dx[0] - 2.0)
+    for k in range(1, w2 - 1):
+        for f in range(nf):
+            uk = (a[k + 1, f] - a[k, f]) / dx[k] - (a[k, f] - a[k - 1, f]) / dx[k - 1]
+            u[k, f] = (6 * uk / dx2[k] - sig[k] * u[k - 1, f]) / p[k]
+    e = w2 - 1
+    for f in range(nf):
+        top = (3.0 / dx[e - 1]) * (2.0 - (a[e, f] - a[e - 1, f]) / dx[e - 1]) - 0.5 * u[e - 1, f]
+        y2[e, f] = top / (0.5 * y2d[e - 1] + 1.0)
+    for k in range(w2 - 2, -1, -1):
+        for f in range(nf):
+            y2[k, f] = y2d[k] * y2[k + 1, f] + u[k, f]
+    # splinv at the ERB bins (its cubic term is a product, as in SPTK), sqrt, NaN -> 0
+    lt = np.empty((n_erb, nf))
+    for k in range(n_erb):
+        h = hi[k]
+        lo = h - 1
+        for f in range(nf):
+            v = qa[k] * a[lo, f] + qb[k] * a[h, f]
+            v = v + (qa3[k] * y2[lo, f] * qb3[k] * y2[h, f]) * qhh[k] / 6.0
+            lt[k, f] = math.sqrt(v) if v >= 0.0 else 0.0
+    norm = np.zeros(nf)
+    for k in range(n_erb):
+        for f in range(nf):
+            norm[f] += lt[k, f] * lt[k, f]
+    for f in range(nf):
+        if norm[f] != 0.0:
+            norm[f] = math.sqrt(norm[f])
         else:
-            for j in range(w):
-                src = j + offset
-                fi[j] = x[src] * hann[j] if src < n else 0.0
-            offset += w2
-        _magnitudes(fi, tbl, a)
-        # the clamped cubic spline (vector.c spline, Numerical Recipes)
-        u[0] = (3.0 / dx[0]) * ((a[1] - a[0]) / dx[0] - 2.0)
-        for k in range(1, w2 - 1):
-            uk = (a[k + 1] - a[k]) / dx[k] - (a[k] - a[k - 1]) / dx[k - 1]
-            u[k] = (6 * uk / dx2[k] - sig[k] * u[k - 1]) / p[k]
-        y2[w2 - 1] = (
-            (3.0 / dx[w2 - 2]) * (2.0 - (a[w2 - 1] - a[w2 - 2]) / dx[w2 - 2]) - 0.5 * u[w2 - 2]
-        ) / (0.5 * y2d[w2 - 2] + 1.0)
-        for k in range(w2 - 2, -1, -1):
-            y2[k] = y2d[k] * y2[k + 1] + u[k]
-        # splinv at the ERB bins (its cubic term is a product, as in SPTK), sqrt, NaN -> 0
-        for k in range(n_erb):
-            h = hi[k]
-            lo = h - 1
-            v = qa[k] * a[lo] + qb[k] * a[h] + (qa3[k] * y2[lo] * qb3[k] * y2[h]) * qhh[k] / 6.0
-            r = math.sqrt(v) if v >= 0.0 else 0.0
-            lt[k, i] = r if r == r else 0.0
-    for i in range(n_frames):
-        td = 0.0
-        for k in range(n_erb):
-            td += lt[k, i] * lt[k, i]
-        if td != 0.0:
-            td = math.sqrt(td)
-            for k in range(n_erb):
-                lt[k, i] /= td
+            norm[f] = 1.0  # an all-zero frame stays zero (SPTK skips it)
+    for k in range(n_erb):
+        for f in range(nf):
+            lt[k, f] /= norm[f]
     return lt
 
 
 @numba.njit(cache=True, nogil=True)
 def _strength(kernels: np.ndarray, lt: np.ndarray) -> np.ndarray:
-    """``kernels @ lt`` summed over ERB bins in order, as SPTK's ``Sadd``: ``(psz, frames)``."""
+    """``kernels @ lt`` summed over ERB bins in order, as SPTK's ``Sadd``: ``(psz, frames)``.
+    Zero kernel entries are skipped (adding their +-0 products changes no sum)."""
     psz, n_erb = kernels.shape
     out = np.zeros((psz, lt.shape[1]))
     for i in range(psz):
         row = out[i]
         for k in range(n_erb):
             kv = kernels[i, k]
+            if kv == 0.0:
+                continue
             col = lt[k]
             for j in range(row.size):
                 row[j] += kv * col[j]
@@ -486,10 +498,13 @@ def _strength(kernels: np.ndarray, lt: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _interp_steps(n_out: int, dt: float, dtp: float) -> tuple[np.ndarray, np.ndarray]:
-    """``Sadd``'s time bookkeeping: per output frame the loudness frame ``k`` and offset ``td``."""
-    ks = np.empty(n_out, dtype=np.int64)
-    tds = np.empty(n_out)
+def _add_window(
+    s: np.ndarray, sl: np.ndarray, lo: int, mu: np.ndarray, dt: float, dtp: float
+) -> None:
+    """``Sadd``'s last step: ``sl`` (loudness frames every ``dtp`` s) interpolated onto the
+    output frames (every ``dt`` s) with SPTK's own time bookkeeping, times ``mu``, added into
+    rows ``lo ..`` of ``s``."""
+    n_out = s.shape[1]
     t = 0.0
     tp = 0.0
     k = 0
@@ -499,10 +514,10 @@ def _interp_steps(n_out: int, dt: float, dtp: float) -> tuple[np.ndarray, np.nda
             k += 1
             tp += dtp
             td -= dtp
-        ks[j] = k
-        tds[j] = td
+        for i in range(mu.size):
+            cur = sl[i, k]
+            s[lo + i, j] += (cur + (td * (cur - sl[i, k - 1])) / dtp) * mu[i]
         t += dt
-    return ks, tds
 
 
 def _window_loudness(win: _Window, xs: np.ndarray) -> np.ndarray:
@@ -531,10 +546,7 @@ def _strength_matrix(plan: _Plan, xs: np.ndarray, n_out: int) -> np.ndarray:
     s = np.zeros((plan.pc.size, n_out))
     for win in plan.windows:
         sl = _strength(win.kernels, _window_loudness(win, xs))
-        ks, tds = _interp_steps(n_out, plan.dt, win.dtp)
-        cur, prev = sl[:, ks], sl[:, ks - 1]
-        rows = slice(win.lo, win.lo + win.mu.size)
-        s[rows] += (cur + (tds * (cur - prev)) / win.dtp) * win.mu[:, None]
+        _add_window(s, sl, win.lo, win.mu, plan.dt, win.dtp)
     return s
 
 
