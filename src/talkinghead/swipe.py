@@ -172,15 +172,8 @@ def _spline_constants(f: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def _bisect(f: np.ndarray, key: float) -> int:
-    """``vector.c``'s ``bisectv``."""
-    lo, hi = 1, f.size
-    while hi - lo > 1:
-        md = (hi + lo) >> 1
-        if f[md] > key:
-            hi = md
-        else:
-            lo = md
-    return hi
+    """``vector.c``'s ``bisectv``: :func:`_bilook` from its start (``lo`` 1)."""
+    return _bilook(f, key, 2)
 
 
 def _bilook(f: np.ndarray, key: float, lo: int) -> int:
