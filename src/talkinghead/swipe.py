@@ -8,9 +8,14 @@ pitch candidates, the ERB frequencies and, above all, the pitch-strength kernels
 order, and keeps the signal-independent parts in a plan cached per (sample rate, hop, F0
 range): the windows, candidates, ``d``, ERB frequencies, primes, normalised kernels, the
 spline's decomposition and query points on each window's FFT grid, the sine table of SPTK's
-FFT, the time-interpolation steps and the tables of the final parabolic search. What is left
-per call (SPTK's FFT, the clamped cubic spline through the magnitudes, the kernel products)
-runs in numba kernels (no fast-math, so that no operation is reordered).
+FFT and the tables of the final parabolic search. What is left per call (SPTK's FFT of every
+frame, the clamped cubic spline through its magnitudes, the kernel products, the time
+interpolation) runs in numba kernels, batched over frames, with no fast-math, so that no
+operation is reordered or fused: the strength matrix equals SPTK's bit for bit (checked
+against SPTK's source built here), and so does the track. SPTK's quirks are kept: the
+spline's cubic term is a product where Numerical Recipes has a sum, the parabola's abscissae
+are those of the first three candidates for every frame, and a maximum at either end of the
+candidates gives the lowest candidate.
 
 Departures from SPTK, both where SPTK reads past the end of an array (undefined behaviour,
 seen with valgrind; SPTK's tracks then depend on what lies in memory there, and differ from
@@ -39,7 +44,6 @@ _POLYV = 0.0013028
 _DLOG2P = 0.0104167
 _YP1 = 2.0  # the spline's end slopes (vector.h)
 _YPN = 2.0
-_SHRT_MIN = -32768.0
 _CACHE_SIZE = 16
 
 
@@ -436,14 +440,14 @@ def _loudness(
     u = np.empty((w2, nf))
     y2 = np.empty((w2, nf))
     for f in range(nf):
-        u[0, f] = (3.0 / dx[0]) * ((a[1, f] - a[0, f]) / dx[0] - 2.0)
+        u[0, f] = (3.0 / dx[0]) * ((a[1, f] - a[0, f]) / dx[0] - _YP1)
     for k in range(1, w2 - 1):
         for f in range(nf):
             uk = (a[k + 1, f] - a[k, f]) / dx[k] - (a[k, f] - a[k - 1, f]) / dx[k - 1]
             u[k, f] = (6 * uk / dx2[k] - sig[k] * u[k - 1, f]) / p[k]
     e = w2 - 1
     for f in range(nf):
-        top = (3.0 / dx[e - 1]) * (2.0 - (a[e, f] - a[e - 1, f]) / dx[e - 1]) - 0.5 * u[e - 1, f]
+        top = (3.0 / dx[e - 1]) * (_YPN - (a[e, f] - a[e - 1, f]) / dx[e - 1]) - 0.5 * u[e - 1, f]
         y2[e, f] = top / (0.5 * y2d[e - 1] + 1.0)
     for k in range(w2 - 2, -1, -1):
         for f in range(nf):
