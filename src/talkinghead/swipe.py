@@ -403,20 +403,18 @@ def _loudness(
     w2 = w // 2
     nf = (n + w2 - 1) // w2 + 1
     n_erb = hi.size
-    # fftr's even/odd split: re[i] = frame[2i], im[i] = frame[2i + 1]
-    re = np.zeros((w2, nf))
-    im = np.zeros((w2, nf))
-    for f in range(nf):
-        start = -w2 if f == 0 else (f - 1) * w2
-        for i in range(w2):
-            for half in range(2):
-                j = 2 * i + half
-                src = start + j
-                v = x[src] * hann[j] if 0 <= src < n else 0.0
-                if half == 0:
-                    re[i, f] = v
-                else:
-                    im[i, f] = v
+    # fftr's even/odd split of each windowed frame: re[i] = frame[2i], im[i] = frame[2i + 1];
+    # frame f starts at sample (f - 1) * w2, zeros outside the signal (as SPTK's boundary frames)
+    xp = np.zeros((nf + 1) * w2)
+    xp[w2 : w2 + n] = x
+    re = np.empty((w2, nf))
+    im = np.empty((w2, nf))
+    for i in range(w2):
+        h0 = hann[2 * i]
+        h1 = hann[2 * i + 1]
+        for f in range(nf):
+            re[i, f] = xp[f * w2 + 2 * i] * h0
+            im[i, f] = xp[f * w2 + 2 * i + 1] * h1
     _fft_frames(re, im, tbl, w)
     a = np.empty((w2, nf))
     for f in range(nf):
