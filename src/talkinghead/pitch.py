@@ -1,9 +1,11 @@
 """F0 (pitch) of speech: the one F0 path of the project (paper 3.1: SPTK).
 
 :func:`f0_track` runs SPTK's SWIPE' (default) or RAPT via ``pysptk`` on the whole signal,
-resampled to :func:`f0_analysis_rate` (16 kHz), at a 5 ms hop; :func:`f0_at` samples a track at
-frame times. Both the acoustic features (:func:`talkinghead.acoustic.f0`, the F0 column) and the
-generated corpus's ground truth (:func:`talkinghead.simulated.corpus.measure_f0`) go through
+resampled to :func:`f0_analysis_rate` (16 kHz), at a 5 ms hop (``impl="numpy"``: SWIPE' by
+:func:`talkinghead.swipe.swipe` instead, the same track without SPTK's fixed cost per call);
+:func:`f0_at` samples a track at frame times. Both the acoustic features
+(:func:`talkinghead.acoustic.f0`, the F0 column) and the generated corpus's ground truth
+(:func:`talkinghead.simulated.corpus.measure_f0`) go through
 them; they differ only in their settings:
 
 - the features: samples in [-1, 1] (``scale=1``), linear interpolation between the two
