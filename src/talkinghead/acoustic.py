@@ -391,13 +391,18 @@ def f0(
     mode: str = DEFAULT_SETTINGS.f0_mode,
     hop_s: float = F0_HOP_S,
     window_s: float = DEFAULT_SETTINGS.window_s,
+    impl: str = "sptk",
 ) -> np.ndarray:
     """F0 at ``frame_times``: ``(F,)`` float64, Hz with 0 unvoiced (``mode="raw"``) or
-    interpolated natural-log F0 (``mode="log_interp"``). ``method``: "swipe" or "rapt"."""
+    interpolated natural-log F0 (``mode="log_interp"``). ``method``: "swipe" or "rapt";
+    ``impl``: SWIPE' from SPTK or from :mod:`talkinghead.swipe`
+    (:func:`talkinghead.pitch.f0_track`)."""
     check_f0_settings(sr, method, mode, f0_min, f0_max)
     signal = _check_signal(signal, sr, window_s)
     t = _check_times(frame_times)
-    track, period = f0_track(signal, sr, method=method, f0_min=f0_min, f0_max=f0_max, hop_s=hop_s)
+    track, period = f0_track(
+        signal, sr, method=method, f0_min=f0_min, f0_max=f0_max, hop_s=hop_s, impl=impl
+    )
     return f0_at(track, period, t, mode, f0_min)
 
 
@@ -501,6 +506,7 @@ def acoustic_features(
     *,
     include_f0: bool = True,
     normalise: bool = True,
+    f0_impl: str = "sptk",
     **overrides,
 ) -> np.ndarray:
     """The paper's 40-dim input: ``(len(frame_times), 40)`` float32, columns :data:`FEATURE_NAMES`.
@@ -511,7 +517,7 @@ def acoustic_features(
     :class:`AcousticSettings` (or a mapping of its fields; default the paper's); keyword
     ``overrides`` (its field names, e.g. ``f0_method="rapt"``) replace single settings.
     ``include_f0=False`` leaves the F0 column 0 and skips its analysis, for callers that track
-    F0 themselves (the streaming mode).
+    F0 themselves (the streaming mode). ``f0_impl``: whose SWIPE' (:func:`f0`'s ``impl``).
     ``variant="robust"``: the recording-path-robust set (module docstring; F0 in Hz, raw mode);
     ``normalise=False`` then returns the local rows before :class:`RunningNorm` (for blocks and
     streams, which normalise the joined rows). Raises :class:`InputError` for audio shorter
@@ -540,7 +546,15 @@ def acoustic_features(
         check_f0_settings(sr, s.f0_method, s.f0_mode, s.f0_min, s.f0_max)
         z = np.zeros(len(base))
     else:
-        z = f0(signal, sr, frame_times, mode=s.f0_mode, window_s=s.window_s, **s.f0_kwargs())
+        z = f0(
+            signal,
+            sr,
+            frame_times,
+            mode=s.f0_mode,
+            window_s=s.window_s,
+            impl=f0_impl,
+            **s.f0_kwargs(),
+        )
     rows = np.hstack([base, d1, d2, z[:, None]]).astype(np.float32)
     if robust and normalise:
         rows = RunningNorm(frame_rate_of(frame_times))(rows)

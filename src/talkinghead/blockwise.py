@@ -20,6 +20,9 @@ feature set (``variant="robust"``) computes the same local rows in blocks and th
 causal running normalisation (:func:`feature_normaliser`) over the joined rows, block after
 block, as the streaming mode does chunk after chunk.
 
+F0 here comes from :data:`SYNTHESIS_F0_IMPL` (:mod:`talkinghead.swipe`, SPTK's SWIPE' without
+its per-call set-up), the workflow's features from SPTK itself.
+
 Settings are an :class:`~talkinghead.acoustic_settings.AcousticSettings` (a mapping of its
 fields is accepted too).
 """
@@ -38,6 +41,10 @@ from talkinghead.frames import frame_times
 
 #: Feature rows computed per block by :func:`blockwise_features` (20 s at 60 fps).
 BLOCK_FRAMES = 1200
+#: Whose SWIPE' synthesis and streaming use (:func:`talkinghead.pitch.f0_track`'s ``impl``):
+#: :mod:`talkinghead.swipe`, SPTK's algorithm without its fixed cost of about 20 ms a call.
+#: The workflow's features (the networks' training data, Table 1) keep SPTK's own.
+SYNTHESIS_F0_IMPL = "numpy"
 #: Extra samples of context (seconds) around what the F0 analysis needs, for the resampler.
 RESAMPLER_MARGIN_S = 0.002
 
@@ -83,6 +90,7 @@ class FeatureContext:
     rows: int = 0  # feature rows either side a row's deltas need (lookahead_frames)
     f0_samples: int = 0  # samples either side of a frame centre its F0 needs
     align: int = 1  # segment starts are multiples of this
+    f0_impl: str = SYNTHESIS_F0_IMPL  # whose SWIPE' (talkinghead.pitch.f0_track's impl)
 
     def __post_init__(self):
         self.settings = AcousticSettings.coerce(self.settings)
@@ -134,7 +142,13 @@ def segment_features(
     if seg.size < ctx.n_win:  # shorter than one window (only at the very end): zero-pad
         seg = np.concatenate([seg, np.zeros(ctx.n_win - seg.size, seg.dtype)])
     rows = acoustic.acoustic_features(
-        seg, ctx.sr, times, ctx.settings, include_f0=include_f0, normalise=False
+        seg,
+        ctx.sr,
+        times,
+        ctx.settings,
+        include_f0=include_f0,
+        normalise=False,
+        f0_impl=ctx.f0_impl,
     )
     return rows[first - lo : last - lo + 1]
 
@@ -155,12 +169,14 @@ def blockwise_features(
     settings: Settings,
     block_frames: int = BLOCK_FRAMES,
     progress: Callable[[int], None] | None = None,
+    f0_impl: str = SYNTHESIS_F0_IMPL,
 ) -> np.ndarray:
     """:func:`talkinghead.acoustic.acoustic_features` of frames ``0..n_frames-1`` computed in
     blocks of ``block_frames`` rows, each from the stretch of signal its rows need: ``(F, 40)``
     float32 (the robust set normalised over the whole sequence, :func:`feature_normaliser`).
-    ``progress(rows_done)`` is called after each block."""
-    ctx = FeatureContext(int(sr), float(fps), AcousticSettings.coerce(settings))
+    ``progress(rows_done)`` is called after each block; ``f0_impl``: whose SWIPE'
+    (:func:`talkinghead.pitch.f0_track`'s ``impl``)."""
+    ctx = FeatureContext(int(sr), float(fps), AcousticSettings.coerce(settings), f0_impl=f0_impl)
     norm = feature_normaliser(ctx.settings, ctx.fps)
     out = np.empty((n_frames, acoustic.FEATURE_DIM), np.float32)
     for first in range(0, n_frames, block_frames):

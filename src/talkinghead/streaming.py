@@ -19,11 +19,11 @@ the largest SWIPE' window plus one F0 hop past the centre (133 ms at ``f0_min`` 
   Algorithmic latency: about 133 ms at 60 fps.
 - ``low_latency=True``: a row is emitted once its deltas are final (83.3 ms); its F0 then comes
   from the audio received so far and may differ a little from the offline value near voicing
-  changes (the F0 column only; MFCC, energy and deltas stay exact). SPTK's SWIPE' costs about
-  15 ms a call whatever the length of the signal (it builds its pitch kernels each time), more
-  than a 10 ms chunk lasts, so this mode runs it once for several rows: an analysis of the
-  buffer serves every row whose centre lies at least ``f0_lookahead_s`` (default 33 ms) before
-  the end of the audio it saw, and the next analysis runs only when a row lies beyond that.
+  changes (the F0 column only; MFCC, energy and deltas stay exact). An analysis of the buffer
+  serves every row whose centre lies at least ``f0_lookahead_s`` (default 33 ms) before the
+  end of the audio it saw, and the next analysis runs only when a row lies beyond that (SPTK's
+  own SWIPE' costs 15-25 ms a call whatever the signal's length, more than a chunk lasts; the
+  streamer uses :mod:`talkinghead.swipe`, the same algorithm with that set-up done once).
 
 A causal network trained with an input delay of ``d`` frames
 (:class:`talkinghead.models.SequenceRegressor`, the workflow's ``train.causal.input_delay``)
@@ -282,7 +282,9 @@ class Streamer:
         centres = frame_times(last - first + 1, self.fps, start=first)
         if self._f0 is None or centres[-1] > self._f0[3] - self.f0_lookahead_s:
             kwargs = self.settings.f0_kwargs()
-            track, period = pitch.f0_track(self._buf, self.sample_rate, **kwargs)
+            track, period = pitch.f0_track(
+                self._buf, self.sample_rate, impl=self.ctx.f0_impl, **kwargs
+            )
             start = self._buf_start / self.sample_rate
             self._f0 = (track, period, start, self.received_s)
             self.f0_analyses += 1
