@@ -55,10 +55,11 @@ async def _json(ws):
     return json.loads(msg.data)
 
 
-async def _stream(ws, signal, *, start=True, controls=None, stop=True):
-    """Start a stream, send ``signal`` in 10 ms chunks, stop; returns (frames, texts)."""
+async def _stream(ws, signal, *, start=True, controls=None, stop=True, frames_as="rgb"):
+    """Start a stream (its frames as ``frames_as``), send ``signal`` in 10 ms chunks, stop;
+    returns (frames, texts)."""
     if start:
-        await ws.send_str(json.dumps({"type": "start", "sample_rate": SR}))
+        await ws.send_str(json.dumps({"type": "start", "sample_rate": SR, "frames": frames_as}))
         assert (await _json(ws))["type"] == "ready"
     if controls:
         await ws.send_str(json.dumps({"type": "controls", "values": controls}))
@@ -80,8 +81,8 @@ async def _stream(ws, signal, *, start=True, controls=None, stop=True):
     return frames, texts
 
 
-def _unpack(app, frames):
-    return [protocol.unpack_frame(f, app[STATE].frame_size) for f in frames]
+def _unpack(app, frames, frames_as="rgb"):
+    return [protocol.unpack_frame(f, app[STATE].frame_size, frames_as) for f in frames]
 
 
 def test_page_info_and_paths_outside_the_app(bundle):
@@ -129,6 +130,26 @@ def test_a_stream_gives_frames_that_follow_the_speech(bundle, speech):
 
     expected = [f.index for f in stream_signal(Streamer(bundle, low_latency=True), speech, CHUNK)]
     assert len(expected) == len(fields)
+
+
+def test_jpeg_frames_are_the_rgb_frames_compressed(bundle, speech):
+    async def scenario(client, app):
+        out = {}
+        for frames_as in ("rgb", "jpeg"):
+            ws = await client.ws_connect("/ws")
+            out[frames_as], _ = await _stream(ws, speech[:SR], frames_as=frames_as)
+            await ws.close()
+        return out
+
+    got, app = run(bundle, scenario)
+    rgb, jpeg = _unpack(app, got["rgb"]), _unpack(app, got["jpeg"], "jpeg")
+    assert [h for h, _ in jpeg] == [h for h, _ in rgb] and len(rgb) > 30
+    exact = np.stack([im for _, im in rgb]).astype(float)
+    lossy = np.stack([im for _, im in jpeg]).astype(float)
+    psnr = 10 * np.log10(255.0**2 / np.mean((exact - lossy) ** 2))
+    assert psnr > 35, psnr  # quality 90
+    raw, packed = np.mean([len(m) for m in got["rgb"]]), np.mean([len(m) for m in got["jpeg"]])
+    assert packed < raw / 8, (packed, raw)
 
 
 def test_the_warm_up_before_listening_leaves_the_clients_streams_as_they_were(bundle, speech):
@@ -192,6 +213,10 @@ def _off():
         (protocol.pack_chunk(5, 0.0, np.zeros(CHUNK, np.float32)), "chunk 5 out of order"),
         (protocol.pack_chunk(0, 0.0, np.full(CHUNK, np.nan, np.float32)), "NaN or infinite"),
         (json.dumps({"type": "start", "sample_rate": 44100}), "this model streams at 16000 Hz"),
+        (
+            json.dumps({"type": "start", "sample_rate": SR, "frames": "png"}),
+            "start: 'frames' must be one of rgb, jpeg, got 'png'",
+        ),
     ],
 )
 def test_bad_messages_get_a_clear_message_while_others_stream(bundle, speech, message, expected):

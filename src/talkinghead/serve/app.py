@@ -85,6 +85,7 @@ class Client:
         self.seq = 0
         self.capture_ms = 0.0
         self.frames = 0
+        self.frame_format = "rgb"  # how its frames' pixels travel (protocol.FRAME_FORMATS)
         self.sample_rate = 0
         self.first_at = None  # server clock when the stream's first chunk was read, s
         self.audio_s = 0.0  # audio the client has sent, s (dropped chunks included)
@@ -310,6 +311,7 @@ async def _on_text(app, ws, client: Client, message: dict) -> None:
             )
 
         client.streamer = await _run(app, make)
+        client.frame_format = message["frames"]
         client.seq, client.frames, client.sample_rate = 0, 0, int(rate)
         client.first_at, client.audio_s, client.dropped = None, 0.0, 0
         await ws.send_str(json.dumps({"type": "ready", **info(app)}))
@@ -321,8 +323,8 @@ async def _on_text(app, ws, client: Client, message: dict) -> None:
     elif kind == "stop":
         if client.streamer is None:
             raise protocol.ProtocolError("stop: no stream was started", fatal=False)
-        frames = await _run(app, client.streamer.flush)
-        await _send_frames(app, ws, client, frames)
+        messages = await _run(app, _frame_messages, app, client, client.streamer.flush)
+        await _send_frames(ws, client, messages)
         end = {"type": "end", "frames": client.frames, "dropped_chunks": client.dropped}
         await ws.send_str(json.dumps(end))
         client.streamer = None
@@ -347,20 +349,35 @@ async def _on_chunk(app, ws, client: Client, data: bytes) -> None:
         client.dropped += 1
         return
     client.capture_ms = capture_ms
-    frames = await _run(app, client.streamer.push, samples)
-    await _send_frames(app, ws, client, frames)
+    messages = await _run(app, _frame_messages, app, client, client.streamer.push, samples)
+    await _send_frames(ws, client, messages)
 
 
-async def _send_frames(app, ws, client: Client, frames) -> None:
+def _frame_messages(app, client: Client, step, *args) -> list[bytes]:
+    """The frames of ``step(*args)`` (the stream's push or flush) as binary messages in the
+    client's format: one call on the worker thread (a JPEG costs about 0.6 ms)."""
+    frames = step(*args)
     if not frames:
-        return
+        return []
     codes = np.stack([f.code for f in frames])
     mouth = controls_module.mouth_opening_iod(app[STATE].data, codes)
-    for frame, opening in zip(frames, mouth, strict=True):
+    return [
+        protocol.pack_frame(
+            frame.index,
+            frame.time,
+            client.capture_ms,
+            frame.available_s,
+            opening,
+            frame.image,
+            client.frame_format,
+        )
+        for frame, opening in zip(frames, mouth, strict=True)
+    ]
+
+
+async def _send_frames(ws, client: Client, messages: list[bytes]) -> None:
+    for message in messages:
         if ws.closed:  # the page went away mid-stream: end this client's loop
             raise ConnectionResetError("the client has gone")
-        message = protocol.pack_frame(
-            frame.index, frame.time, client.capture_ms, frame.available_s, opening, frame.image
-        )
         await ws.send_bytes(message)  # (ConnectionResetError, too, ends the client's loop)
         client.frames += 1

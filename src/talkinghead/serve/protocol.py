@@ -4,7 +4,8 @@ pack and check its messages (no I/O), so that each rule has one place and one te
 Page -> server:
 
 - text, JSON objects with a ``"type"``:
-  ``{"type": "start", "sample_rate": Hz}`` (a new stream; the rate must be the model's),
+  ``{"type": "start", "sample_rate": Hz, "frames": "rgb" | "jpeg"}`` (a new stream; the rate
+  must be the model's; ``frames``, optional, default ``"rgb"``: how its frames' pixels come),
   ``{"type": "controls", "values": {name: value}}`` (:meth:`talkinghead.controls.Controls.updated`),
   ``{"type": "stop"}`` (end of the stream: the last frames, then ``"end"``);
 - binary, an audio chunk: :data:`CHUNK_HEADER` (``seq`` uint32, one more than the last chunk's,
@@ -18,9 +19,12 @@ Server -> page:
 - binary, a frame: :data:`FRAME_HEADER` (``index`` uint32; ``time`` s, the frame centre from
   the start of the stream; ``capture_ms`` of the last chunk the server had when the frame came
   out; ``available_s``, the audio it had then, s; ``mouth`` the inner-lip opening in IOD),
-  then the ``H x W x 3`` RGB pixels. The page's latency of a frame is *drawn at* minus
-  ``capture_ms - (available_s - time) * 1000``: when the sound at the frame's centre was
-  captured.
+  then the pixels: ``H x W x 3`` RGB bytes (``"rgb"``, exact), or a baseline JPEG of them at
+  :data:`JPEG_QUALITY` (``"jpeg"``, what the page asks for: about 12 KB a 320x256 frame
+  instead of 245 KB, because headless Chromium took in raw frames at barely 60 a second on
+  the 2-core test machine, measured, so any load there queued them). The page's latency of
+  a frame is *drawn at* minus ``capture_ms - (available_s - time) * 1000``: when the sound at
+  the frame's centre was captured.
 """
 
 from __future__ import annotations
@@ -42,6 +46,10 @@ MAX_CHUNK_S = 0.5
 #: Largest text message accepted, bytes.
 MAX_TEXT_BYTES = 4096
 TYPES = ("start", "controls", "stop")
+#: How a frame's pixels can travel (the start message's ``frames``).
+FRAME_FORMATS = ("rgb", "jpeg")
+#: JPEG quality of ``"jpeg"`` frames (Pillow's scale; 4:2:0 chroma).
+JPEG_QUALITY = 90
 
 
 class ProtocolError(InputError):
@@ -69,6 +77,11 @@ def parse_text(text: str) -> dict:
         rate = message.get("sample_rate")
         if isinstance(rate, bool) or not isinstance(rate, int | float) or not math.isfinite(rate):
             raise ProtocolError("start: 'sample_rate' must be a number of Hz")
+        if message.setdefault("frames", "rgb") not in FRAME_FORMATS:
+            raise ProtocolError(
+                f"start: 'frames' must be one of {', '.join(FRAME_FORMATS)}, "
+                f"got {message['frames']!r}"
+            )
     if kind == "controls" and not isinstance(message.get("values"), dict):
         raise ProtocolError("controls: 'values' must be an object of name -> value", False)
     return message
@@ -105,17 +118,52 @@ def pack_chunk(seq: int, capture_ms: float, samples: np.ndarray) -> bytes:
 
 
 def pack_frame(
-    index: int, time_s: float, capture_ms: float, available_s: float, mouth: float, image
+    index: int,
+    time_s: float,
+    capture_ms: float,
+    available_s: float,
+    mouth: float,
+    image,
+    frames: str = "rgb",
 ) -> bytes:
-    """The binary message of a frame: header and RGB pixels."""
+    """The binary message of a frame: header, then the ``(H, W, 3)`` uint8 ``image`` as RGB
+    bytes or (``frames="jpeg"``) a JPEG of it."""
     head = FRAME_HEADER.pack(index, time_s, capture_ms, available_s, mouth)
-    return head + np.ascontiguousarray(image, np.uint8).tobytes()
+    pixels = np.ascontiguousarray(image, np.uint8)
+    if frames == "jpeg":
+        return head + encode_jpeg(pixels)
+    return head + pixels.tobytes()
 
 
-def unpack_frame(data: bytes, frame_size: tuple[int, int]) -> tuple[dict, np.ndarray]:
-    """``(header fields, (H, W, 3) image)`` of a frame message (tests, benchmarks)."""
+def encode_jpeg(image: np.ndarray) -> bytes:
+    """Baseline JPEG bytes of an ``(H, W, 3)`` uint8 RGB image at :data:`JPEG_QUALITY`
+    (about 0.6 ms for 320x256 on the test machine)."""
+    import io
+
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(image, "RGB").save(out, "JPEG", quality=JPEG_QUALITY)
+    return out.getvalue()
+
+
+def unpack_frame(
+    data: bytes, frame_size: tuple[int, int], frames: str = "rgb"
+) -> tuple[dict, np.ndarray]:
+    """``(header fields, (H, W, 3) image)`` of a frame message in the stream's ``frames``
+    format (tests, benchmarks)."""
     index, time_s, capture_ms, available_s, mouth = FRAME_HEADER.unpack_from(data)
     h, w = frame_size
-    image = np.frombuffer(data, np.uint8, offset=FRAME_HEADER.size).reshape(h, w, 3)
+    if frames == "jpeg":
+        import io
+
+        from PIL import Image
+
+        with Image.open(io.BytesIO(data[FRAME_HEADER.size :])) as jpeg:
+            image = np.asarray(jpeg.convert("RGB"))
+        if image.shape != (h, w, 3):
+            raise ProtocolError(f"a JPEG frame of {image.shape}: expected {(h, w, 3)}")
+    else:
+        image = np.frombuffer(data, np.uint8, offset=FRAME_HEADER.size).reshape(h, w, 3)
     fields = {"index": index, "time": time_s, "capture_ms": capture_ms}
     return {**fields, "available_s": available_s, "mouth": mouth}, image
