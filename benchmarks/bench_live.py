@@ -11,7 +11,8 @@ mode, frames rendered at 320x256, no chunk dropped however far behind it falls
 (``--max-lag-ms 0``, the default here: the figures are the pipeline's own). Two ways to
 feed it:
 
-- ``client`` (default): N Python WebSocket clients at once (``--clients 1 2``), each sending
+- ``client`` (default): N Python WebSocket clients at once (``--clients 1 2``; their frames as
+  JPEG like the page's, ``--frames rgb`` for raw pixels), each sending
   the recording chunk by chunk in real time with its capture time; latency of a frame =
   when the client has received it - when the sound at the frame's centre was captured
   (``capture_ms - (available_s - time) * 1000``, the protocol's own stamps);
@@ -90,14 +91,15 @@ def cpu_of(pid: int) -> float:
 DROPPED: list[int] = []  # chunks the server dropped, per client run
 
 
-async def one_client(port: int, signal: np.ndarray) -> list[float]:
+async def one_client(port: int, signal: np.ndarray, frames_as: str = "jpeg") -> list[float]:
     import aiohttp
 
     latencies = []
     n = int(round(CHUNK_S * SR))
     async with aiohttp.ClientSession() as session:
         async with session.ws_connect(f"ws://127.0.0.1:{port}/ws", max_msg_size=1 << 24) as ws:
-            await ws.send_str(json.dumps({"type": "start", "sample_rate": SR}))
+            start = {"type": "start", "sample_rate": SR, "frames": frames_as}
+            await ws.send_str(json.dumps(start))
             ready = json.loads((await ws.receive()).data)
             frame_size = tuple(ready["frame_size"])
 
@@ -105,7 +107,7 @@ async def one_client(port: int, signal: np.ndarray) -> list[float]:
                 async for msg in ws:
                     if msg.type == aiohttp.WSMsgType.BINARY:
                         got = time.perf_counter() * 1000.0
-                        head, _ = protocol.unpack_frame(msg.data, frame_size)
+                        head, _ = protocol.unpack_frame(msg.data, frame_size, frames_as)
                         centre = head["capture_ms"] - (head["available_s"] - head["time"]) * 1e3
                         if head["time"] >= 1.0:
                             latencies.append(got - centre)
@@ -163,6 +165,12 @@ def main() -> None:
     parser.add_argument("--browser", action="store_true", help="also a headless Chromium run")
     parser.add_argument("--cpu", type=int, default=0, help="the CPU the server is pinned to")
     parser.add_argument(
+        "--frames",
+        choices=protocol.FRAME_FORMATS,
+        default="jpeg",
+        help="how the Python clients take their frames (default jpeg, as the page does)",
+    )
+    parser.add_argument(
         "--model",
         type=Path,
         help="a bundle folder to serve (e.g. results/synthetic/model after make reproduce) "
@@ -194,7 +202,8 @@ def main() -> None:
                 c0, t0 = cpu_of(proc.pid), time.perf_counter()
 
                 async def many(n=n):
-                    return await asyncio.gather(*(one_client(port, signal) for _ in range(n)))
+                    clients = (one_client(port, signal, args.frames) for _ in range(n))
+                    return await asyncio.gather(*clients)
 
                 runs = asyncio.run(many())
                 cpu, wall = cpu_of(proc.pid) - c0, time.perf_counter() - t0
