@@ -11,7 +11,7 @@ short buffers like the live streamer's (0.05-0.5 s at random offsets into ARCTIC
 
 ``speed``: median ms per call of both on 16 kHz ARCTIC cut (or tiled) to 0.05, 0.2, 1 and 4 s,
 the two interleaved call by call (A/B/A/B) so that a shared machine's load falls on both; the
-load average is printed beside. Pin it to one core:
+minima and the load average are printed beside. Pin it to one core:
 
     taskset -c 1 .venv/bin/python benchmarks/bench_f0.py speed [--repeats 41]
     .venv/bin/python benchmarks/bench_f0.py agree --corpus results/synthetic/corpus
@@ -141,7 +141,7 @@ def speed(args: argparse.Namespace) -> None:
     print(
         f"numpy first call (plan + numba load/compile): {1e3 * (time.perf_counter() - t0):.1f} ms"
     )
-    print("duration s\tsptk median ms\tnumpy median ms\tsptk / numpy")
+    print("duration s\tsptk median ms\tnumpy median ms\tsptk / numpy\t(min ms: sptk, numpy)")
     for dur in SPEED_DURATIONS_S:
         n = int(round(dur * SR))
         x = np.resize(x16, n) if n > x16.size else x16[:n]
@@ -154,7 +154,9 @@ def speed(args: argparse.Namespace) -> None:
             swipe(x, SR, HOP, F0_MIN, F0_MAX)
             tb.append(time.perf_counter() - t)
         ma, mb = 1e3 * statistics.median(ta), 1e3 * statistics.median(tb)
-        print(f"{dur}\t{ma:.2f}\t{mb:.2f}\t{ma / mb:.2f}")
+        print(
+            f"{dur}\t{ma:.2f}\t{mb:.2f}\t{ma / mb:.2f}\t({1e3 * min(ta):.2f}, {1e3 * min(tb):.2f})"
+        )
     print(f"load after {os.getloadavg()}")
 
 
