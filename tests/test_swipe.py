@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from talkinghead import pitch, swipe
-from talkinghead.audio import INT16_SCALE, load_audio
+from talkinghead.audio import INT16_SCALE, load_audio, resample
 from talkinghead.errors import InputError
 
 with warnings.catch_warnings():
@@ -69,6 +69,16 @@ def test_equals_sptk_on_real_speech(arctic_path):
         ref, got = sptk(xs), swipe.swipe(xs, SR, HOP, 60.0, 400.0)
         assert np.array_equal(got, ref)
     assert np.mean(got > 0) > 0.3
+
+
+@pytest.mark.parametrize("sr, hop", [(48000, 240), (44100, 220), (16000, 37)])
+def test_equals_sptk_at_other_rates_and_hops(arctic_path, sr, hop):
+    x, x_sr = load_audio(arctic_path)
+    part = x[SR : SR + SR // 2]
+    xs = np.asarray(resample(part, x_sr, sr) if sr != x_sr else part, np.float64) * INT16_SCALE
+    assert not swipe._plan(sr, hop, 60.0, 400.0).beyond_grid
+    ref = pysptk.swipe(xs, sr, hop, min=60.0, max=400.0, otype="f0")
+    assert np.array_equal(swipe.swipe(xs, sr, hop, 60.0, 400.0), ref)
 
 
 def test_f0_track_impl_equal_bytes_and_bad_name(arctic_path):
