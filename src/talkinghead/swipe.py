@@ -321,7 +321,7 @@ def _fit_constants(pc: np.ndarray) -> tuple[tuple[tuple[float, ...], ...], tuple
     return tuple(tuple(r) for r in a), ntc_pow
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _fft_frames(x: np.ndarray, y: np.ndarray, tbl: np.ndarray, tsize: int) -> None:
     """SPTK's radix-2 ``fft`` in place on ``x + iy``, ``(m, frames)``: one transform per column
     (the columns are the innermost loop, so that the same operations run side by side)."""
@@ -377,7 +377,7 @@ def _fft_frames(x: np.ndarray, y: np.ndarray, tbl: np.ndarray, tsize: int) -> No
         j += li
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _loudness(
     x: np.ndarray,
     w: int,
@@ -412,69 +412,75 @@ def _loudness(
     for i in range(w2):
         h0 = hann[2 * i]
         h1 = hann[2 * i + 1]
+        rr, ir = re[i], im[i]
         for f in range(nf):
-            re[i, f] = xp[f * w2 + 2 * i] * h0
-            im[i, f] = xp[f * w2 + 2 * i + 1] * h1
+            rr[f] = xp[f * w2 + 2 * i] * h0
+            ir[f] = xp[f * w2 + 2 * i + 1] * h1
     _fft_frames(re, im, tbl, w)
     a = np.empty((w2, nf))
+    r0, i0, a0 = re[0], im[0], a[0]
     for f in range(nf):
-        r0 = re[0, f] + im[0, f]
-        a[0, f] = math.sqrt(r0 * r0)
+        v = r0[f] + i0[f]
+        a0[f] = math.sqrt(v * v)
     c = w // 4
     s = 0
     for pp in range(1, w2):
         s += 1
         c += 1
-        q = w2 - pp
         cv = tbl[c]
         sv = tbl[s]
+        rp, ip, rq, iq, ap = re[pp], im[pp], re[w2 - pp], im[w2 - pp], a[pp]
         for f in range(nf):
-            yt = im[pp, f] + im[q, f]
-            xt = re[pp, f] - re[q, f]
-            vr = (re[pp, f] + re[q, f] + cv * yt - sv * xt) * 0.5
-            vi = (im[q, f] - im[pp, f] + sv * yt + cv * xt) * 0.5
-            a[pp, f] = math.sqrt(vr * vr + vi * vi)
+            yt = ip[f] + iq[f]
+            xt = rp[f] - rq[f]
+            vr = (rp[f] + rq[f] + cv * yt - sv * xt) * 0.5
+            vi = (iq[f] - ip[f] + sv * yt + cv * xt) * 0.5
+            ap[f] = math.sqrt(vr * vr + vi * vi)
     # the clamped cubic spline (vector.c spline, after Numerical Recipes)
     u = np.empty((w2, nf))
     y2 = np.empty((w2, nf))
+    a1, u0 = a[1], u[0]
     for f in range(nf):
-        u[0, f] = (3.0 / dx[0]) * ((a[1, f] - a[0, f]) / dx[0] - _YP1)
+        u0[f] = (3.0 / dx[0]) * ((a1[f] - a0[f]) / dx[0] - _YP1)
     for k in range(1, w2 - 1):
+        an, ak, ab, uk, ub = a[k + 1], a[k], a[k - 1], u[k], u[k - 1]
+        dxk, dxb, dx2k, sk, pk = dx[k], dx[k - 1], dx2[k], sig[k], p[k]
         for f in range(nf):
-            uk = (a[k + 1, f] - a[k, f]) / dx[k] - (a[k, f] - a[k - 1, f]) / dx[k - 1]
-            u[k, f] = (6 * uk / dx2[k] - sig[k] * u[k - 1, f]) / p[k]
+            d = (an[f] - ak[f]) / dxk - (ak[f] - ab[f]) / dxb
+            uk[f] = (6 * d / dx2k - sk * ub[f]) / pk
     e = w2 - 1
+    ae, ab, ub, ye = a[e], a[e - 1], u[e - 1], y2[e]
     for f in range(nf):
-        top = (3.0 / dx[e - 1]) * (_YPN - (a[e, f] - a[e - 1, f]) / dx[e - 1]) - 0.5 * u[e - 1, f]
-        y2[e, f] = top / (0.5 * y2d[e - 1] + 1.0)
+        top = (3.0 / dx[e - 1]) * (_YPN - (ae[f] - ab[f]) / dx[e - 1]) - 0.5 * ub[f]
+        ye[f] = top / (0.5 * y2d[e - 1] + 1.0)
     for k in range(w2 - 2, -1, -1):
+        yk, yn, uk, dk = y2[k], y2[k + 1], u[k], y2d[k]
         for f in range(nf):
-            y2[k, f] = y2d[k] * y2[k + 1, f] + u[k, f]
+            yk[f] = dk * yn[f] + uk[f]
     # splinv at the ERB bins (its cubic term is a product, as in SPTK), sqrt, NaN -> 0
     lt = np.empty((n_erb, nf))
-    for k in range(n_erb):
-        h = hi[k]
-        lo = h - 1
-        for f in range(nf):
-            v = qa[k] * a[lo, f] + qb[k] * a[h, f]
-            v = v + (qa3[k] * y2[lo, f] * qb3[k] * y2[h, f]) * qhh[k] / 6.0
-            lt[k, f] = math.sqrt(v) if v >= 0.0 else 0.0
     norm = np.zeros(nf)
     for k in range(n_erb):
+        h = hi[k]
+        al, ah, yl, yh, lk = a[h - 1], a[h], y2[h - 1], y2[h], lt[k]
+        ka, kb, ka3, kb3, khh = qa[k], qb[k], qa3[k], qb3[k], qhh[k]
         for f in range(nf):
-            norm[f] += lt[k, f] * lt[k, f]
+            v = ka * al[f] + kb * ah[f] + (ka3 * yl[f] * kb3 * yh[f]) * khh / 6.0
+            lk[f] = math.sqrt(v) if v >= 0.0 else 0.0
+            norm[f] += lk[f] * lk[f]
     for f in range(nf):
         if norm[f] != 0.0:
             norm[f] = math.sqrt(norm[f])
         else:
             norm[f] = 1.0  # an all-zero frame stays zero (SPTK skips it)
     for k in range(n_erb):
+        lk = lt[k]
         for f in range(nf):
-            lt[k, f] /= norm[f]
+            lk[f] /= norm[f]
     return lt
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _strength(kernels: np.ndarray, lt: np.ndarray) -> np.ndarray:
     """``kernels @ lt`` summed over ERB bins in order, as SPTK's ``Sadd``: ``(psz, frames)``.
     Zero kernel entries are skipped (adding their +-0 products changes no sum)."""
@@ -492,7 +498,7 @@ def _strength(kernels: np.ndarray, lt: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _add_window(
     s: np.ndarray, sl: np.ndarray, lo: int, mu: np.ndarray, dt: float, dtp: float
 ) -> None:
