@@ -174,6 +174,10 @@ class Streamer:
         if self.render:  # the decoder builds its tables on first use (a few 100 ms): now
             blank = np.zeros((1, face.n_code), np.float32)
             next(self._decode(blank))
+        if self.settings.f0_method == "swipe":  # so does SWIPE' (numba's code, tables: 0.4 s)
+            silence = np.zeros(self.ctx.n_win + self.ctx.align, np.float32)
+            kwargs = self.settings.f0_kwargs()
+            pitch.f0_track(silence, self.sample_rate, impl=self.ctx.f0_impl, **kwargs)
         self._control_data = self._controller = None
         self.controls = controls
         self.reset()
