@@ -12,7 +12,7 @@ mode, frames rendered at 320x256, no chunk dropped however far behind it falls
 feed it:
 
 - ``client`` (default): N Python WebSocket clients at once (``--clients 1 2``; their frames as
-  JPEG like the page's, ``--frames rgb`` for raw pixels), each sending
+  the page's changed I420 rectangles, ``--frames rgb`` for whole RGB frames), each sending
   the recording chunk by chunk in real time with its capture time; latency of a frame =
   when the client has received it - when the sound at the frame's centre was captured
   (``capture_ms - (available_s - time) * 1000``, the protocol's own stamps);
@@ -91,7 +91,7 @@ def cpu_of(pid: int) -> float:
 DROPPED: list[int] = []  # chunks the server dropped, per client run
 
 
-async def one_client(port: int, signal: np.ndarray, frames_as: str = "jpeg") -> list[float]:
+async def one_client(port: int, signal: np.ndarray, frames_as: str = "yuv-rect") -> list[float]:
     import aiohttp
 
     latencies = []
@@ -104,10 +104,11 @@ async def one_client(port: int, signal: np.ndarray, frames_as: str = "jpeg") -> 
             frame_size = tuple(ready["frame_size"])
 
             async def receive():
+                image = None  # (yuv-rect: the frame each message's rectangle goes into)
                 async for msg in ws:
                     if msg.type == aiohttp.WSMsgType.BINARY:
                         got = time.perf_counter() * 1000.0
-                        head, _ = protocol.unpack_frame(msg.data, frame_size, frames_as)
+                        head, image = protocol.unpack_frame(msg.data, frame_size, frames_as, image)
                         centre = head["capture_ms"] - (head["available_s"] - head["time"]) * 1e3
                         if head["time"] >= 1.0:
                             latencies.append(got - centre)
@@ -167,8 +168,8 @@ def main() -> None:
     parser.add_argument(
         "--frames",
         choices=protocol.FRAME_FORMATS,
-        default="jpeg",
-        help="how the Python clients take their frames (default jpeg, as the page does)",
+        default="yuv-rect",
+        help="how the Python clients take their frames (default yuv-rect, as the page does)",
     )
     parser.add_argument(
         "--model",

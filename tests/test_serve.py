@@ -132,24 +132,53 @@ def test_a_stream_gives_frames_that_follow_the_speech(bundle, speech):
     assert len(expected) == len(fields)
 
 
-def test_jpeg_frames_are_the_rgb_frames_compressed(bundle, speech):
+def test_yuv_rect_frames_rebuild_the_streams_i420_frames_exactly(bundle, speech):
     async def scenario(client, app):
         out = {}
-        for frames_as in ("rgb", "jpeg"):
+        for frames_as in ("rgb", "yuv-rect"):
             ws = await client.ws_connect("/ws")
             out[frames_as], _ = await _stream(ws, speech[:SR], frames_as=frames_as)
             await ws.close()
         return out
 
     got, app = run(bundle, scenario)
-    rgb, jpeg = _unpack(app, got["rgb"]), _unpack(app, got["jpeg"], "jpeg")
-    assert [h for h, _ in jpeg] == [h for h, _ in rgb] and len(rgb) > 30
-    exact = np.stack([im for _, im in rgb]).astype(float)
-    lossy = np.stack([im for _, im in jpeg]).astype(float)
-    psnr = 10 * np.log10(255.0**2 / np.mean((exact - lossy) ** 2))
-    assert psnr > 35, psnr  # quality 90
-    raw, packed = np.mean([len(m) for m in got["rgb"]]), np.mean([len(m) for m in got["jpeg"]])
-    assert packed < raw / 8, (packed, raw)
+    rebuilt, frame = [], None
+    for message in got["yuv-rect"]:
+        head, frame = protocol.unpack_frame(message, app[STATE].frame_size, "yuv-rect", frame)
+        rebuilt.append((head, frame))
+    assert [h for h, _ in rebuilt] == [h for h, _ in _unpack(app, got["rgb"])]
+    from talkinghead.streaming import Streamer, stream_signal
+
+    streamer = Streamer(
+        bundle,
+        render=True,
+        low_latency=True,
+        frame_size=app[STATE].frame_size,
+        pixel_format="yuv420p",
+    )
+    expected = [f.image for f in stream_signal(streamer, speech[:SR], CHUNK)]
+    assert len(expected) == len(rebuilt) > 30
+    for (_, image), want in zip(rebuilt, expected, strict=True):
+        assert image.tobytes() == want.tobytes()
+    raw = np.mean([len(m) for m in got["rgb"]])
+    assert np.mean([len(m) for m in got["yuv-rect"][1:]]) < raw / 2
+
+
+def test_the_changed_rectangle_and_bad_rectangles():
+    rng = np.random.default_rng(0)
+    before = rng.integers(0, 256, (24, 16), dtype=np.uint8)  # I420 16x16
+    after = before.copy()
+    after[5, 7] ^= 1  # a luma pixel: its 2x2 block (x 6-7, y 4-5)
+    after[16, 10] ^= 1  # U (8x8, flat in rows of 16) sample 10: U[1, 2] -> x 4-5, y 2-3
+    assert protocol.changed_rect(after, before) == (4, 2, 4, 4)
+    assert protocol.changed_rect(after, None) == (0, 0, 16, 16)
+    assert protocol.changed_rect(before, before) == (0, 0, 0, 0)
+    rebuilt = protocol.apply_rect(before.copy(), protocol.pack_rect(after, before))
+    assert rebuilt.tobytes() == after.tobytes()
+    with pytest.raises(protocol.ProtocolError, match="is not inside 16x16"):
+        protocol.apply_rect(before.copy(), protocol.RECT_HEADER.pack(14, 0, 4, 2))
+    with pytest.raises(protocol.ProtocolError, match="expected 6"):
+        protocol.apply_rect(before.copy(), protocol.RECT_HEADER.pack(0, 0, 2, 2) + b"\0")
 
 
 def test_the_warm_up_before_listening_leaves_the_clients_streams_as_they_were(bundle, speech):
@@ -215,7 +244,7 @@ def _off():
         (json.dumps({"type": "start", "sample_rate": 44100}), "this model streams at 16000 Hz"),
         (
             json.dumps({"type": "start", "sample_rate": SR, "frames": "png"}),
-            "start: 'frames' must be one of rgb, jpeg, got 'png'",
+            "start: 'frames' must be one of rgb, yuv-rect, got 'png'",
         ),
     ],
 )

@@ -102,7 +102,8 @@ class Streamer:
 
     Give a :class:`~talkinghead.bundle.Bundle` (its causal network and AAM are used), or a
     causal ``model`` with its checkpoint ``meta`` (and ``face``, an AAM, to render frames).
-    ``render``: also decode each code into an image of ``frame_size`` (H, W); with ``photo``
+    ``render``: also decode each code into an image of ``frame_size`` (H, W), ``(H, W, 3)``
+    RGB or (``pixel_format="yuv420p"``) planar I420 ``(H * 3 // 2, W)``; with ``photo``
     (a :class:`talkinghead.photo_face.PhotoFace`) the image is that photo animated
     (:mod:`talkinghead.photo_face`), at the photo's size.
     ``controls``: a :class:`talkinghead.controls.Controls` applied to each code before it is
@@ -123,6 +124,7 @@ class Streamer:
         f0_lookahead_s: float = 0.033,
         controls=None,
         photo=None,
+        pixel_format: str = "rgb24",
     ):
         fps = None
         self._bundle = bundle
@@ -145,6 +147,12 @@ class Streamer:
         self.settings = feature_settings(meta)
         self.ctx = FeatureContext(self.sample_rate, self.fps, self.settings)
         self.render = bool(render)
+        if pixel_format not in aam_module.PIXEL_FORMATS:
+            raise InputError(
+                f"Streamer: pixel_format must be one of {aam_module.PIXEL_FORMATS}, "
+                f"got {pixel_format!r}"
+            )
+        self.pixel_format = pixel_format
         self.frame_size = tuple(frame_size) if frame_size is not None else None
         self.photo_renderer = None
         if self.render and photo is not None:
@@ -187,8 +195,10 @@ class Streamer:
     def _decode(self, codes: np.ndarray) -> Iterator[np.ndarray]:
         """Frames of ``codes``: the photo's (``photo``) or the AAM's own face."""
         if self.photo_renderer is not None:
-            return self.photo_renderer.frames(codes)
-        return aam_module.iter_decode(self.face, codes, frame_size=self.frame_size)
+            return self.photo_renderer.frames(codes, self.pixel_format)
+        return aam_module.iter_decode(
+            self.face, codes, frame_size=self.frame_size, pixel_format=self.pixel_format
+        )
 
     def set_controls(self, controls) -> None:
         """Apply :class:`talkinghead.controls.Controls` to the frames from now on."""

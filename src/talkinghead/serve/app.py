@@ -86,6 +86,7 @@ class Client:
         self.capture_ms = 0.0
         self.frames = 0
         self.frame_format = "rgb"  # how its frames' pixels travel (protocol.FRAME_FORMATS)
+        self.last_frame = None  # the I420 frame sent last ("yuv-rect": the next one's base)
         self.sample_rate = 0
         self.first_at = None  # server clock when the stream's first chunk was read, s
         self.audio_s = 0.0  # audio the client has sent, s (dropped chunks included)
@@ -127,16 +128,18 @@ def warm_up(app: web.Application) -> None:
     from talkinghead.streaming import Streamer
 
     state = app[STATE]
-    streamer = Streamer(
-        state.bundle,
-        render=True,
-        frame_size=state.frame_size,
-        low_latency=state.config.low_latency,
-        controls=state.config.controls,
-    )
-    silence = np.zeros(int(round(0.2 * streamer.sample_rate)), np.float32)
-    streamer.push(silence)
-    streamer.flush()
+    for pixel_format in ("rgb24", "yuv420p"):  # (the clients' two kinds of frames)
+        streamer = Streamer(
+            state.bundle,
+            render=True,
+            frame_size=state.frame_size,
+            low_latency=state.config.low_latency,
+            controls=state.config.controls,
+            pixel_format=pixel_format,
+        )
+        silence = np.zeros(int(round(0.2 * streamer.sample_rate)), np.float32)
+        streamer.push(silence)
+        streamer.flush()
 
 
 async def _cleanup(app: web.Application) -> None:
@@ -184,7 +187,17 @@ def info(app: web.Application) -> dict:
         "ranges": ranges,
         "blink_modes": list(controls_module.BLINK_MODES),
         "emotions": sorted(app[STATE].data.emotions),
+        "yuv_to_rgb": yuv_to_rgb_transform(),
     }
+
+
+def yuv_to_rgb_transform() -> dict:
+    """The page's colour conversion of ``"yuv-rect"`` frames: ``rgb = matrix @ (yuv -
+    offset)``, the inverse of :data:`talkinghead.video.RGB_TO_YUV` (BT.601, limited range),
+    so that the page shows what :func:`talkinghead.video.yuv420_to_rgb` gives."""
+    from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
+
+    return {"matrix": np.linalg.inv(RGB_TO_YUV).tolist(), "offset": YUV_OFFSET.tolist()}
 
 
 async def _info(request: web.Request) -> web.Response:
@@ -308,10 +321,11 @@ async def _on_text(app, ws, client: Client, message: dict) -> None:
                 frame_size=app[STATE].frame_size,
                 low_latency=config.low_latency,
                 controls=client.controls,
+                pixel_format="yuv420p" if message["frames"] == "yuv-rect" else "rgb24",
             )
 
         client.streamer = await _run(app, make)
-        client.frame_format = message["frames"]
+        client.frame_format, client.last_frame = message["frames"], None
         client.seq, client.frames, client.sample_rate = 0, 0, int(rate)
         client.first_at, client.audio_s, client.dropped = None, 0.0, 0
         await ws.send_str(json.dumps({"type": "ready", **info(app)}))
@@ -355,24 +369,20 @@ async def _on_chunk(app, ws, client: Client, data: bytes) -> None:
 
 def _frame_messages(app, client: Client, step, *args) -> list[bytes]:
     """The frames of ``step(*args)`` (the stream's push or flush) as binary messages in the
-    client's format: one call on the worker thread (a JPEG costs about 0.6 ms)."""
+    client's format: one call on the worker thread."""
     frames = step(*args)
     if not frames:
         return []
     codes = np.stack([f.code for f in frames])
     mouth = controls_module.mouth_opening_iod(app[STATE].data, codes)
-    return [
-        protocol.pack_frame(
-            frame.index,
-            frame.time,
-            client.capture_ms,
-            frame.available_s,
-            opening,
-            frame.image,
-            client.frame_format,
+    messages = []
+    for frame, opening in zip(frames, mouth, strict=True):
+        fields = (frame.index, frame.time, client.capture_ms, frame.available_s, opening)
+        messages.append(
+            protocol.pack_frame(*fields, frame.image, client.last_frame, client.frame_format)
         )
-        for frame, opening in zip(frames, mouth, strict=True)
-    ]
+        client.last_frame = frame.image
+    return messages
 
 
 async def _send_frames(ws, client: Client, messages: list[bytes]) -> None:

@@ -4,8 +4,9 @@ pack and check its messages (no I/O), so that each rule has one place and one te
 Page -> server:
 
 - text, JSON objects with a ``"type"``:
-  ``{"type": "start", "sample_rate": Hz, "frames": "rgb" | "jpeg"}`` (a new stream; the rate
-  must be the model's; ``frames``, optional, default ``"rgb"``: how its frames' pixels come),
+  ``{"type": "start", "sample_rate": Hz, "frames": "rgb" | "yuv-rect"}`` (a new stream; the
+  rate must be the model's; ``frames``, optional, default ``"rgb"``: how its frames' pixels
+  come),
   ``{"type": "controls", "values": {name: value}}`` (:meth:`talkinghead.controls.Controls.updated`),
   ``{"type": "stop"}`` (end of the stream: the last frames, then ``"end"``);
 - binary, an audio chunk: :data:`CHUNK_HEADER` (``seq`` uint32, one more than the last chunk's,
@@ -19,12 +20,17 @@ Server -> page:
 - binary, a frame: :data:`FRAME_HEADER` (``index`` uint32; ``time`` s, the frame centre from
   the start of the stream; ``capture_ms`` of the last chunk the server had when the frame came
   out; ``available_s``, the audio it had then, s; ``mouth`` the inner-lip opening in IOD),
-  then the pixels: ``H x W x 3`` RGB bytes (``"rgb"``, exact), or a baseline JPEG of them at
-  :data:`JPEG_QUALITY` (``"jpeg"``, what the page asks for: about 12 KB a 320x256 frame
-  instead of 245 KB, because headless Chromium took in raw frames at barely 60 a second on
-  the 2-core test machine, measured, so any load there queued them). The page's latency of
-  a frame is *drawn at* minus ``capture_ms - (available_s - time) * 1000``: when the sound at
-  the frame's centre was captured.
+  then the pixels: ``H x W x 3`` RGB bytes (``"rgb"``), or (``"yuv-rect"``, what the page asks
+  for) :data:`RECT_HEADER` (``x, y, w, h``, even, in pixels) and the I420 planes of the
+  rectangle that changed since the stream's previous frame (Y rows, then U and V at half
+  resolution; the first frame's rectangle is the whole frame, an unchanged frame's is empty).
+  Both are exact. The rectangle is a third to a half of a 320x256 frame, and I420 takes half
+  RGB's bytes: 53-106 KB a frame instead of 245 KB. Headless Chromium took in raw RGB frames
+  at barely 60 a second on the 2-core test machine (measured), so any load there queued them;
+  a JPEG instead was small but its asynchronous decoding in the page took 20 ms at the
+  median and 120 ms at the 95th percentile. The page's latency of a frame is *drawn at* minus
+  ``capture_ms - (available_s - time) * 1000``: when the sound at the frame's centre was
+  captured.
 """
 
 from __future__ import annotations
@@ -47,9 +53,9 @@ MAX_CHUNK_S = 0.5
 MAX_TEXT_BYTES = 4096
 TYPES = ("start", "controls", "stop")
 #: How a frame's pixels can travel (the start message's ``frames``).
-FRAME_FORMATS = ("rgb", "jpeg")
-#: JPEG quality of ``"jpeg"`` frames (Pillow's scale; 4:2:0 chroma).
-JPEG_QUALITY = 90
+FRAME_FORMATS = ("rgb", "yuv-rect")
+#: Header of a ``"yuv-rect"`` frame's pixels: x, y, width, height (uint16, even).
+RECT_HEADER = struct.Struct("<HHHH")
 
 
 class ProtocolError(InputError):
@@ -124,45 +130,87 @@ def pack_frame(
     available_s: float,
     mouth: float,
     image,
+    previous: np.ndarray | None = None,
     frames: str = "rgb",
 ) -> bytes:
-    """The binary message of a frame: header, then the ``(H, W, 3)`` uint8 ``image`` as RGB
-    bytes or (``frames="jpeg"``) a JPEG of it."""
+    """The binary message of a frame: header, then ``image``'s pixels: an ``(H, W, 3)`` uint8
+    RGB image whole, or (``frames="yuv-rect"``) of an I420 ``(H * 3 // 2, W)`` image the
+    rectangle that differs from ``previous`` (the stream's frame before; None: the whole)."""
     head = FRAME_HEADER.pack(index, time_s, capture_ms, available_s, mouth)
     pixels = np.ascontiguousarray(image, np.uint8)
-    if frames == "jpeg":
-        return head + encode_jpeg(pixels)
+    if frames == "yuv-rect":
+        return head + pack_rect(pixels, previous)
     return head + pixels.tobytes()
 
 
-def encode_jpeg(image: np.ndarray) -> bytes:
-    """Baseline JPEG bytes of an ``(H, W, 3)`` uint8 RGB image at :data:`JPEG_QUALITY`
-    (about 0.6 ms for 320x256 on the test machine)."""
-    import io
+def _planes(i420: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Views of the Y ``(H, W)``, U and V ``(H/2, W/2)`` planes of an I420 frame."""
+    width, height = i420.shape[1], i420.shape[0] * 2 // 3
+    chroma = i420[height:].reshape(2, height // 2, width // 2)
+    return i420[:height], chroma[0], chroma[1]
 
-    from PIL import Image
 
-    out = io.BytesIO()
-    Image.fromarray(image, "RGB").save(out, "JPEG", quality=JPEG_QUALITY)
-    return out.getvalue()
+def changed_rect(i420: np.ndarray, previous: np.ndarray | None) -> tuple[int, int, int, int]:
+    """``(x, y, w, h)``, even, of the smallest rectangle of 2x2 blocks holding every pixel of
+    the I420 frame ``i420`` that differs from ``previous`` (None: the whole frame)."""
+    width, height = i420.shape[1], i420.shape[0] * 2 // 3
+    if previous is None:
+        return 0, 0, width, height
+    y, u, v = _planes(i420)
+    y0, u0, v0 = _planes(previous)
+    blocks = (y != y0).reshape(height // 2, 2, width // 2, 2).any(axis=(1, 3))
+    blocks |= (u != u0) | (v != v0)
+    rows, cols = np.flatnonzero(blocks.any(axis=1)), np.flatnonzero(blocks.any(axis=0))
+    if rows.size == 0:
+        return 0, 0, 0, 0
+    return 2 * cols[0], 2 * rows[0], 2 * (cols[-1] + 1 - cols[0]), 2 * (rows[-1] + 1 - rows[0])
+
+
+def pack_rect(i420: np.ndarray, previous: np.ndarray | None) -> bytes:
+    """:data:`RECT_HEADER` and the Y, U and V planes of the changed rectangle
+    (:func:`changed_rect`) of an I420 frame."""
+    x, y, w, h = changed_rect(i420, previous)
+    parts = [RECT_HEADER.pack(x, y, w, h)]
+    if w and h:
+        luma, u, v = _planes(i420)
+        parts.append(np.ascontiguousarray(luma[y : y + h, x : x + w]).tobytes())
+        for plane in (u, v):
+            parts.append(np.ascontiguousarray(plane[y // 2 : (y + h) // 2, x // 2 : (x + w) // 2]))
+    return b"".join(bytes(p) for p in parts)
+
+
+def apply_rect(i420: np.ndarray, data: bytes | memoryview) -> np.ndarray:
+    """Write the rectangle of a ``"yuv-rect"`` frame's pixels ``data`` into the I420 frame
+    ``i420`` (the stream's frame before), in place; returns it. :class:`ProtocolError` for a
+    rectangle outside the frame or pixels of the wrong length."""
+    x, y, w, h = RECT_HEADER.unpack_from(data)
+    width, height = i420.shape[1], i420.shape[0] * 2 // 3
+    if x % 2 or y % 2 or w % 2 or h % 2 or x + w > width or y + h > height:
+        raise ProtocolError(f"frame rectangle {(x, y, w, h)} is not inside {width}x{height}")
+    body = np.frombuffer(data, np.uint8, offset=RECT_HEADER.size)
+    if body.size != w * h * 3 // 2:
+        raise ProtocolError(f"frame rectangle of {body.size} bytes: expected {w * h * 3 // 2}")
+    luma, u, v = _planes(i420)
+    luma[y : y + h, x : x + w] = body[: w * h].reshape(h, w)
+    n_c = (w // 2) * (h // 2)
+    for k, plane in enumerate((u, v)):
+        part = body[w * h + k * n_c : w * h + (k + 1) * n_c]
+        plane[y // 2 : (y + h) // 2, x // 2 : (x + w) // 2] = part.reshape(h // 2, w // 2)
+    return i420
 
 
 def unpack_frame(
-    data: bytes, frame_size: tuple[int, int], frames: str = "rgb"
+    data: bytes, frame_size: tuple[int, int], frames: str = "rgb", previous=None
 ) -> tuple[dict, np.ndarray]:
-    """``(header fields, (H, W, 3) image)`` of a frame message in the stream's ``frames``
-    format (tests, benchmarks)."""
+    """``(header fields, image)`` of a frame message in the stream's ``frames`` format (tests,
+    benchmarks): ``(H, W, 3)`` RGB, or for ``"yuv-rect"`` the I420 frame ``previous`` (the
+    stream's frame before; None: a blank one) with the message's rectangle written in (a
+    copy)."""
     index, time_s, capture_ms, available_s, mouth = FRAME_HEADER.unpack_from(data)
     h, w = frame_size
-    if frames == "jpeg":
-        import io
-
-        from PIL import Image
-
-        with Image.open(io.BytesIO(data[FRAME_HEADER.size :])) as jpeg:
-            image = np.asarray(jpeg.convert("RGB"))
-        if image.shape != (h, w, 3):
-            raise ProtocolError(f"a JPEG frame of {image.shape}: expected {(h, w, 3)}")
+    if frames == "yuv-rect":
+        base = np.zeros((h * 3 // 2, w), np.uint8) if previous is None else previous.copy()
+        image = apply_rect(base, memoryview(data)[FRAME_HEADER.size :])
     else:
         image = np.frombuffer(data, np.uint8, offset=FRAME_HEADER.size).reshape(h, w, 3)
     fields = {"index": index, "time": time_s, "capture_ms": capture_ms}
