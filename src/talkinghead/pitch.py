@@ -41,8 +41,10 @@ F0_IMPLS = ("sptk", "numpy")
 def f0_analysis_rate(sr: int, method: str = _D.f0_method) -> int:
     """Sample rate (Hz) the F0 of a signal at ``sr`` is analysed at: 16 kHz for SWIPE' (signals
     below it upsampled: SPTK's SWIPE' on 8 kHz input returned tracks that differ from process to
-    process, measured with pysptk 1.0.1; 16 kHz and up are repeatable), ``min(sr, 16 kHz)`` for
-    RAPT."""
+    process, measured with pysptk 1.0.1, because at 8 kHz its ERB bins reach past a window's
+    last FFT bin and it reads past its arrays there (found with valgrind, see
+    :mod:`talkinghead.swipe`); 16 kHz with ``f0_min`` 60 Hz is clear of it and repeatable),
+    ``min(sr, 16 kHz)`` for RAPT."""
     return F0_MAX_SR if method == "swipe" else min(int(sr), F0_MAX_SR)
 
 
