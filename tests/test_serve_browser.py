@@ -107,6 +107,17 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
         wait_for(page, f"window.__th.frames.length >= {ack['frames'] + 40}", 30)
         moved = page.evaluate("window.__th.frames")[ack["frames"] + 10 : ack["frames"] + 40]
         errors = page.evaluate("window.__th.errors")
+        # the page's own YUV -> RGB of a rectangle, against the project's (video.yuv420_to_rgb)
+        i420 = np.random.default_rng(5).integers(0, 256, (6, 4), dtype=np.uint8)  # 4x4
+        from talkinghead.serve import protocol
+
+        message = bytes(protocol.FRAME_HEADER.size) + protocol.pack_rect(i420, None)
+        shown = page.evaluate(
+            "(bytes) => { const b = new Uint8Array(bytes).buffer; drawRect(b); const out = [];"
+            " for (let r = 0; r < 4; r++) for (let k = 0; k < 4; k++) for (let c = 0; c < 3; c++)"
+            " out.push(image.data[4 * (r * image.width + k) + c]); return out; }",
+            list(message),
+        )
         page.close()  # closing the tab frees the stream (once the chunks already sent are done)
         for _ in range(600):
             if status(port)["clients"] == 0:
@@ -122,6 +133,10 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
             f"95th percentile {np.percentile(latency, 95):.0f} ms"
         )
     assert errors == []
+    from talkinghead.video import yuv420_to_rgb
+
+    expected = yuv420_to_rgb(i420).astype(int).ravel()
+    assert np.abs(np.array(shown) - expected).max() <= 1, (shown, expected)
     assert freed == {"clients": 0, "streams": 0, "max_clients": 2}
     indices = [f["index"] for f in frames]
     assert indices == list(range(len(frames)))  # every frame, in order

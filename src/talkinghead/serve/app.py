@@ -122,9 +122,10 @@ def make_app(bundle, config: ServeConfig | None = None) -> web.Application:
 
 
 def warm_up(app: web.Application) -> None:
-    """Run one short silent stream through a :class:`~talkinghead.streaming.Streamer` as the
-    clients' are made, so that loading numba's compiled warps and torch's first call (about a
-    second of CPU) happens before the server listens, not inside the first client's stream."""
+    """Run a short silent stream through a :class:`~talkinghead.streaming.Streamer` made as
+    the clients' are (once per kind of frame), so that loading numba's compiled code and
+    torch's first call (about a second of CPU) happens before the server listens, not inside
+    the first client's stream."""
     from talkinghead.streaming import Streamer
 
     state = app[STATE]
