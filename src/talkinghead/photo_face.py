@@ -440,7 +440,7 @@ def mouth_fill(frame: np.ndarray, layer, yuv: bool = False) -> None:
     mixed from the two colours' values per plane, float32."""
     if layer is None:
         return
-    from talkinghead.video import RGB_TO_YUV, YUV_OFFSET
+    from talkinghead.video import RGB_TO_YUV, YUV_OFFSET, i420_planes
 
     y0, x0, alpha, teeth, colours = layer
     h, w = alpha.shape
@@ -451,13 +451,11 @@ def mouth_fill(frame: np.ndarray, layer, yuv: bool = False) -> None:
         return
     base = (base @ RGB_TO_YUV.T + YUV_OFFSET).astype(np.float32)
     step = (top @ RGB_TO_YUV.T + YUV_OFFSET).astype(np.float32) - base
-    height = frame.shape[0] * 2 // 3
-    width = frame.shape[1]
     _mix(frame[y0 : y0 + h, x0 : x0 + w], alpha, base[0] + teeth * step[0])
     blocks = alpha.reshape(h // 2, 2, w // 2, 2).sum(axis=(1, 3))
     toward = (alpha * teeth).reshape(h // 2, 2, w // 2, 2).sum(axis=(1, 3))
     toward /= np.maximum(blocks, np.float32(1e-6))
-    chroma = frame[height:].reshape(2, height // 2, width // 2)
+    _, chroma = i420_planes(frame)
     roi = chroma[:, y0 // 2 : y0 // 2 + h // 2, x0 // 2 : x0 // 2 + w // 2]
     _mix(roi, blocks * np.float32(0.25), base[1:, None, None] + toward * step[1:, None, None])
 

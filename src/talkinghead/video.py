@@ -52,16 +52,19 @@ def rgb_to_yuv420(frame: np.ndarray) -> np.ndarray:
     return np.clip(np.round(planes), 0, 255).astype(np.uint8).reshape(height * 3 // 2, width)
 
 
+def i420_planes(frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Views of a planar I420 frame ``(H * 3 // 2, W)``: its Y plane ``(H, W)`` and its U and
+    V planes ``(2, H / 2, W / 2)``."""
+    width, height = frame.shape[1], frame.shape[0] * 2 // 3
+    return frame[:height], frame[height:].reshape(2, height // 2, width // 2)
+
+
 def yuv420_to_rgb(frame: np.ndarray) -> np.ndarray:
     """Planar I420 ``(H * 3 // 2, W)`` uint8 -> RGB ``(H, W, 3)`` uint8 (chroma repeated 2x2),
     the inverse of :func:`rgb_to_yuv420` up to rounding."""
-    width = frame.shape[1]
-    height = frame.shape[0] * 2 // 3
-    flat = frame.reshape(-1).astype(np.float64)
-    n_y, n_c = height * width, height * width // 4
-    y = flat[:n_y].reshape(height, width)
-    u, v = (flat[n_y + k * n_c : n_y + (k + 1) * n_c] for k in (0, 1))
-    uv = np.stack([u, v], axis=-1).reshape(height // 2, width // 2, 2)
+    luma, chroma = i420_planes(frame)
+    y = luma.astype(np.float64)
+    uv = np.moveaxis(chroma, 0, -1).astype(np.float64)
     uv = uv.repeat(2, axis=0).repeat(2, axis=1)
     yuv = np.concatenate([y[..., None], uv], axis=-1) - YUV_OFFSET
     rgb = yuv @ np.linalg.inv(RGB_TO_YUV).T

@@ -144,10 +144,11 @@ def pack_frame(
 
 
 def _planes(i420: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Views of the Y ``(H, W)``, U and V ``(H/2, W/2)`` planes of an I420 frame."""
-    width, height = i420.shape[1], i420.shape[0] * 2 // 3
-    chroma = i420[height:].reshape(2, height // 2, width // 2)
-    return i420[:height], chroma[0], chroma[1]
+    """Views of the Y, U and V planes of an I420 frame (:func:`talkinghead.video.i420_planes`)."""
+    from talkinghead.video import i420_planes
+
+    luma, (u, v) = i420_planes(i420)
+    return luma, u, v
 
 
 def changed_rect(i420: np.ndarray, previous: np.ndarray | None) -> tuple[int, int, int, int]:
@@ -181,10 +182,9 @@ def pack_rect(i420: np.ndarray, previous: np.ndarray | None) -> bytes:
     parts = [RECT_HEADER.pack(x, y, w, h)]
     if w and h:
         luma, u, v = _planes(i420)
-        parts.append(np.ascontiguousarray(luma[y : y + h, x : x + w]).tobytes())
-        for plane in (u, v):
-            parts.append(np.ascontiguousarray(plane[y // 2 : (y + h) // 2, x // 2 : (x + w) // 2]))
-    return b"".join(bytes(p) for p in parts)
+        parts.append(luma[y : y + h, x : x + w].tobytes())
+        parts += [plane[y // 2 : (y + h) // 2, x // 2 : (x + w) // 2].tobytes() for plane in (u, v)]
+    return b"".join(parts)
 
 
 def apply_rect(i420: np.ndarray, data: bytes | memoryview) -> np.ndarray:
