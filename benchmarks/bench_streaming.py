@@ -7,8 +7,9 @@ parameters) and an AAM (8 + 8 components) built on 30 frames of
 chunks of 10, 20 and
 50 ms, in the exact and the low-latency mode, with and without decoding frames.
 
-The causal network reads its input 2 frames late, as the workflow trains it
-(``train.causal.input_delay``), so its codes need 33 ms less look-ahead than the features.
+The causal network reads its input late by as many frames as the workflow trains it to
+(``train.causal.input_delay`` in config/config.yaml), so its codes need that many frame periods
+less look-ahead than the features.
 
 For each frame: end-to-end latency = the moment the frame is ready - its centre time, on one
 core fed in real time: a chunk is processed once its last sample has arrived and the core is
@@ -71,15 +72,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="runs per setting (medians)")
     parser.add_argument("--features", choices=("paper", "robust"), default="paper")
+    parser.add_argument(
+        "--input-delay",
+        type=int,
+        default=CAUSAL_INPUT_DELAY,
+        help=f"frames the causal network reads late (default: the workflow's {CAUSAL_INPUT_DELAY})",
+    )
     args = parser.parse_args()
     signal, ref_ms = load_utterance()
     with tempfile.TemporaryDirectory() as scratch:
-        bundle = load_bundle(make_bundle(Path(scratch) / "model", signal, args.features))
+        folder = Path(scratch) / "model"
+        bundle = load_bundle(make_bundle(folder, signal, args.features, args.input_delay))
     offline = speech_codes(bundle, signal, SR, causal=True)
     for low in (False, True):
         print(
             f"\n{'low-latency' if low else 'exact'} mode: algorithmic latency "
-            f"{1000 * algorithmic_latency_s(SR, FPS, SETTINGS, low, CAUSAL_INPUT_DELAY):.1f} ms"
+            f"{1000 * algorithmic_latency_s(SR, FPS, SETTINGS, low, args.input_delay):.1f} ms"
         )
         print(
             "  chunk render | computing per chunk, ms: wall mean/max, CPU mean/max |"

@@ -16,8 +16,11 @@ one-core cost) and wall time with the whole run pinned to one core, at the netwo
 at 30 fps (``--fps 30``). Best, median and spread (interquartile range / median) of
 ``--repeats`` runs (the machine may be shared; 15 by default: issue 30 asks for a median stable
 to 5 % between two invocations on a quiet host -- compare two invocations' medians, the spread
-column says how noisy each was), and the median as a multiple of the machine reference. Then
-decoding and encoding alone, and the encoder settings side by side.
+column says how noisy each was). Each run is preceded by its own machine reference (median of
+3), and each part is also given as the median over runs of part / that run's reference: this
+VM's host changes its speed by a third within minutes, which moves the seconds between two
+invocations but cancels in the ratio. Then decoding and encoding alone, and the encoder
+settings side by side.
 
 Start-up: a fresh process imports the package (torch, scipy, cv2), loads the bundle and
 synthesises twice; start-up = interpreter start and exit (the process's wall time less what it
@@ -66,6 +69,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+import yaml  # noqa: E402
 
 warnings.simplefilter("ignore")
 torch.set_num_threads(1)
@@ -82,12 +86,23 @@ from talkinghead.training import NormStats  # noqa: E402
 SR = 44100
 FPS = 60.0
 SETTINGS = {"window_s": 0.0333333}
-CAUSAL_INPUT_DELAY = 2  # frames, as the workflow trains the causal network (config/config.yaml)
+#: frames, as the workflow trains the causal network (``train.causal.input_delay``)
+CAUSAL_INPUT_DELAY = int(
+    yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())[
+        "train"
+    ]["causal"]["input_delay"]
+)
 
 
-def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Path:
-    """Real-size random-weight networks (BBF 262, causal UUF 262 with the workflow's input
-    delay) and a 320x256 AAM; ``variant``: the acoustic feature set (paper or robust)."""
+def make_bundle(
+    folder: Path,
+    signal: np.ndarray,
+    variant: str = "paper",
+    input_delay: int = CAUSAL_INPUT_DELAY,
+) -> Path:
+    """Real-size random-weight networks (BBF 262, causal UUF 262 reading its input
+    ``input_delay`` frames late: by default the workflow's delay) and a 320x256 AAM;
+    ``variant``: the acoustic feature set (paper or robust)."""
     settings = dict(SETTINGS, variant=variant)
     frames, shapes = warped_photos(30, frame_size=(256, 320), seed=0)
     face = aam.build_aam(frames, shapes, n_shape=8, n_appearance=8)
@@ -102,7 +117,7 @@ def make_bundle(folder: Path, signal: np.ndarray, variant: str = "paper") -> Pat
         "n_shape": face.n_shape,
     }
     bbf = build_model("BBF", 40, 262, 16, seed=0)
-    uuf = build_model("UUF", 40, 262, 16, seed=1, input_delay=CAUSAL_INPUT_DELAY)
+    uuf = build_model("UUF", 40, 262, 16, seed=1, input_delay=input_delay)
     print(
         f"model: BBF width 262 ({count_parameters(bbf):,} parameters), causal UUF width 262 "
         f"({count_parameters(uuf):,}); AAM {face.n_shape}+{face.n_appearance} components, "
@@ -126,12 +141,12 @@ def reference_ms(speech: np.ndarray, sr: int, repeats: int = 7) -> float:
     return 1000.0 * float(np.median(spent))
 
 
-def machine_reference() -> float:
+def machine_reference(repeats: int = 7) -> float:
     """:func:`reference_ms` on the pysptk sample at its own rate."""
     import pysptk
 
     speech, sr = load_audio(pysptk.util.example_audio_file())
-    return reference_ms(speech, sr)
+    return reference_ms(speech, sr, repeats)
 
 
 def load_utterance() -> tuple[np.ndarray, float]:
@@ -153,13 +168,18 @@ def cpu_seconds() -> float:
 
 
 def timed_runs(wav: Path, bundle, out: Path, repeats: int, fps: float | None = None) -> list[dict]:
+    """``repeats`` syntheses, each after its own machine reference (:func:`machine_reference`,
+    median of 3, in ms: ``row["reference"]``), so that each run's parts can be read as
+    multiples of the machine's speed at that moment, not at the start of the benchmark."""
     rows = []
     for _ in range(repeats):
+        reference = machine_reference(repeats=3)
         c0, t0 = cpu_seconds(), time.perf_counter()
         result = synthesize(wav, bundle, video=out, fps=fps, progress=False)
         row = dict(result.timings)
         row["wall"] = time.perf_counter() - t0
         row["cpu"] = cpu_seconds() - c0
+        row["reference"] = reference
         rows.append(row)
     return rows
 
@@ -173,15 +193,23 @@ def spread(values) -> float:
     return float((q3 - q1) / q2) if q2 > 0 else 0.0
 
 
-def report(label: str, rows: list[dict], duration: float, ref_ms: float) -> None:
-    """Best / median / spread per part, the median as multiples of the reference, real time."""
-    print(f"\n{label} ({len(rows)} runs; seconds: best / median / spread (IQR/median))")
+def report(label: str, rows: list[dict], duration: float) -> None:
+    """Best / median / spread per part in seconds, then the median over runs of each part over
+    its run's own machine reference (the figure to compare between invocations and machines:
+    it follows the host's speed from run to run), real time."""
+    refs = [r["reference"] for r in rows]
+    print(
+        f"\n{label} ({len(rows)} runs; seconds: best / median / spread (IQR/median); then the"
+        f" median of each run's part over its own reference, and that ratio's spread)"
+    )
+    print(f"  reference {min(refs):7.1f} / {np.median(refs):7.1f} / {100 * spread(refs):4.1f} % ms")
     for k in KEYS:
         values = [r[k] for r in rows]
-        med = float(np.median(values))
+        ratios = [1000 * r[k] / r["reference"] for r in rows]
+        med = np.median(values)
         print(
             f"  {k:<9} {min(values):7.3f} / {med:7.3f} / {100 * spread(values):4.1f} %"
-            f"   = {1000 * med / ref_ms:5.2f} x reference"
+            f"   = {np.median(ratios):5.2f} x reference ({100 * spread(ratios):4.1f} %)"
         )
     wall = float(np.median([r["wall"] for r in rows]))
     cpu = float(np.median([r["cpu"] for r in rows]))
@@ -403,7 +431,6 @@ def main() -> None:
             f"4 s utterance -> MP4 with sound at {FPS:g} fps (the network's rate, the default)",
             timed_runs(wav, bundle, folder / "o.mp4", args.repeats),
             duration,
-            ref_ms,
         )
         if hasattr(os, "sched_setaffinity"):
             cpus = os.sched_getaffinity(0)
@@ -415,7 +442,6 @@ def main() -> None:
                         f"same at {fps:g} fps, whole run (python + ffmpeg) pinned to one core",
                         rows,
                         duration,
-                        ref_ms,
                     )
             finally:
                 os.sched_setaffinity(0, cpus)

@@ -181,6 +181,10 @@ TEST_CLIPS = [c for c in CLIPS if SPLIT[c] == "test"]
 #: The per-clip stages' jobs: group name -> its clips (see ``clip_groups``).
 CLIP_GROUPS = clip_groups(CLIPS, config["jobs"]["clips_per_job"])
 TRAIN = config["train"]
+#: The ``train`` settings the training rules read as ``params.train``: all but the causal
+#: network's own section, whose width and input delay reach its job as params of their own, so
+#: that a change to the causal network retrains that network only.
+TRAIN_RECIPE = {key: value for key, value in TRAIN.items() if key != "causal"}
 AAM = config["aam"]
 INPUTS = config["train"]["inputs"]
 ARCHS = config["train"]["archs"]

@@ -73,7 +73,7 @@ if SYNTHETIC and LEARNING_CURVE:
             runtime=120,
             gpu=GPU,
         params:
-            train=TRAIN,
+            train=TRAIN_RECIPE,
             split=learning_curve_split,
             width=lambda wc: TRAIN["widths"][hyper_features(wc.inp)][wc.arch],
             features=lambda wc: input_features(wc.inp),

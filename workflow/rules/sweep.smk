@@ -49,7 +49,7 @@ if SYNTHETIC and SWEEP:
             runtime=120,
             gpu=GPU,
         params:
-            train=TRAIN,
+            train=TRAIN_RECIPE,
             split=SPLIT,
             width=network_width,
             features=lambda wc: input_features(wc.inp),

@@ -28,7 +28,7 @@ rule select_lr:
         runtime=60,
         gpu=GPU,
     params:
-        train=TRAIN,
+        train=TRAIN_RECIPE,
         split=SPLIT,
         arch=lambda wc: ARCHS[-1],
         width=lambda wc: TRAIN["widths"][wc.inp][ARCHS[-1]],
@@ -69,7 +69,7 @@ rule train_network:
         runtime=120,
         gpu=GPU,
     params:
-        train=TRAIN,
+        train=TRAIN_RECIPE,
         split=SPLIT,
         width=network_width,
         input_delay=network_input_delay,
