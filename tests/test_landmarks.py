@@ -106,3 +106,21 @@ def test_annotation_summary_counts_frames_and_clips_per_split():
     summary = lm.annotation_summary(keys, {"a1": "train", "n2": "train", "d3": "test"})
     rows = {r.split: (r.annotated_frames, r.annotated_clips) for r in summary.itertuples()}
     assert rows == {"train": (3, 2), "test": (1, 1)}
+
+
+def test_annotation_accuracy_in_percent_of_the_true_interocular_distance():
+    rng = np.random.default_rng(0)
+    truth = {"a1": rng.uniform(50, 150, (10, 68, 2)), "b2": rng.uniform(50, 150, (4, 68, 2))}
+    clips, frames = np.array(["a1", "a1", "b2"]), np.array([3, 7, 0])
+    true = np.stack([truth[c][f] for c, f in zip(clips, frames, strict=True)])
+    iod = lm.interocular_distance(true)
+    shapes = true.copy()
+    shapes[:, 60:68, 0] += 0.05 * iod[:, None]  # inner lips off by 5 % of the IOD, the rest exact
+    table = lm.annotation_accuracy(clips, frames, shapes, truth).set_index("region")
+    assert table.loc["inner_lips", "median_pct_iod"] == pytest.approx(5.0)
+    assert table.loc["inner_lips", "p95_pct_iod"] == pytest.approx(5.0)
+    assert table.loc["eyes", "median_pct_iod"] == 0.0
+    assert table.loc["overall", "p95_pct_iod"] == pytest.approx(5.0)  # 8 of 68 points are off
+    assert (table["frames"] == 3).all()
+    with pytest.raises(InputError, match="no true landmarks.*c3"):
+        lm.annotation_accuracy(np.array(["c3"]), np.array([0]), shapes[:1], truth)

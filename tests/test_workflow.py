@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from talkinghead import numerics, reference
+from talkinghead.annotate.mapping import REGIONS
 from talkinghead.savee import read_manifest
 
 from .conftest import REPO, run_snakemake
@@ -75,6 +76,13 @@ def test_every_frame_has_features_and_a_code(tiny_run):
     failures = pd.read_csv(tiny_run / R / "aam/failures.tsv", sep="\t")
     n_failed = accuracy.loc["frames failed", "value"]
     assert len(failures) == n_failed
+    # the simulated annotator's annotations against the true landmarks (about 1 % of the IOD)
+    annotated = pd.read_csv(tiny_run / R / "landmarks/accuracy.tsv", sep="\t")
+    assert list(annotated["region"]) == ["overall", *REGIONS]
+    assert set(annotated["source"]) == {"manual"}
+    n_annotated = len(np.load(tiny_run / R / "landmarks/annotations.npz")["frames"])
+    assert (annotated["frames"] == n_annotated).all()
+    assert 0.1 < annotated.set_index("region").loc["overall", "median_pct_iod"] < 5
 
 
 def test_table1_and_figures(tiny_run):

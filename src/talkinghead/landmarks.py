@@ -174,6 +174,32 @@ def annotation_summary(keys: list[tuple[str, int]], split: dict[str, str]):
     )
 
 
+def annotation_accuracy(
+    clips: np.ndarray, frames: np.ndarray, shapes: np.ndarray, truth: dict[str, np.ndarray]
+):
+    """Annotations against the true landmarks of the same frames (a generated corpus): the
+    median and 95th percentile of the point-to-point error in % of the truth's inter-ocular
+    distance (outer eye corners), overall and per iBUG region, as a DataFrame (``region``,
+    ``median_pct_iod``, ``p95_pct_iod``, ``frames``). ``clips``, ``frames`` ``(n,)`` and
+    ``shapes`` ``(n, 68, 2)``: as ``annotations.npz`` holds them; ``truth``: clip -> its true
+    landmarks ``(F, 68, 2)``, pixels."""
+    import pandas as pd
+
+    from talkinghead.annotate.mapping import error_table, normalised_errors
+
+    missing = sorted(set(np.asarray(clips, dtype=str)) - set(truth))
+    if missing:
+        raise InputError(f"no true landmarks for the annotated clips {missing[:5]}")
+    true = np.stack([truth[c][int(f)] for c, f in zip(clips, frames, strict=True)])
+    table = error_table(normalised_errors(shapes, true))
+    return pd.DataFrame(
+        [
+            {"region": name, "median_pct_iod": 100 * row["median"], "p95_pct_iod": 100 * row["p95"]}
+            for name, row in table.items()
+        ]
+    ).assign(frames=len(true))
+
+
 def select_frames_to_annotate(
     clip_frames: dict[str, int], n: int, seed: int
 ) -> list[tuple[str, int]]:

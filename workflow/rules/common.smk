@@ -280,8 +280,12 @@ def corpus_targets():
 
 
 def aam_targets():
-    """The AAM, its codes and accuracy (aam.smk)."""
-    return [f"{RESULTS}/aam/failures.tsv"]
+    """The AAM, its codes and accuracy (aam.smk); on a generated corpus, the annotations'
+    accuracy against its true landmarks (landmarks.smk)."""
+    targets = [f"{RESULTS}/aam/failures.tsv"]
+    if SYNTHETIC:
+        targets.append(f"{RESULTS}/landmarks/accuracy.tsv")
+    return targets
 
 
 def render_targets():

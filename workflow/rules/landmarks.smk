@@ -31,6 +31,34 @@ rule ingest_landmarks:
         "../scripts/ingest_landmarks.py"
 
 
+# The annotations the AAM is built from (hand or automatic) against the generated corpus's true
+# landmarks of the same frames: issue 25's accuracy of the automatic route, in the report.
+rule annotation_accuracy:
+    input:
+        annotations=f"{RESULTS}/landmarks/annotations.npz",
+        truth=expand(f"{ROOT}/GroundTruth/{SPK}/{{clip}}.npz", clip=CLIPS),
+    output:
+        table=report(
+            f"{RESULTS}/landmarks/accuracy.tsv",
+            caption="../report/annotation_accuracy.rst",
+            category="2. Facial codes (AAM)",
+        ),
+    log:
+        f"{LOGS}/annotation_accuracy.log",
+    benchmark:
+        f"{BENCH}/annotation_accuracy.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        source=LANDMARKS.get("source", "manual"),
+    script:
+        "../scripts/annotation_accuracy.py"
+
+
 # Issue 25 item 1: the 68 points placed automatically (landmarks.source: automatic) on the frames
 # export_annotation_frames chooses, by the face mesh of the optional environment .venv-annotate
 # (make annotate-env); hand annotations, where the corpus has them, win (landmarks.keep_manual).
