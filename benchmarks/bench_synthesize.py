@@ -228,6 +228,8 @@ def encoder_presets(bundle, duration: float, signal: np.ndarray, folder: Path) -
     from talkinghead.video import write_video
 
     codes = speech_codes(bundle, signal, SR)
+    # (RGB decoding is not warmed by the synthesis runs: a fresh checkout compiles it here)
+    list(aam.iter_decode(bundle.aam, codes[:2]))
     t0 = time.perf_counter()
     i420 = list(aam.iter_decode(bundle.aam, codes, pixel_format="yuv420p"))
     decode_i420 = time.perf_counter() - t0
