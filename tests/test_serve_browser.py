@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from talkinghead.serve import fake_microphone_args
+from talkinghead.serve import fake_microphone_args, protocol
+from talkinghead.video import yuv420_to_rgb
 
 CHROMIUM = "/usr/bin/chromium"
 SR, FPS = 16000, 60.0  # the conftest bundle's
@@ -109,8 +110,6 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
         errors = page.evaluate("window.__th.errors")
         # the page's own YUV -> RGB of a rectangle, against the project's (video.yuv420_to_rgb)
         i420 = np.random.default_rng(5).integers(0, 256, (6, 4), dtype=np.uint8)  # 4x4
-        from talkinghead.serve import protocol
-
         message = bytes(protocol.FRAME_HEADER.size) + protocol.pack_rect(i420, None)
         shown = page.evaluate(
             "(bytes) => { const b = new Uint8Array(bytes).buffer; drawRect(b); const out = [];"
@@ -133,8 +132,6 @@ def test_the_page_with_a_fake_microphone(bundle, speechlike, tmp_path, capsys):
             f"95th percentile {np.percentile(latency, 95):.0f} ms"
         )
     assert errors == []
-    from talkinghead.video import yuv420_to_rgb
-
     expected = yuv420_to_rgb(i420).astype(int).ravel()
     assert np.abs(np.array(shown) - expected).max() <= 1, (shown, expected)
     assert freed == {"clients": 0, "streams": 0, "max_clients": 2}
